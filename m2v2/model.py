@@ -1,0 +1,169 @@
+"""The M2V2 model: where the URDF lives, its joint layout, feet and nominal standing posture.
+
+Everything here describes `models/m2v2.urdf` (Table A1 of Koolen et al. 2012, Appendix A),
+so that controllers, estimators and tests agree on names, orders and foot geometry.
+"""
+
+
+import pathlib
+from dataclasses import dataclass
+
+import numpy as np
+from pydrake.math import RigidTransform, RotationMatrix
+from pydrake.multibody.parsing import Parser
+from pydrake.multibody.plant import MultibodyPlant
+from pydrake.multibody.tree import ModelInstanceIndex
+
+MODELS_DIR = pathlib.Path(__file__).resolve().parent.parent / "models"
+PACKAGE_XML = MODELS_DIR / "package.xml"
+DEFAULT_MODEL_URL = "package://m2v2/m2v2.urdf"
+
+SIDES = ("l", "r")
+LEG_JOINTS = ("hip_yaw", "hip_roll", "hip_pitch", "knee", "ankle_pitch", "ankle_roll")
+#: Actuated joint names in the plant's actuation order (left leg, then right leg).
+JOINT_NAMES = tuple(f"{s}_{j}" for s in SIDES for j in LEG_JOINTS)
+NUM_JOINTS = len(JOINT_NAMES)
+PELVIS = "pelvis"
+FOOT_BODIES = {"l": "l_foot", "r": "r_foot"}
+
+#: Sole geometry in the foot (ankle-roll) frame; see models/generate_urdf.py and BUILD_NOTES.md.
+SOLE_DEPTH = 0.07
+SOLE_X = (-0.07, 0.15)
+SOLE_HALF_WIDTH = 0.055
+#: Moment arm [m] of each joint's SEA, in leg-joint order (effort limit = 1.3 kN x arm).
+MOMENT_ARMS = (0.04, 0.06, 0.06, 0.06, 0.05, 0.05)
+#: Midpoint between the hip joints, in the pelvis frame: where pushes are applied (Sec. 5).
+HIP_MIDPOINT_IN_PELVIS = np.array([0.0, 0.0, -0.381])
+
+
+def sole_polygon_in_foot() -> np.ndarray:
+    """Sole rectangle corners (4, 2) in the foot frame's x-y, counter-clockwise, metres."""
+    x0, x1 = SOLE_X
+    w = SOLE_HALF_WIDTH
+    return np.array([[x1, w], [x0, w], [x0, -w], [x1, -w]])
+
+
+def contact_reference_point_in_foot() -> np.ndarray:
+    """The contact reference point: the sole centroid, in the foot frame (3,), metres.
+
+    Fig. 6 of the paper takes the foot centroid as the contact reference point; so do we.
+    """
+    return np.array([0.5 * (SOLE_X[0] + SOLE_X[1]), 0.0, -SOLE_DEPTH])
+
+
+class ModelError(ValueError):
+    """The robot model file is missing or is not the M2V2 model this package expects."""
+
+
+def resolve_model(model: str = DEFAULT_MODEL_URL) -> str:
+    """Checks that `model` (a path or package://m2v2/ URL) names an existing file.
+
+    Returns the URL or absolute path to hand to Parser; raises ModelError naming the file.
+    """
+    if model.startswith("package://"):
+        if not model.startswith("package://m2v2/"):
+            raise ModelError(f"model '{model}': only package://m2v2/ is resolvable offline")
+        path = MODELS_DIR / model[len("package://m2v2/"):]
+        if not path.is_file():
+            raise ModelError(f"model file not found: '{model}' (looked for {path})")
+        return model
+    path = pathlib.Path(model).expanduser()
+    if not path.is_file():
+        raise ModelError(f"model file not found: '{model}'")
+    return str(path.resolve())
+
+
+def add_m2v2(plant: MultibodyPlant, model: str = DEFAULT_MODEL_URL,
+             name: str = "m2v2") -> ModelInstanceIndex:
+    """Parses M2V2 into `plant` (not yet finalized) and returns its model instance.
+
+    `model` is a package://m2v2/ URL or a file path. Raises ModelError for a missing file or
+    a model without the 12 named leg joints.
+    """
+    resolved = resolve_model(model)
+    parser = Parser(plant, name)
+    parser.package_map().AddPackageXml(str(PACKAGE_XML))
+    if resolved.startswith("package://"):
+        (instance,) = parser.AddModels(url=resolved)
+    else:
+        (instance,) = parser.AddModels(file_name=resolved)
+    for joint in JOINT_NAMES:
+        if not plant.HasJointNamed(joint, instance):
+            raise ModelError(f"model '{model}' has no joint '{joint}'")
+    return instance
+
+
+@dataclass
+class Posture:
+    """Nominal standing posture (Sec. 4.5.1: stand with slightly bent knees).
+
+    knee_bend [rad]: knee angle; hip and ankle pitch split it so the foot stays flat and
+    the ankle stays under the hip. The pelvis is upright and the feet under the hips.
+    """
+
+    knee_bend: float = 0.5
+    hip_roll: float = 0.0
+
+    def joint_positions(self) -> np.ndarray:
+        """The 12 joint angles [rad], in JOINT_NAMES order."""
+        half = 0.5 * self.knee_bend
+        leg = {"hip_yaw": 0.0, "hip_roll": 0.0, "hip_pitch": -half, "knee": self.knee_bend,
+               "ankle_pitch": -half, "ankle_roll": 0.0}
+        q = []
+        for side in SIDES:
+            sign = 1.0 if side == "l" else -1.0
+            for j in LEG_JOINTS:
+                if j == "hip_roll":
+                    q.append(sign * self.hip_roll)
+                elif j == "ankle_roll":
+                    q.append(-sign * self.hip_roll)
+                else:
+                    q.append(leg[j])
+        return np.array(q)
+
+
+def joint_position_indices(plant: MultibodyPlant, instance: ModelInstanceIndex) -> np.ndarray:
+    """Indices into the plant's q of the 12 leg joints, in JOINT_NAMES order."""
+    return np.array([plant.GetJointByName(j, instance).position_start() for j in JOINT_NAMES])
+
+
+def joint_velocity_indices(plant: MultibodyPlant, instance: ModelInstanceIndex) -> np.ndarray:
+    """Indices into the plant's v of the 12 leg joints, in JOINT_NAMES order."""
+    return np.array([plant.GetJointByName(j, instance).velocity_start() for j in JOINT_NAMES])
+
+
+def standing_state(plant: MultibodyPlant, instance: ModelInstanceIndex, posture: Posture,
+                   pelvis_xy=(0.0, 0.0), yaw: float = 0.0, ground_clearance: float = 0.0005
+                   ) -> np.ndarray:
+    """Full plant state [q; v] with both soles flat on z = 0 in the given posture, at rest.
+
+    The pelvis height is chosen so the lower sole is `ground_clearance` above the ground
+    (a little air lets the contact settle instead of starting in penetration).
+    """
+    context = plant.CreateDefaultContext()
+    pelvis = plant.GetBodyByName(PELVIS, instance)
+    q_joints = posture.joint_positions()
+    iq = joint_position_indices(plant, instance)
+    q = plant.GetPositions(context).copy()
+    q[iq] = q_joints
+    plant.SetPositions(context, q)
+    plant.SetFreeBodyPose(context, pelvis, RigidTransform(RotationMatrix.MakeZRotation(yaw),
+                                                          [pelvis_xy[0], pelvis_xy[1], 0.0]))
+    lowest = min(
+        plant.CalcPointsPositions(context, plant.GetBodyByName(FOOT_BODIES[s], instance).body_frame(),
+                                  contact_reference_point_in_foot(), plant.world_frame())[2, 0]
+        for s in SIDES)
+    plant.SetFreeBodyPose(context, pelvis, RigidTransform(
+        RotationMatrix.MakeZRotation(yaw), [pelvis_xy[0], pelvis_xy[1], -lowest + ground_clearance]))
+    return np.concatenate([plant.GetPositions(context), np.zeros(plant.num_velocities())])
+
+
+def foot_reference_positions(plant: MultibodyPlant, instance: ModelInstanceIndex,
+                             state: np.ndarray) -> np.ndarray:
+    """World positions (2, 3) of the left and right contact reference points for `state`."""
+    context = plant.CreateDefaultContext()
+    plant.SetPositionsAndVelocities(context, state)
+    return np.array([
+        plant.CalcPointsPositions(context, plant.GetBodyByName(FOOT_BODIES[s], instance).body_frame(),
+                                  contact_reference_point_in_foot(), plant.world_frame())[:, 0]
+        for s in SIDES])
