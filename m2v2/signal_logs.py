@@ -1,0 +1,76 @@
+"""Signal logs: Drake VectorLogSinks on named ports, read back as named numpy arrays."""
+
+from __future__ import annotations
+
+import pathlib
+from dataclasses import dataclass, field
+
+import numpy as np
+from pydrake.systems.framework import Context, DiagramBuilder, OutputPort
+from pydrake.systems.primitives import LogVectorOutput, VectorLogSink
+
+
+@dataclass
+class SignalLogs:
+    """Logged signals: `time[name]` (N,) [s] and `data[name]` (N, n) per signal name."""
+
+    time: dict[str, np.ndarray] = field(default_factory=dict)
+    data: dict[str, np.ndarray] = field(default_factory=dict)
+
+    def __getitem__(self, name: str) -> np.ndarray:
+        if name not in self.data:
+            raise KeyError(f"no signal '{name}' was logged; logged: {sorted(self.data)}")
+        return self.data[name]
+
+    def t(self, name: str) -> np.ndarray:
+        """Sample times [s] of signal `name`."""
+        self[name]
+        return self.time[name]
+
+    def save_npz(self, path: str | pathlib.Path) -> pathlib.Path:
+        """Writes every signal as `<name>` and `<name>__t` arrays in one .npz file."""
+        path = pathlib.Path(path)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        arrays = {}
+        for name in self.data:
+            arrays[name] = self.data[name]
+            arrays[f"{name}__t"] = self.time[name]
+        np.savez_compressed(path, **arrays)
+        return path
+
+    @staticmethod
+    def load_npz(path: str | pathlib.Path) -> "SignalLogs":
+        """Reads a file written by save_npz."""
+        logs = SignalLogs()
+        with np.load(path) as f:
+            for key in f.files:
+                if not key.endswith("__t"):
+                    logs.data[key] = f[key]
+                    logs.time[key] = f[f"{key}__t"]
+        return logs
+
+
+class SignalLogger:
+    """Collects LogVectorOutput sinks by name while a diagram is built."""
+
+    def __init__(self, builder: DiagramBuilder, period: float):
+        self._builder = builder
+        self._period = period
+        self._sinks: dict[str, VectorLogSink] = {}
+
+    def log(self, name: str, port: OutputPort) -> None:
+        """Logs `port` every `period` s under `name`."""
+        if name in self._sinks:
+            raise ValueError(f"signal '{name}' is logged twice")
+        sink = LogVectorOutput(port, self._builder, self._period)
+        sink.set_name(f"log_{name}")
+        self._sinks[name] = sink
+
+    def read(self, root_context: Context) -> SignalLogs:
+        """Returns everything logged so far in the simulation of `root_context`."""
+        logs = SignalLogs()
+        for name, sink in self._sinks.items():
+            log = sink.FindLog(root_context)
+            logs.time[name] = log.sample_times().copy()
+            logs.data[name] = log.data().T.copy()
+        return logs

@@ -1,0 +1,69 @@
+"""Closed loop: the standing scenario (joint PD behind the SEAs, noisy sensors, estimator)."""
+
+import pytest
+
+from m2v2.metrics import estimator_errors
+from m2v2.push_disturbance import Push
+from m2v2.scenario import load_scenario
+from m2v2.simulation import run_scenario
+
+from conftest import DIAGRAMS
+
+
+@pytest.fixture(scope="module")
+def stand_discrete():
+    return run_scenario(load_scenario(DIAGRAMS / "stand.yaml"))
+
+
+def test_stands_ten_seconds_on_the_discrete_plant(stand_discrete):
+    assert stand_discrete.sim_time == pytest.approx(10.0)
+    assert stand_discrete.outcome == "stood"
+
+
+def test_estimator_errors_while_standing(stand_discrete):
+    e = estimator_errors(stand_discrete.logs, t_start=0.01)
+    print(e)
+    assert e.tilt_max < 0.01
+    assert e.com_xy_max < 0.01
+    assert e.com_velocity_rms < 0.05
+
+
+def test_estimator_errors_during_a_push():
+    scenario = load_scenario(DIAGRAMS / "stand.yaml")
+    scenario.duration = 3.0
+    scenario.pushes = [Push(start=1.0, duration=0.1, impulse=10.0, direction=[1, 0, 0])]
+    result = run_scenario(scenario)
+    assert result.outcome == "stood"
+    assert abs(result.logs["com_velocity_true"][:, 0]).max() > 0.1  # the push did move it
+    e = estimator_errors(result.logs, t_start=0.9)
+    print(e)
+    assert e.tilt_max < 0.01
+    assert e.com_xy_max < 0.01
+    assert e.com_velocity_rms < 0.05
+
+
+def test_stands_ten_seconds_on_the_continuous_plant():
+    """Paper-like: fixed-step RK3 at 0.1 ms on compliant point contact.
+
+    The PD statue sways (about 3 cm, 0.45 Hz) and on the continuous plant's regularized
+    friction the rocking feet creep backward (measured 1.5 cm in 10 s, with or without sensor
+    noise). Leg kinematics assumes still feet, so the CoM error grows with the creep: the bound
+    here is 2.5 cm, not the 1 cm that holds on the discrete plant (BUILD_NOTES.md)."""
+    result = run_scenario(load_scenario(DIAGRAMS / "stand_continuous.yaml"))
+    assert result.outcome == "stood"
+    assert result.sim_time == pytest.approx(10.0)
+    e = estimator_errors(result.logs, t_start=0.01)
+    print(e)
+    assert e.tilt_max < 0.01 and e.com_xy_max < 0.025 and e.com_velocity_rms < 0.05
+
+
+def test_a_fall_is_a_result_with_logs():
+    scenario = load_scenario(DIAGRAMS / "stand.yaml")
+    scenario.duration = 3.0
+    scenario.pushes = [Push(start=0.5, duration=0.1, impulse=80.0, direction=[1, 0, 0])]
+    result = run_scenario(scenario)
+    assert result.outcome == "fell"
+    assert 0.5 < result.fall_time < 3.0
+    assert result.sim_time == pytest.approx(result.fall_time)
+    assert result.logs.t("com_true")[-1] > 0.5
+    assert "FELL at t =" in result.summary()
