@@ -1,17 +1,15 @@
-"""Matplotlib plots of scenario logs (Agg backend: works without a display)."""
+"""Matplotlib plots of scenario logs and of the capture region (Figs. 5-6).
 
-from __future__ import annotations
+No backend is forced: headless runs fall back to Agg, notebooks keep their inline backend.
+"""
 
 import pathlib
 
-import matplotlib
+import matplotlib.pyplot as plt
+import numpy as np
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-
-from m2v2.model import JOINT_NAMES  # noqa: E402
-from m2v2.signal_logs import SignalLogs  # noqa: E402
+from m2v2.model import JOINT_NAMES
+from m2v2.signal_logs import SignalLogs
 
 
 def plot_state_estimate(logs: SignalLogs, ax_com, ax_vel, ax_height) -> None:
@@ -62,3 +60,57 @@ def plot_scenario(logs: SignalLogs, built, out_dir: pathlib.Path) -> list[pathli
     fig.savefig(files[-1], dpi=100)
     plt.close(fig)
     return files
+
+
+def _fill(ax, geom, **kw):
+    from m2v2.geometry import polygons_of
+    for i, poly in enumerate(polygons_of(geom)):
+        x, y = poly.exterior.xy
+        ax.fill(x, y, **({**kw, "label": kw.get("label") if i == 0 else None}))
+
+
+def plot_capture_polygons(ax, S, cp, A=None, title: str = "Fig. 5: Algorithm 1") -> None:
+    """Fig. 5: support polygon S, allowable regions A, ICP, visible vertices q_i, predicted
+    ICPs p_i, the bounding lines through them, and C_P."""
+    if A is not None:
+        for i, a in enumerate(A):
+            _fill(ax, a, facecolor="none", edgecolor="0.6", linestyle=":", label="A" if i == 0 else None)
+    _fill(ax, S, facecolor="0.85", edgecolor="k", label="support polygon S")
+    for i, c in enumerate(cp.C_P):
+        _fill(ax, c, facecolor="tab:green", alpha=0.35, edgecolor="tab:green", label="$C_P$" if i == 0 else None)
+    r = cp.icp
+    if len(cp.visible):
+        Q, P = cp.visible, cp.predicted
+        for q, p in zip(Q, P):
+            ax.plot([q[0], p[0] + 2 * (p[0] - q[0])], [q[1], p[1] + 2 * (p[1] - q[1])], color="tab:gray", lw=0.6)
+        ax.plot(P[:, 0], P[:, 1], "-o", color="tab:orange", ms=4, label="$p_i$ (ICP at $t_{s,min}$)")
+        ax.plot(Q[:, 0], Q[:, 1], "s", color="tab:blue", ms=5, label="visible $q_i$")
+        for i, q in enumerate(Q):
+            ax.annotate(f"$q_{i}$", q, textcoords="offset points", xytext=(4, 4), fontsize=8)
+    ax.plot(*r, "r*", ms=12, label="ICP $r_{ic}$")
+    ax.set_aspect("equal")
+    ax.set_title(title, fontsize=10)
+    ax.legend(fontsize=7, loc="upper left")
+    ax.grid(True, alpha=0.3)
+
+
+def plot_capture_region(ax, S, cp, C, reference, title: str = "Fig. 6: capture region") -> None:
+    """Fig. 6: C_P, C_P offset by r_max, the l_max disk about the contact reference point,
+    and their intersection, the 1-step capture region C."""
+    from m2v2.geometry import disk
+    from shapely.ops import unary_union
+    _fill(ax, S, facecolor="0.85", edgecolor="k", label="support polygon")
+    if cp.C_P:
+        grown = unary_union([c.buffer(cp.r_max) for c in cp.C_P])
+        _fill(ax, grown, facecolor="none", edgecolor="tab:green", linestyle="--", label="$C_P$ offset by $r_{max}$")
+    for i, c in enumerate(cp.C_P):
+        _fill(ax, c, facecolor="tab:green", alpha=0.2, edgecolor="none", label="$C_P$" if i == 0 else None)
+    _fill(ax, disk(reference, cp.l_max, 32), facecolor="none", edgecolor="tab:purple", linestyle="-.",
+          label="$l_{max}$ disk")
+    _fill(ax, C, facecolor="tab:red", alpha=0.4, edgecolor="tab:red", label=f"C (area {C.area:.3f} m$^2$)")
+    ax.plot(*cp.icp, "r*", ms=12, label="ICP")
+    ax.plot(*reference, "k+", ms=10, label="contact reference point")
+    ax.set_aspect("equal")
+    ax.set_title(title, fontsize=10)
+    ax.legend(fontsize=7, loc="upper left")
+    ax.grid(True, alpha=0.3)
