@@ -1,6 +1,6 @@
 """Simulation speed of the standing scenario (issue: foundation, item 12).
 
-Prints, as medians of --runs runs: the real-time factor of diagrams/stand.yaml on the
+Prints, as medians of --runs runs: the real-time factor of diagrams/stand_pd.yaml on the
 discrete and the continuous plant; the same robot under Drake's C++ PidController on the
 true state with no Python block in the loop (the floor); and the cost per call of each
 Python LeafSystem's periodic update or output.
@@ -114,18 +114,18 @@ def main() -> None:
     parser.add_argument("--blocks-only", action="store_true", help="only the per-block costs")
     args = parser.parse_args()
     if args.blocks_only:
-        for name, us in block_costs("diagrams/stand.yaml").items():
+        for name, us in block_costs("diagrams/stand_pd.yaml").items():
             print(f"  {name:<28} {us:8.1f}")
         return
     print(f"standing scenario, {args.seconds:g} s simulated, median of {args.runs} runs")
     print(f"{'plant':<40} {'m2v2 (Python blocks)':>22} {'C++ PD floor':>14}")
-    for label, path in (("discrete 1 ms, lagged, point contact", "diagrams/stand.yaml"),
-                        ("continuous RK3 fixed 0.1 ms, point", "diagrams/stand_continuous.yaml")):
+    for label, path in (("discrete 1 ms, lagged, point contact", "diagrams/stand_pd.yaml"),
+                        ("continuous RK3 fixed 0.1 ms, point", "diagrams/stand_pd_continuous.yaml")):
         py = statistics.median(rtf_python(path, args.seconds) for _ in range(args.runs))
         floor = statistics.median(rtf_cpp_floor(path, args.seconds) for _ in range(args.runs))
         print(f"{label:<40} {py:>20.2f}x {floor:>13.2f}x")
     print("\nper-call cost of each Python block (discrete stand scenario), median us:")
-    for name, us in block_costs("diagrams/stand.yaml").items():
+    for name, us in block_costs("diagrams/stand_pd.yaml").items():
         print(f"  {name:<28} {us:8.1f}")
 
 

@@ -1,8 +1,9 @@
-# Standing in double support in the nominal posture under a plain joint-space PD, behind the
-# SEA model, with the noisy IMU and encoders and the estimator running (issue: foundation).
+# Standing in double support under the balance controller (Sec. 4): state machine, capture
+# region calculator and the virtual-model stance sub-controller, behind the SEA model, with
+# the noisy IMU and encoders and the estimator in the loop.
 name: stand
 description: >
-  Double support, nominal posture, joint-space PD behind the 40 Hz SEA model; sensor noise on.
+  Double support, desired ICP at the support polygon's centroid; sensor noise on.
 duration: 10.0
 plant:
   time_step: 0.001
@@ -10,4 +11,4 @@ plant:
   discrete_contact_approximation: lagged
 foot_contact: points
 control_period: 0.001
-controller: joint_pd
+controller: balance

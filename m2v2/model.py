@@ -73,15 +73,14 @@ def resolve_model(model: str = DEFAULT_MODEL_URL) -> str:
     return str(path.resolve())
 
 
-def add_m2v2(plant: MultibodyPlant, model: str = DEFAULT_MODEL_URL,
-             name: str = "m2v2") -> ModelInstanceIndex:
+def add_m2v2(plant: MultibodyPlant, model: str = DEFAULT_MODEL_URL) -> ModelInstanceIndex:
     """Parses M2V2 into `plant` (not yet finalized) and returns its model instance.
 
     `model` is a package://m2v2/ URL or a file path. Raises ModelError for a missing file or
     a model without the 12 named leg joints.
     """
     resolved = resolve_model(model)
-    parser = Parser(plant, name)
+    parser = Parser(plant)
     parser.package_map().AddPackageXml(str(PACKAGE_XML))
     if resolved.startswith("package://"):
         (instance,) = parser.AddModels(url=resolved)

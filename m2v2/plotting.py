@@ -31,6 +31,37 @@ def plot_state_estimate(logs: SignalLogs, ax_com, ax_vel, ax_height) -> None:
         ax.grid(True, alpha=0.3)
 
 
+def plot_balance(logs: SignalLogs, path: pathlib.Path, title: str = "") -> pathlib.Path:
+    """ICP vs desired ICP, desired vs measured CoP, support fractions, state and margin."""
+    fig, axes = plt.subplots(5, 1, figsize=(9, 12), sharex=True)
+    t = logs.t("icp")
+    for k, label in ((0, "x"), (1, "y")):
+        axes[k].plot(t, logs["icp"][:, k], label=f"ICP {label}")
+        axes[k].plot(t, logs["desired_icp"][:, k], "--", label=f"desired ICP {label}")
+        axes[k].plot(t, logs["desired_cop"][:, k], ":", label=f"desired CoP {label}")
+        axes[k].plot(logs.t("measured_cop"), logs["measured_cop"][:, k], alpha=0.6, lw=0.8,
+                     label=f"measured CoP {label}")
+        axes[k].set_ylabel(f"{label} [m]")
+    axes[2].plot(t, logs["leg_support_fractions"][:, 0], label="w left")
+    axes[2].plot(t, logs["leg_support_fractions"][:, 1], label="w right")
+    axes[2].plot(t, logs["controller_state"][:, 0] / 8.0, "k", lw=0.8, label="controller state / 8")
+    axes[2].set_ylabel("fraction")
+    axes[3].plot(t, logs["capturability_margin"][:, 0], color="tab:red")
+    axes[3].set_ylabel("1-step margin [m$^2$]")
+    axes[4].plot(logs.t("push_force"), np.linalg.norm(logs["push_force"], axis=1), color="k")
+    axes[4].set_ylabel("|push| [N]")
+    axes[4].set_xlabel("time [s]")
+    for ax in axes:
+        ax.grid(True, alpha=0.3)
+        if ax.get_legend_handles_labels()[0]:
+            ax.legend(fontsize=7, ncol=2)
+    fig.suptitle(f"{title}: balance")
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+    return path
+
+
 def plot_scenario(logs: SignalLogs, built, out_dir: pathlib.Path) -> list[pathlib.Path]:
     """Writes overview.png (state estimate, push force) and torques.png; returns the paths."""
     files = []
@@ -45,6 +76,9 @@ def plot_scenario(logs: SignalLogs, built, out_dir: pathlib.Path) -> list[pathli
     files.append(out_dir / "overview.png")
     fig.savefig(files[-1], dpi=110)
     plt.close(fig)
+
+    if "icp" in logs.data:
+        files.append(plot_balance(logs, out_dir / "balance.png", built.scenario.name))
 
     fig, axes = plt.subplots(3, 4, figsize=(13, 7), sharex=True)
     for i, ax in enumerate(axes.T.flat):

@@ -13,6 +13,7 @@ from pydrake.common.yaml import yaml_load_typed
 from pydrake.multibody.plant import MultibodyPlantConfig
 from pydrake.systems.analysis import SimulatorConfig
 
+from m2v2.balance_controller import BalanceControllerParams
 from m2v2.imu_estimator import ImuEstimatorParams
 from m2v2.joint_pd import JointPdParams
 from m2v2.model import DEFAULT_MODEL_URL, Posture, resolve_model
@@ -22,7 +23,7 @@ from m2v2.sea_actuators import SeaParams
 from m2v2.sensors import SensorParams
 from m2v2.state_estimator import StateEstimatorParams
 
-CONTROLLERS = ("joint_pd",)
+CONTROLLERS = ("joint_pd", "balance")
 
 
 class ScenarioError(ValueError):
@@ -79,8 +80,9 @@ class Scenario:
     imu_estimator: ImuEstimatorParams = field(default_factory=ImuEstimatorParams)
     state_estimator: StateEstimatorParams = field(default_factory=StateEstimatorParams)
     use_ground_truth_state: bool = False
-    controller: str = "joint_pd"
+    controller: str = "joint_pd"  # or "balance" (Sec. 4: state machine + stance controller)
     joint_pd: JointPdParams = field(default_factory=JointPdParams)
+    balance_controller: BalanceControllerParams = field(default_factory=BalanceControllerParams)
     pushes: list[Push] = field(default_factory=list)
     fall: FallParams = field(default_factory=FallParams)
 
@@ -114,6 +116,7 @@ class Scenario:
         self.actuators.validate()
         self.sensors.validate()
         self.joint_pd.validate()
+        self.balance_controller.balance.validate()
         for i, p in enumerate(self.pushes):
             p.validate(f"pushes[{i}]")
 

@@ -15,10 +15,11 @@ from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
 from pydrake.systems.framework import Diagram, DiagramBuilder, EventStatus
 from pydrake.systems.primitives import ConstantVectorSource
 
+from m2v2.balance_controller import build_balance_controller
+from m2v2.contact_observer import CenterOfPressureObserver
 from m2v2.imu_estimator import ImuEstimator
 from m2v2.joint_pd import JointPdController
-from m2v2.model import (HIP_MIDPOINT_IN_PELVIS, PELVIS, foot_reference_positions,
-                        standing_state)
+from m2v2.model import HIP_MIDPOINT_IN_PELVIS, PELVIS, standing_state
 from m2v2.plant_diagram import PlantHandles, add_plant
 from m2v2.push_disturbance import PushDisturbance
 from m2v2.scenario import Scenario
@@ -26,6 +27,7 @@ from m2v2.sea_actuators import SeaActuators
 from m2v2.sensors import add_sensors
 from m2v2.signal_logs import SignalLogger, SignalLogs
 from m2v2.state_estimator import GroundTruthObserver, StateEstimator
+from m2v2.support_geometry import controller_plant
 
 
 @dataclass
@@ -60,19 +62,18 @@ def build_scenario_diagram(scenario: Scenario, meshcat: Meshcat | None = None) -
 
     x0 = standing_state(plant, handles.instance, scenario.initial.posture,
                         scenario.initial.pelvis_xy, scenario.initial.yaw)
+    ctrl_plant = controller_plant(scenario.model)
+    ctrl_instance = ctrl_plant.GetModelInstanceByName("m2v2")
     imu = builder.AddNamedSystem("imu_estimator", ImuEstimator(
         period, scenario.imu_estimator, initial_orientation=x0[:4]))
     builder.Connect(sensors.gyro, imu.GetInputPort("gyro"))
     builder.Connect(sensors.accel, imu.GetInputPort("accel"))
     estimator = builder.AddNamedSystem("state_estimator", StateEstimator(
-        plant, handles.instance, period, foot_reference_positions(plant, handles.instance, x0),
-        scenario.state_estimator))
+        ctrl_plant, ctrl_instance, period, x0, scenario.state_estimator))
     builder.Connect(imu.GetOutputPort("pelvis_orientation"), estimator.GetInputPort("pelvis_orientation"))
     builder.Connect(imu.GetOutputPort("pelvis_angular_velocity"),
                     estimator.GetInputPort("pelvis_angular_velocity"))
     builder.Connect(sensors.joint_state, estimator.GetInputPort("joint_state"))
-    feet = builder.AddNamedSystem("feet_in_contact", ConstantVectorSource(np.ones(2)))
-    builder.Connect(feet.get_output_port(), estimator.GetInputPort("feet_in_contact"))
 
     truth = builder.AddNamedSystem("ground_truth", GroundTruthObserver(plant))
     builder.Connect(plant.get_state_output_port(), truth.get_input_port())
@@ -81,7 +82,15 @@ def build_scenario_diagram(scenario: Scenario, meshcat: Meshcat | None = None) -
     if scenario.controller == "joint_pd":
         controller = builder.AddNamedSystem("controller", JointPdController(
             scenario.initial.posture.joint_positions(), period, scenario.joint_pd))
-        builder.Connect(sensors.joint_state, controller.GetInputPort("joint_state"))
+        feet = builder.AddNamedSystem("feet_in_contact", ConstantVectorSource(np.ones(2)))
+        builder.Connect(feet.get_output_port(), estimator.GetInputPort("feet_in_contact"))
+    else:
+        controller = builder.AddNamedSystem("controller", build_balance_controller(
+            ctrl_plant, period, desired_pelvis_height=x0[6], params=scenario.balance_controller))
+        for name in ("estimated_state", "com", "com_velocity"):
+            builder.Connect(state_source.GetOutputPort(name), controller.GetInputPort(name))
+        builder.Connect(controller.GetOutputPort("legs_in_stance"), estimator.GetInputPort("feet_in_contact"))
+    builder.Connect(sensors.joint_state, controller.GetInputPort("joint_state"))
     builder.Connect(controller.GetOutputPort("desired_torque"), sea.get_input_port())
 
     pelvis = plant.GetBodyByName(PELVIS, handles.instance)
@@ -98,6 +107,15 @@ def build_scenario_diagram(scenario: Scenario, meshcat: Meshcat | None = None) -
     logger.log("com_true", truth.GetOutputPort("com"))
     logger.log("com_velocity_true", truth.GetOutputPort("com_velocity"))
     logger.log("push_force", push.GetOutputPort("push_force"))
+    cop = builder.AddNamedSystem("force_plate", CenterOfPressureObserver())
+    builder.Connect(plant.get_contact_results_output_port(), cop.get_input_port())
+    logger.log("measured_cop", cop.GetOutputPort("measured_cop"))
+    logger.log("normal_force", cop.GetOutputPort("normal_force"))
+    if scenario.controller != "joint_pd":
+        for name in ("controller_state", "legs_in_stance", "icp", "desired_icp", "desired_cop",
+                     "capturability_margin", "capture_region_vertices", "virtual_toe_points",
+                     "leg_support_fractions", "fz", "body_torque", "foot_reference_points"):
+            logger.log(name, controller.GetOutputPort(name))
 
     if meshcat is not None:
         MeshcatVisualizer.AddToBuilder(builder, handles.scene_graph, meshcat,

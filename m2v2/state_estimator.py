@@ -21,9 +21,11 @@ from m2v2.model import (FOOT_BODIES, NUM_JOINTS, PELVIS, SIDES, contact_referenc
 
 @dataclass
 class StateEstimatorParams:
-    """velocity_cutoff [Hz]: first-order low-pass on the pelvis linear velocity (0: off)."""
+    """velocity_cutoff [Hz]: first-order low-pass on the pelvis linear velocity (0: off). At
+    25 Hz it takes the encoder-velocity noise in the ICP from ~5 to ~1.5 mm for a 6 ms lag,
+    small beside the 0.31 s falling time constant."""
 
-    velocity_cutoff: float = 0.0
+    velocity_cutoff: float = 25.0
 
 
 #: Layout of the `estimated_state` output and of the estimator's discrete state.
@@ -43,12 +45,12 @@ class StateEstimator(LeafSystem):
              in contact, e.g. from the state machine).
     Outputs: `estimated_state` (nq + nv, the plant's [q; v] layout), `com` (3, m, world),
              `com_velocity` (3, m/s, world). All are discrete state updated every `period` s.
-    `initial_foot_positions` (2, 3): where the left and right contact reference points start
-    in the world (the known starting stance that defines the world frame).
+    `initial_state` ([q; v]): the known starting configuration, which defines the world frame
+    (where the feet are anchored) and is the output until the first update.
     """
 
     def __init__(self, plant: MultibodyPlant, instance: ModelInstanceIndex, period: float,
-                 initial_foot_positions: np.ndarray,
+                 initial_state: np.ndarray,
                  params: StateEstimatorParams = StateEstimatorParams()):
         super().__init__()
         self._plant = plant
@@ -69,9 +71,15 @@ class StateEstimator(LeafSystem):
         self.DeclareVectorInputPort("joint_state", 2 * NUM_JOINTS)
         self.DeclareVectorInputPort("feet_in_contact", 2)
         x0 = np.zeros(self._slices["contact"].stop)
-        x0[self._slices["anchors"]] = np.asarray(initial_foot_positions, dtype=float).reshape(6)
+        initial_state = np.asarray(initial_state, dtype=float)
+        plant.SetPositionsAndVelocities(self._context, initial_state)
+        x0[self._slices["state"]] = initial_state
+        x0[self._slices["com"]] = plant.CalcCenterOfMassPositionInWorld(self._context)
+        x0[self._slices["com_velocity"]] = plant.CalcCenterOfMassTranslationalVelocityInWorld(self._context)
+        x0[self._slices["anchors"]] = np.array([
+            plant.CalcPointsPositions(self._context, f, self._point, plant.world_frame())[:, 0]
+            for f in self._feet]).reshape(6)
         x0[self._slices["contact"]] = 1.0
-        x0[0] = 1.0  # identity quaternion until the first update
         self._state = self.DeclareDiscreteState(x0)
         self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._update)
         for name, key in (("estimated_state", "state"), ("com", "com"),

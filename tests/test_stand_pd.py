@@ -1,4 +1,4 @@
-"""Closed loop: the standing scenario (joint PD behind the SEAs, noisy sensors, estimator)."""
+"""Closed loop: the joint-PD standing test bed (PD behind the SEAs, noisy sensors, estimator)."""
 
 import pytest
 
@@ -12,7 +12,7 @@ from conftest import DIAGRAMS
 
 @pytest.fixture(scope="module")
 def stand_discrete():
-    return run_scenario(load_scenario(DIAGRAMS / "stand.yaml"))
+    return run_scenario(load_scenario(DIAGRAMS / "stand_pd.yaml"))
 
 
 def test_stands_ten_seconds_on_the_discrete_plant(stand_discrete):
@@ -20,26 +20,27 @@ def test_stands_ten_seconds_on_the_discrete_plant(stand_discrete):
     assert stand_discrete.outcome == "stood"
 
 
-def test_estimator_errors_while_standing(stand_discrete):
-    e = estimator_errors(stand_discrete.logs, t_start=0.01)
+def _assert_estimator_within(logs, t_start, com_xy_max=0.01):
+    """The issue's bounds: tilt < 0.01 rad, CoM < com_xy_max, CoM velocity RMS < 0.05 m/s."""
+    e = estimator_errors(logs, t_start=t_start)
     print(e)
     assert e.tilt_max < 0.01
-    assert e.com_xy_max < 0.01
+    assert e.com_xy_max < com_xy_max
     assert e.com_velocity_rms < 0.05
 
 
+def test_estimator_errors_while_standing(stand_discrete):
+    _assert_estimator_within(stand_discrete.logs, 0.01)
+
+
 def test_estimator_errors_during_a_push():
-    scenario = load_scenario(DIAGRAMS / "stand.yaml")
+    scenario = load_scenario(DIAGRAMS / "stand_pd.yaml")
     scenario.duration = 3.0
     scenario.pushes = [Push(start=1.0, duration=0.1, impulse=10.0, direction=[1, 0, 0])]
     result = run_scenario(scenario)
     assert result.outcome == "stood"
     assert abs(result.logs["com_velocity_true"][:, 0]).max() > 0.1  # the push did move it
-    e = estimator_errors(result.logs, t_start=0.9)
-    print(e)
-    assert e.tilt_max < 0.01
-    assert e.com_xy_max < 0.01
-    assert e.com_velocity_rms < 0.05
+    _assert_estimator_within(result.logs, 0.9)
 
 
 def test_stands_ten_seconds_on_the_continuous_plant():
@@ -49,16 +50,14 @@ def test_stands_ten_seconds_on_the_continuous_plant():
     friction the rocking feet creep backward (measured 1.5 cm in 10 s, with or without sensor
     noise). Leg kinematics assumes still feet, so the CoM error grows with the creep: the bound
     here is 2.5 cm, not the 1 cm that holds on the discrete plant (BUILD_NOTES.md)."""
-    result = run_scenario(load_scenario(DIAGRAMS / "stand_continuous.yaml"))
+    result = run_scenario(load_scenario(DIAGRAMS / "stand_pd_continuous.yaml"))
     assert result.outcome == "stood"
     assert result.sim_time == pytest.approx(10.0)
-    e = estimator_errors(result.logs, t_start=0.01)
-    print(e)
-    assert e.tilt_max < 0.01 and e.com_xy_max < 0.025 and e.com_velocity_rms < 0.05
+    _assert_estimator_within(result.logs, 0.01, com_xy_max=0.025)
 
 
 def test_a_fall_is_a_result_with_logs():
-    scenario = load_scenario(DIAGRAMS / "stand.yaml")
+    scenario = load_scenario(DIAGRAMS / "stand_pd.yaml")
     scenario.duration = 3.0
     scenario.pushes = [Push(start=0.5, duration=0.1, impulse=80.0, direction=[1, 0, 0])]
     result = run_scenario(scenario)

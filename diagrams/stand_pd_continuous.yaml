@@ -1,7 +1,7 @@
 # The standing scenario on a continuous plant, integrated the way the paper did (Sec. 5):
 # fixed-step Runge-Kutta at 0.1 ms on compliant (spring-damper) point contact. Drake has no
 # RK4; runge_kutta3 with error control off is the nearest fixed-step explicit scheme.
-name: stand_continuous
+name: stand_pd_continuous
 duration: 10.0
 plant:
   time_step: 0.0

@@ -1,0 +1,91 @@
+"""The balance controller as a sub-Diagram (Fig. 2): state machine, capture region
+calculator, stance sub-controller and (until the swing controller lands) a swing-leg hold.
+
+Every block is its own LeafSystem; this module only wires them. Swap a block by building
+your own Diagram from the same pieces.
+"""
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from pydrake.multibody.plant import MultibodyPlant
+from pydrake.systems.framework import Diagram, DiagramBuilder
+from pydrake.systems.primitives import Adder, ConstantVectorSource
+
+from m2v2.capture_region import CaptureRegionCalculator, CaptureRegionParams
+from m2v2.joint_pd import SwingHoldParams, SwingLegHold
+from m2v2.model import NUM_JOINTS
+from m2v2.stance_controller import StanceController, StanceParams
+from m2v2.state_machine import BalanceTaskParams, StateMachine
+from m2v2.support_geometry import SupportGeometry
+
+
+@dataclass
+class BalanceControllerParams:
+    """Parameters of every block of the balance controller; each defaults to its block's."""
+
+    stance: StanceParams = field(default_factory=StanceParams)
+    balance: BalanceTaskParams = field(default_factory=BalanceTaskParams)
+    swing_hold: SwingHoldParams = field(default_factory=SwingHoldParams)
+    capture_region: CaptureRegionParams = field(default_factory=CaptureRegionParams)
+    desired_pelvis_rpy: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
+
+
+def build_balance_controller(plant: MultibodyPlant, period: float, desired_pelvis_height: float,
+                             params: BalanceControllerParams = BalanceControllerParams()) -> Diagram:
+    """The controller Diagram. `plant`: the controller's own MultibodyPlant of M2V2.
+
+    Inputs: `estimated_state`, `com` (3), `com_velocity` (3), `joint_state` (24).
+    Outputs: `desired_torque` (12) [N m]; `legs_in_stance` (2, the estimator's feet in
+    contact); and for logging `controller_state`, `icp`, `desired_icp`, `desired_cop`,
+    `capturability_margin`, `capture_region_vertices`, `virtual_toe_points`,
+    `leg_support_fractions`, `fz`, `body_torque`, `foot_reference_points`.
+    """
+    b = DiagramBuilder()
+    geometry = b.AddNamedSystem("support_geometry", SupportGeometry(plant))
+    machine = b.AddNamedSystem("state_machine", StateMachine(period, params.balance))
+    capture = b.AddNamedSystem("capture_region_calculator", CaptureRegionCalculator(params.capture_region))
+    stance = b.AddNamedSystem("stance_controller", StanceController(plant, params.stance))
+    swing = b.AddNamedSystem("swing_leg_hold", SwingLegHold(plant, period, params.swing_hold))
+    total = b.AddNamedSystem("torque_sum", Adder(2, NUM_JOINTS))
+
+    b.ExportInput(geometry.GetInputPort("estimated_state"), "estimated_state")
+    b.ConnectInput("estimated_state", stance.GetInputPort("estimated_state"))
+    b.ConnectInput("estimated_state", swing.GetInputPort("estimated_state"))
+    b.ExportInput(capture.GetInputPort("com"), "com")
+    b.ExportInput(capture.GetInputPort("com_velocity"), "com_velocity")
+    b.ExportInput(swing.GetInputPort("joint_state"), "joint_state")
+
+    b.Connect(geometry.GetOutputPort("feet"), machine.GetInputPort("feet"))
+    b.Connect(geometry.GetOutputPort("feet"), stance.GetInputPort("feet"))
+    b.Connect(capture.GetOutputPort("icp"), machine.GetInputPort("icp"))
+    b.Connect(capture.GetOutputPort("icp"), stance.GetInputPort("icp"))
+    b.Connect(machine.GetOutputPort("support_polygon"), capture.GetInputPort("support_polygon"))
+    b.Connect(machine.GetOutputPort("stance_reference_point"), capture.GetInputPort("contact_reference_point"))
+    b.Connect(machine.GetOutputPort("time_to_step"), capture.GetInputPort("time_to_step"))
+    b.Connect(machine.GetOutputPort("legs_in_stance"), stance.GetInputPort("legs_in_stance"))
+    b.Connect(machine.GetOutputPort("legs_in_stance"), swing.GetInputPort("legs_in_stance"))
+    b.Connect(machine.GetOutputPort("desired_icp"), stance.GetInputPort("desired_icp"))
+
+    b.Connect(swing.GetOutputPort("w_comp"), stance.GetInputPort("w_comp"))
+    constants = {"guide_point": np.full(2, np.nan),
+                 "desired_pelvis_rpy": np.asarray(params.desired_pelvis_rpy, dtype=float),
+                 "desired_pelvis_height": np.array([desired_pelvis_height])}
+    for name, value in constants.items():
+        source = b.AddNamedSystem(name, ConstantVectorSource(value))
+        b.Connect(source.get_output_port(), stance.GetInputPort(name))
+
+    b.Connect(stance.GetOutputPort("stance_torque"), total.get_input_port(0))
+    b.Connect(swing.GetOutputPort("swing_torque"), total.get_input_port(1))
+    b.ExportOutput(total.get_output_port(), "desired_torque")
+    b.ExportOutput(machine.GetOutputPort("legs_in_stance"), "legs_in_stance")
+    b.ExportOutput(machine.GetOutputPort("controller_state"), "controller_state")
+    b.ExportOutput(machine.GetOutputPort("desired_icp"), "desired_icp")
+    for name in ("icp", "capturability_margin", "capture_region_vertices"):
+        b.ExportOutput(capture.GetOutputPort(name), name)
+    for name in ("desired_cop", "virtual_toe_points", "leg_support_fractions", "fz", "body_torque"):
+        b.ExportOutput(stance.GetOutputPort(name), name)
+    b.ExportOutput(geometry.GetOutputPort("foot_reference_points"), "foot_reference_points")
+    diagram = b.Build()
+    diagram.set_name("balance_controller")
+    return diagram

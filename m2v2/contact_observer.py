@@ -1,0 +1,45 @@
+"""The experimenter's force plate: the measured CoP from the simulated contact forces.
+
+Reads the plant's ground truth, so it is for logging and evaluation only (Sec. 6.8 compares
+desired and measured CoP); the controller never sees it.
+"""
+
+import numpy as np
+from pydrake.common.value import AbstractValue
+from pydrake.multibody.plant import ContactResults
+from pydrake.systems.framework import LeafSystem
+
+
+def center_of_pressure(results: ContactResults) -> tuple[np.ndarray, float]:
+    """(CoP (2,) [m] in the ground plane, total normal force [N]) of all contact with the
+    ground; CoP is NaN when nothing pushes on the ground."""
+    points, forces = [], []
+    for i in range(results.num_point_pair_contacts()):
+        info = results.point_pair_contact_info(i)
+        points.append(info.contact_point())
+        forces.append(info.contact_force())
+    for i in range(results.num_hydroelastic_contacts()):
+        info = results.hydroelastic_contact_info(i)
+        points.append(info.contact_surface().centroid())
+        forces.append(info.F_Ac_W().translational())
+    if not points:
+        return np.full(2, np.nan), 0.0
+    P, F = np.array(points), np.array(forces)
+    fz = np.abs(F[:, 2])
+    total = float(fz.sum())
+    if total <= 1e-9:
+        return np.full(2, np.nan), 0.0
+    return (fz @ P[:, :2]) / total, total
+
+
+class CenterOfPressureObserver(LeafSystem):
+    """Input `contact_results` (the plant's); outputs `measured_cop` (2) [m] and
+    `normal_force` (1) [N]."""
+
+    def __init__(self):
+        super().__init__()
+        self.DeclareAbstractInputPort("contact_results", AbstractValue.Make(ContactResults()))
+        self.DeclareVectorOutputPort("measured_cop", 2, lambda c, o: o.SetFromVector(
+            center_of_pressure(self.get_input_port(0).Eval(c))[0]))
+        self.DeclareVectorOutputPort("normal_force", 1, lambda c, o: o.SetFromVector(
+            [center_of_pressure(self.get_input_port(0).Eval(c))[1]]))
