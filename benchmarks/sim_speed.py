@@ -1,11 +1,13 @@
-"""Simulation speed of the standing scenario (issue: foundation, item 12).
+"""Simulation speed (issues: foundation item 12, stance controller item 5).
 
-Prints, as medians of --runs runs: the real-time factor of diagrams/stand_pd.yaml on the
-discrete and the continuous plant; the same robot under Drake's C++ PidController on the
-true state with no Python block in the loop (the floor); and the cost per call of each
-Python LeafSystem's periodic update or output.
+Prints, as medians of --runs runs: the real-time factor of the joint-PD test bed
+(diagrams/stand_pd*.yaml) on the discrete and the continuous plant beside the same robot
+under Drake's C++ PidController on the true state with no Python block in the loop (the
+floor); the real-time factor of the balance controller standing and balancing on one leg
+(diagrams/stand.yaml, diagrams/balance.yaml); and the cost per call of each Python
+LeafSystem's periodic update or output, inside the controller sub-diagram too.
 
-    python benchmarks/sim_speed.py [--runs 3] [--seconds 3]
+    python benchmarks/sim_speed.py [--runs 3] [--seconds 3] [--blocks-only]
 """
 
 import argparse
@@ -15,7 +17,7 @@ import time
 import numpy as np
 from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
 from pydrake.systems.controllers import PidController
-from pydrake.systems.framework import DiagramBuilder, LeafSystem
+from pydrake.systems.framework import Diagram, DiagramBuilder, LeafSystem
 from pydrake.systems.primitives import ConstantVectorSource, MatrixGain
 
 from m2v2.model import NUM_JOINTS, joint_position_indices, joint_velocity_indices
@@ -64,8 +66,16 @@ def rtf_cpp_floor(path: str, seconds: float) -> float:
     return seconds / (time.perf_counter() - start)
 
 
-def block_costs(path: str, calls: int = 2000) -> dict[str, float]:
-    """Median microseconds per call of each Python LeafSystem, at a state 0.5 s into the run."""
+def _leaves(diagram):
+    for system in diagram.GetSystems():
+        if isinstance(system, Diagram):
+            yield from _leaves(system)
+        else:
+            yield system
+
+
+def block_costs(path: str, calls: int = 2000, at: float = 0.5) -> dict[str, float]:
+    """Median microseconds per call of each Python LeafSystem, at a state `at` s into the run."""
     scenario = load_scenario(path)
     built = build_scenario_diagram(scenario)
     simulator = Simulator(built.diagram)
@@ -73,37 +83,44 @@ def block_costs(path: str, calls: int = 2000) -> dict[str, float]:
     context = simulator.get_mutable_context()
     built.plant.plant.SetPositionsAndVelocities(built.plant.plant.GetMyMutableContextFromRoot(context),
                                                 built.initial_state)
-    simulator.AdvanceTo(0.5)
+    simulator.AdvanceTo(at)
     costs = {}
-    for system in built.diagram.GetSystems():
+    for system in _leaves(built.diagram):
         if not isinstance(system, LeafSystem) or type(system).__module__.startswith("pydrake"):
             continue
-        # A standalone context with the inputs frozen at their diagram values; bumping its
-        # time each call defeats the cache so every call really recomputes.
+        # A standalone context with the inputs frozen at their diagram values. Re-fixing the
+        # inputs and bumping the time before every call invalidates every cache, so each call
+        # really recomputes; the cost of that re-fixing alone is measured and subtracted.
+        source = system.GetMyContextFromRoot(context)
         sub = system.CreateDefaultContext()
-        sub.SetTimeStateAndParametersFrom(system.GetMyContextFromRoot(context))
-        system.FixInputPortsFrom(system, system.GetMyContextFromRoot(context), sub)
+        sub.SetTimeStateAndParametersFrom(source)
         t0 = sub.get_time()
         counter = [0]
+        outputs = system.AllocateOutput()
+
+        def refix():
+            counter[0] += 1
+            sub.SetTime(t0 + counter[0] * 1e-12)
+            system.FixInputPortsFrom(system, source, sub)
+
         if system.num_discrete_state_groups() > 0:
             def call():
-                counter[0] += 1
-                sub.SetTime(t0 + counter[0] * 1e-12)
+                refix()
                 system.EvalUniquePeriodicDiscreteUpdate(sub)
         else:
-            outputs = system.AllocateOutput()
-
             def call():
-                counter[0] += 1
-                sub.SetTime(t0 + counter[0] * 1e-12)
+                refix()
                 system.CalcOutput(sub, outputs)
-        samples = []
-        for _ in range(5):
-            start = time.perf_counter()
-            for _ in range(calls // 5):
-                call()
-            samples.append((time.perf_counter() - start) / (calls // 5) * 1e6)
-        costs[system.get_name()] = statistics.median(samples)
+
+        def timed(fn):
+            samples = []
+            for _ in range(5):
+                start = time.perf_counter()
+                for _ in range(calls // 5):
+                    fn()
+                samples.append((time.perf_counter() - start) / (calls // 5) * 1e6)
+            return statistics.median(samples)
+        costs[system.get_name()] = max(0.0, timed(call) - timed(refix))
     return costs
 
 
@@ -114,8 +131,7 @@ def main() -> None:
     parser.add_argument("--blocks-only", action="store_true", help="only the per-block costs")
     args = parser.parse_args()
     if args.blocks_only:
-        for name, us in block_costs("diagrams/stand_pd.yaml").items():
-            print(f"  {name:<28} {us:8.1f}")
+        print_blocks()
         return
     print(f"standing scenario, {args.seconds:g} s simulated, median of {args.runs} runs")
     print(f"{'plant':<40} {'m2v2 (Python blocks)':>22} {'C++ PD floor':>14}")
@@ -124,9 +140,20 @@ def main() -> None:
         py = statistics.median(rtf_python(path, args.seconds) for _ in range(args.runs))
         floor = statistics.median(rtf_cpp_floor(path, args.seconds) for _ in range(args.runs))
         print(f"{label:<40} {py:>20.2f}x {floor:>13.2f}x")
-    print("\nper-call cost of each Python block (discrete stand scenario), median us:")
-    for name, us in block_costs("diagrams/stand_pd.yaml").items():
-        print(f"  {name:<28} {us:8.1f}")
+    for label, path in (("balance controller, standing (stand.yaml)", "diagrams/stand.yaml"),
+                        ("balance controller, one leg (balance.yaml)", "diagrams/balance.yaml")):
+        seconds = max(args.seconds, 3.0) if "balance" in path else args.seconds
+        py = statistics.median(rtf_python(path, seconds) for _ in range(args.runs))
+        print(f"{label:<40} {py:>20.2f}x {'':>14} ({seconds:g} s)")
+    print_blocks()
+
+
+def print_blocks() -> None:
+    for title, path, at in (("joint-PD test bed (stand_pd.yaml)", "diagrams/stand_pd.yaml", 0.5),
+                            ("balance controller on one leg (balance.yaml)", "diagrams/balance.yaml", 2.5)):
+        print(f"\nper-call cost of each Python block, {title}, {at} s in, median us:")
+        for name, us in block_costs(path, at=at).items():
+            print(f"  {name:<28} {us:8.1f}")
 
 
 if __name__ == "__main__":
