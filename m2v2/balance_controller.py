@@ -1,5 +1,5 @@
 """The balance controller as a sub-Diagram (Fig. 2): state machine, capture region
-calculator, stance sub-controller and (until the swing controller lands) a swing-leg hold.
+calculator, desired footstep calculator, swing and stance sub-controllers.
 
 Every block is its own LeafSystem; this module only wires them. Swap a block by building
 your own Diagram from the same pieces.
@@ -13,11 +13,12 @@ from pydrake.systems.framework import Diagram, DiagramBuilder
 from pydrake.systems.primitives import Adder, ConstantVectorSource
 
 from m2v2.capture_region import CaptureRegionCalculator, CaptureRegionParams
-from m2v2.joint_pd import SwingHoldParams, SwingLegHold
+from m2v2.footstep_calculator import FootstepCalculator, FootstepParams
 from m2v2.model import NUM_JOINTS
 from m2v2.stance_controller import StanceController, StanceParams
 from m2v2.state_machine import BalanceTaskParams, StateMachine
 from m2v2.support_geometry import SupportGeometry
+from m2v2.swing_controller import SwingController, SwingParams
 
 
 @dataclass
@@ -26,7 +27,8 @@ class BalanceControllerParams:
 
     stance: StanceParams = field(default_factory=StanceParams)
     balance: BalanceTaskParams = field(default_factory=BalanceTaskParams)
-    swing_hold: SwingHoldParams = field(default_factory=SwingHoldParams)
+    swing: SwingParams = field(default_factory=SwingParams)
+    footstep: FootstepParams = field(default_factory=FootstepParams)
     capture_region: CaptureRegionParams = field(default_factory=CaptureRegionParams)
     desired_pelvis_rpy: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
 
@@ -35,18 +37,20 @@ def build_balance_controller(plant: MultibodyPlant, period: float, desired_pelvi
                              params: BalanceControllerParams = BalanceControllerParams()) -> Diagram:
     """The controller Diagram. `plant`: the controller's own MultibodyPlant of M2V2.
 
-    Inputs: `estimated_state`, `com` (3), `com_velocity` (3), `joint_state` (24).
+    Inputs: `estimated_state`, `com` (3), `com_velocity` (3).
     Outputs: `desired_torque` (12) [N m]; `legs_in_stance` (2, the estimator's feet in
     contact); and for logging `controller_state`, `icp`, `desired_icp`, `desired_cop`,
     `capturability_margin`, `capture_region_vertices`, `virtual_toe_points`,
-    `leg_support_fractions`, `fz`, `body_torque`, `foot_reference_points`.
+    `leg_support_fractions`, `fz`, `body_torque`, `foot_reference_points`, `step_target`,
+    `swing_foot_desired`, `w_comp`, `steps_taken`.
     """
     b = DiagramBuilder()
     geometry = b.AddNamedSystem("support_geometry", SupportGeometry(plant))
     machine = b.AddNamedSystem("state_machine", StateMachine(period, params.balance))
     capture = b.AddNamedSystem("capture_region_calculator", CaptureRegionCalculator(params.capture_region))
     stance = b.AddNamedSystem("stance_controller", StanceController(plant, params.stance))
-    swing = b.AddNamedSystem("swing_leg_hold", SwingLegHold(plant, period, params.swing_hold))
+    swing = b.AddNamedSystem("swing_controller", SwingController(plant, period, params.swing))
+    footstep = b.AddNamedSystem("footstep_calculator", FootstepCalculator(period, params.footstep))
     total = b.AddNamedSystem("torque_sum", Adder(2, NUM_JOINTS))
 
     b.ExportInput(geometry.GetInputPort("estimated_state"), "estimated_state")
@@ -54,7 +58,6 @@ def build_balance_controller(plant: MultibodyPlant, period: float, desired_pelvi
     b.ConnectInput("estimated_state", swing.GetInputPort("estimated_state"))
     b.ExportInput(capture.GetInputPort("com"), "com")
     b.ExportInput(capture.GetInputPort("com_velocity"), "com_velocity")
-    b.ExportInput(swing.GetInputPort("joint_state"), "joint_state")
 
     b.Connect(geometry.GetOutputPort("feet"), machine.GetInputPort("feet"))
     b.Connect(geometry.GetOutputPort("feet"), stance.GetInputPort("feet"))
@@ -65,10 +68,20 @@ def build_balance_controller(plant: MultibodyPlant, period: float, desired_pelvi
     b.Connect(machine.GetOutputPort("time_to_step"), capture.GetInputPort("time_to_step"))
     b.Connect(machine.GetOutputPort("legs_in_stance"), stance.GetInputPort("legs_in_stance"))
     b.Connect(machine.GetOutputPort("legs_in_stance"), swing.GetInputPort("legs_in_stance"))
+    b.Connect(machine.GetOutputPort("swing_mode"), swing.GetInputPort("swing_mode"))
+    b.Connect(machine.GetOutputPort("allowable_cop_regions"), capture.GetInputPort("allowable_cop_regions"))
+    b.Connect(swing.GetOutputPort("trajectory_done"), machine.GetInputPort("trajectory_done"))
+    b.Connect(geometry.GetOutputPort("feet"), footstep.GetInputPort("feet"))
+    b.Connect(machine.GetOutputPort("support_side"), footstep.GetInputPort("support_side"))
+    b.Connect(machine.GetOutputPort("stepping"), footstep.GetInputPort("stepping"))
+    b.Connect(capture.GetOutputPort("icp"), footstep.GetInputPort("icp"))
+    b.Connect(capture.GetOutputPort("capture_region"), footstep.GetInputPort("capture_region"))
+    b.Connect(footstep.GetOutputPort("step_target"), swing.GetInputPort("step_target"))
+    b.Connect(footstep.GetOutputPort("guide_point"), stance.GetInputPort("guide_point"))
     b.Connect(machine.GetOutputPort("desired_icp"), stance.GetInputPort("desired_icp"))
 
     b.Connect(swing.GetOutputPort("w_comp"), stance.GetInputPort("w_comp"))
-    constants = {"guide_point": np.full(2, np.nan),
+    constants = {
                  "desired_pelvis_rpy": np.asarray(params.desired_pelvis_rpy, dtype=float),
                  "desired_pelvis_height": np.array([desired_pelvis_height])}
     for name, value in constants.items():
@@ -86,6 +99,10 @@ def build_balance_controller(plant: MultibodyPlant, period: float, desired_pelvi
     for name in ("desired_cop", "virtual_toe_points", "leg_support_fractions", "fz", "body_torque"):
         b.ExportOutput(stance.GetOutputPort(name), name)
     b.ExportOutput(geometry.GetOutputPort("foot_reference_points"), "foot_reference_points")
+    b.ExportOutput(footstep.GetOutputPort("step_target"), "step_target")
+    b.ExportOutput(swing.GetOutputPort("swing_foot_desired"), "swing_foot_desired")
+    b.ExportOutput(swing.GetOutputPort("w_comp"), "w_comp")
+    b.ExportOutput(machine.GetOutputPort("steps_taken"), "steps_taken")
     diagram = b.Build()
     diagram.set_name("balance_controller")
     return diagram

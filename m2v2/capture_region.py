@@ -244,9 +244,9 @@ class CaptureRegionParams:
     (0.123 for our 0.22 x 0.11 m sole about its centroid); l_max [m]: maximum step length
     between contact reference points; max_vertices: size of the vertex log record."""
 
-    z0: float = 0.9715
+    z0: float = 0.9377
     r_max: float = 0.1230
-    l_max: float = 0.55
+    l_max: float = 0.45
     max_vertices: int = 96
     quad_segs: int = 8
 

@@ -100,7 +100,7 @@ class Posture:
     the ankle stays under the hip. The pelvis is upright and the feet under the hips.
     """
 
-    knee_bend: float = 0.5
+    knee_bend: float = 0.8
     hip_roll: float = 0.0
 
     def joint_positions(self) -> np.ndarray:

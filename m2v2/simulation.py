@@ -27,6 +27,7 @@ from m2v2.sea_actuators import SeaActuators
 from m2v2.sensors import add_sensors
 from m2v2.signal_logs import SignalLogger, SignalLogs
 from m2v2.state_estimator import GroundTruthObserver, StateEstimator
+from m2v2.state_machine import ControllerState
 from m2v2.support_geometry import controller_plant
 
 
@@ -84,13 +85,13 @@ def build_scenario_diagram(scenario: Scenario, meshcat: Meshcat | None = None) -
             scenario.initial.posture.joint_positions(), period, scenario.joint_pd))
         feet = builder.AddNamedSystem("feet_in_contact", ConstantVectorSource(np.ones(2)))
         builder.Connect(feet.get_output_port(), estimator.GetInputPort("feet_in_contact"))
+        builder.Connect(sensors.joint_state, controller.GetInputPort("joint_state"))
     else:
         controller = builder.AddNamedSystem("controller", build_balance_controller(
             ctrl_plant, period, desired_pelvis_height=x0[6], params=scenario.balance_controller))
         for name in ("estimated_state", "com", "com_velocity"):
             builder.Connect(state_source.GetOutputPort(name), controller.GetInputPort(name))
         builder.Connect(controller.GetOutputPort("legs_in_stance"), estimator.GetInputPort("feet_in_contact"))
-    builder.Connect(sensors.joint_state, controller.GetInputPort("joint_state"))
     builder.Connect(controller.GetOutputPort("desired_torque"), sea.get_input_port())
 
     pelvis = plant.GetBodyByName(PELVIS, handles.instance)
@@ -114,7 +115,8 @@ def build_scenario_diagram(scenario: Scenario, meshcat: Meshcat | None = None) -
     if scenario.controller != "joint_pd":
         for name in ("controller_state", "legs_in_stance", "icp", "desired_icp", "desired_cop",
                      "capturability_margin", "capture_region_vertices", "virtual_toe_points",
-                     "leg_support_fractions", "fz", "body_torque", "foot_reference_points"):
+                     "leg_support_fractions", "fz", "body_torque", "foot_reference_points",
+                     "step_target", "swing_foot_desired", "w_comp", "steps_taken"):
             logger.log(name, controller.GetOutputPort(name))
 
     if meshcat is not None:
@@ -158,10 +160,16 @@ class ScenarioResult:
                          f"(see the logs; try a smaller time step)")
         elif self.fell:
             lines.append(f"  FELL at t = {self.fall_time:.3f} s")
+        elif self.impulses:
+            lines.append(f"  RECOVERED: still up at the end ({self.sim_time:.2f} s)")
         else:
             lines.append(f"  stayed up for the whole {self.sim_time:.2f} s")
         for i, j in enumerate(self.impulses):
             lines.append(f"  push {i + 1}: impulse {j:.1f} N s")
+        if "steps_taken" in self.logs.data:
+            steps = int(self.logs["steps_taken"][-1, 0])
+            state = ControllerState(int(self.logs["controller_state"][-1, 0]))
+            lines.append(f"  steps taken: {steps}; final state: {state.name.lower().replace('_', ' ')}")
         lines.append(f"  simulated {self.sim_time:.2f} s in {self.wall_time:.2f} s wall time "
                      f"(real-time factor {self.realtime_factor:.2f})")
         if self.out_dir is not None:

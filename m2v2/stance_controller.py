@@ -151,11 +151,15 @@ def virtual_toe_points(cop: np.ndarray, foot0: Polygon, foot1: Polygon) -> Virtu
     (parallel to them when they are parallel); each VTP is the midpoint of L_vtp's chord
     through that foot; w_i = |r_cop - r_vtp,1-i| / |r_vtp,0 - r_vtp,1|. A CoP beyond a foot's
     chord midpoint (on the outside of that foot) becomes that foot's VTP with fraction 1.
+    Feet that touch or overlap have no two connecting edges; L_vtp then runs through the CoP
+    along the line joining the feet's centroids.
     """
     cop = np.asarray(cop, dtype=float)
     edges = connecting_edges(foot0, foot1)
     if len(edges) != 2:
-        raise ValueError(f"double support needs two separate feet (found {len(edges)} connecting edges)")
+        c0, c1 = np.array(foot0.centroid.coords[0]), np.array(foot1.centroid.coords[0])
+        joint = c1 - c0 if np.linalg.norm(c1 - c0) > 1e-9 else np.array([0.0, 1.0])
+        edges = [(cop, cop + joint)] * 2   # "parallel edges" along the joint: L_vtp follows it
     (a1, b1), (a2, b2) = edges
     d1, d2 = b1 - a1, b2 - a2
     cross = d1[0] * d2[1] - d1[1] * d2[0]

@@ -3,7 +3,8 @@
 One structure for both tasks: the nine states of Fig. 3 (stop in double support, transfer to
 either side, and the six walking states that pair one stance phase with one swing phase);
 the task decides the actions and transition conditions. The balancing task (Sec. 5.1) uses
-stop -> transfer -> mid stance/mid swing (balancing on one leg, the other foot held up).
+stop -> transfer -> mid stance/mid swing (balancing on one leg, the other foot held up; a
+recovery step once pushed) -> terminal stance/terminal swing -> stop at touchdown.
 """
 
 import enum
@@ -12,8 +13,12 @@ from dataclasses import dataclass
 
 import numpy as np
 from pydrake.common.value import AbstractValue
+from pydrake.math import RollPitchYaw, RotationMatrix
 from pydrake.systems.framework import LeafSystem
 from shapely.geometry import Point, Polygon
+
+from m2v2.footstep_calculator import no_cross_over_region
+from m2v2.geometry import unbounded_ground
 
 SIDE_INDEX = {"left": 0, "right": 1}
 
@@ -77,8 +82,12 @@ class BalanceTaskParams:
     support); balance_start [s]: when to start transferring the weight; transfer_tolerance
     [m]: the ICP must stay this close to the support foot's centroid for transfer_settle_time
     [s], and at least transfer_min_time [s] must have passed, before the other foot lifts
-    (an ICP just passing through must not lift the foot); min_swing_time [s]:
-    the shortest step (t_s,min - t while balancing, for the capture region)."""
+    (an ICP just passing through must not lift the foot); min_swing_time [s]: the shortest
+    step, t_s,min - t for the capture region; touchdown_height [m]: the swing sole's estimated
+    height below which it has landed (the robot's own sensing, never the simulator's
+    contacts), touchdown_timeout [s]: terminal swing ends at the latest after this long;
+    min_step_width [m]: the swing foot's reference point keeps at least this far to its own
+    side of the stance foot (no cross-over steps)."""
 
     balance_side: str = "none"
     balance_start: float = 0.5
@@ -86,13 +95,17 @@ class BalanceTaskParams:
     transfer_min_time: float = 1.0
     transfer_settle_time: float = 0.3
     min_swing_time: float = 0.4
+    touchdown_height: float = 0.008
+    touchdown_timeout: float = 0.4
+    min_step_width: float = 0.12
 
     def validate(self) -> None:
         """Raises ValueError naming the bad field."""
         if self.balance_side not in ("left", "right", "none"):
             raise ValueError(f"balance.balance_side must be 'left', 'right' or 'none', got '{self.balance_side}'")
         for name in ("balance_start", "transfer_tolerance", "transfer_min_time",
-                     "transfer_settle_time", "min_swing_time"):
+                     "transfer_settle_time", "min_swing_time", "touchdown_height",
+                     "touchdown_timeout", "min_step_width"):
             v = getattr(self, name)
             if not (math.isfinite(v) and v >= 0):
                 raise ValueError(f"balance.{name} must be a finite number >= 0, got {v}")
@@ -105,7 +118,8 @@ def support_polygon_of(state: ControllerState, feet_polygons: list[Polygon]) -> 
     return feet_polygons[0].union(feet_polygons[1]).convex_hull
 
 
-def desired_icp_for_balancing(state: ControllerState, feet_polygons: list[Polygon]) -> np.ndarray:
+def desired_icp_for_balancing(state: ControllerState, feet_polygons: list[Polygon],
+                              steps_taken: int = 0) -> np.ndarray:
     """Sec. 4.5.3, balancing: the centroid of the support polygon in double support; the
     centroid of the (upcoming) support foot once transferring or balancing on it."""
     side = state.support_side
@@ -113,73 +127,119 @@ def desired_icp_for_balancing(state: ControllerState, feet_polygons: list[Polygo
     return np.array(target.centroid.coords[0])
 
 
-def balance_transition(state: ControllerState, time_in_state: float, t: float, icp: np.ndarray,
-                       feet_polygons: list[Polygon], settled_since: float,
-                       params: BalanceTaskParams) -> tuple[ControllerState, float]:
-    """The balancing task's next state (Fig. 3 with the balancing transitions).
+@dataclass
+class BalanceMemory:
+    """What the balancing transitions remember besides the state: since when the ICP has been
+    settled (NaN: not), when the step started (NaN: no step), how many steps were taken."""
 
-    settled_since [s]: since when the ICP has been within tolerance of its target (NaN: it is
-    not). Returns (next state, updated settled_since).
-    """
+    settled_since: float = math.nan
+    step_start: float = math.nan
+    steps_taken: int = 0
+
+
+def swing_mode_of(state: ControllerState, memory: BalanceMemory) -> int:
+    """SwingMode for the swing leg in this state (0 none, 1 hold, 2 step, 3 terminal)."""
+    if not state.single_support:
+        return 0
+    if state in (ControllerState.LEFT_TERMINAL_STANCE_RIGHT_TERMINAL_SWING,
+                 ControllerState.RIGHT_TERMINAL_STANCE_LEFT_TERMINAL_SWING):
+        return 3
+    return 1 if math.isnan(memory.step_start) else 2
+
+
+def balance_transition(state: ControllerState, time_in_state: float, t: float, icp: np.ndarray,
+                       feet_polygons: list[Polygon], memory: BalanceMemory, params: BalanceTaskParams,
+                       swing_sole_height: float = math.inf, trajectory_done: bool = False
+                       ) -> tuple[ControllerState, BalanceMemory]:
+    """The balancing task's next state (Fig. 3 with the balancing transitions, Sec. 5.1):
+    stop -> transfer -> one-leg balance (mid stance, swing leg held) -> a step once the ICP
+    leaves the stance foot (mid swing) -> terminal swing once the swing trajectory is done ->
+    stop in double support at touchdown. Returns (next state, updated memory)."""
+    m = BalanceMemory(memory.settled_since, memory.step_start, memory.steps_taken)
     if state == ControllerState.STOP_IN_DOUBLE_SUPPORT:
-        if params.balance_side != "none" and t >= params.balance_start and time_in_state > 0:
-            return transfer_state(SIDE_INDEX[params.balance_side]), math.nan
-        return state, math.nan
+        if (params.balance_side != "none" and m.steps_taken == 0 and t >= params.balance_start
+                and time_in_state > 0):
+            return transfer_state(SIDE_INDEX[params.balance_side]), m
+        return state, m
     if state in (ControllerState.TRANSFER_TO_LEFT, ControllerState.TRANSFER_TO_RIGHT):
         target = desired_icp_for_balancing(state, feet_polygons)
         if np.linalg.norm(icp - target) > params.transfer_tolerance:
-            return state, math.nan
-        settled_since = t if math.isnan(settled_since) else settled_since
-        if (time_in_state >= params.transfer_min_time
-                and t - settled_since >= params.transfer_settle_time):
-            return single_support_state(state.support_side), math.nan
-        return state, settled_since
-    return state, math.nan
+            m.settled_since = math.nan
+            return state, m
+        m.settled_since = t if math.isnan(m.settled_since) else m.settled_since
+        if time_in_state >= params.transfer_min_time and t - m.settled_since >= params.transfer_settle_time:
+            m.settled_since = math.nan
+            return single_support_state(state.support_side), m
+        return state, m
+    side = state.support_side
+    if state == single_support_state(side):
+        if math.isnan(m.step_start):
+            if not feet_polygons[side].covers(Point(icp)):
+                m.step_start = t      # pushed: the ICP left the foot, step now
+            return state, m
+        if trajectory_done:
+            return (ControllerState.LEFT_TERMINAL_STANCE_RIGHT_TERMINAL_SWING if side == 0
+                    else ControllerState.RIGHT_TERMINAL_STANCE_LEFT_TERMINAL_SWING), m
+        return state, m
+    # terminal stance / terminal swing: wait for the foot to land
+    if swing_sole_height <= params.touchdown_height or time_in_state >= params.touchdown_timeout:
+        m.step_start = math.nan
+        m.steps_taken += 1
+        return ControllerState.STOP_IN_DOUBLE_SUPPORT, m
+    return state, m
 
 
 class StateMachine(LeafSystem):
     """Controller state s (Sec. 4.1) for the balancing task, kept in discrete state.
 
-    Inputs: `feet` (abstract FeetState), `icp` (2) [m].
+    Inputs: `feet` (abstract FeetState), `icp` (2) [m], `trajectory_done` (1, the swing
+      controller's).
     Outputs (from the state; no direct feedthrough except where noted):
       `controller_state` (1, ControllerState value); `time_in_state` (1) [s];
       `legs_in_stance` (2: left, right), also the estimator's feet in contact;
-      `support_side` (1: 0 left, 1 right, -1 none);
+      `support_side` (1: 0 left, 1 right, -1 none); `swing_mode` (1, SwingMode);
+      `stepping` (1: 1 while a recovery step is under way); `steps_taken` (1);
       `time_to_step` (1) [s]: t_s,min - t for the capture region;
-      `desired_icp` (2) [m], `support_polygon` (abstract shapely Polygon) and
-      `stance_reference_point` (2) [m] -- these three read `feet`.
+      `desired_icp` (2) [m], `support_polygon` (abstract shapely Polygon),
+      `allowable_cop_regions` (abstract list of Polygons: no cross-over steps) and
+      `stance_reference_point` (2) [m] -- these read `feet`.
     """
 
-    def __init__(self, period: float, params: BalanceTaskParams = BalanceTaskParams()):
+    # discrete state: [state, time entered, settled since, step start, steps taken]
+    def __init__(self, period: float, params: BalanceTaskParams = BalanceTaskParams(),
+                 allowable_size: float = 1.0):
         super().__init__()
         params.validate()
         self._params = params
+        self._size = allowable_size
         self._feet = self.DeclareAbstractInputPort("feet", AbstractValue.Make(None))
         self._icp = self.DeclareVectorInputPort("icp", 2)
-        # [state, time the state was entered, time the ICP settled (NaN: not settled)]
+        self._done = self.DeclareVectorInputPort("trajectory_done", 1)
         self._xd = self.DeclareDiscreteState(
-            np.array([float(ControllerState.STOP_IN_DOUBLE_SUPPORT), 0.0, math.nan]))
+            np.array([float(ControllerState.STOP_IN_DOUBLE_SUPPORT), 0.0, math.nan, math.nan, 0.0]))
         self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._update)
         state_only = {self.xd_ticket()}
-        self.DeclareVectorOutputPort("controller_state", 1, lambda c, o: o.SetFromVector([self._x(c)[0]]),
-                                     prerequisites_of_calc=state_only)
-        self.DeclareVectorOutputPort("time_in_state", 1, lambda c, o: o.SetFromVector(
-            [c.get_time() - self._x(c)[1]]), prerequisites_of_calc={self.xd_ticket(), self.time_ticket()})
-        self.DeclareVectorOutputPort("legs_in_stance", 2, lambda c, o: o.SetFromVector(
-            self._state(c).legs_in_stance()), prerequisites_of_calc=state_only)
-        self.DeclareVectorOutputPort("support_side", 1, lambda c, o: o.SetFromVector(
-            [-1.0 if self._state(c).support_side is None else float(self._state(c).support_side)]),
-            prerequisites_of_calc=state_only)
-        self.DeclareVectorOutputPort("time_to_step", 1, lambda c, o: o.SetFromVector(
-            [params.min_swing_time]), prerequisites_of_calc=state_only)
+        vec = lambda name, n, f, pre=state_only: self.DeclareVectorOutputPort(  # noqa: E731
+            name, n, lambda c, o: o.SetFromVector(np.atleast_1d(f(c))), prerequisites_of_calc=pre)
+        vec("controller_state", 1, lambda c: self._x(c)[0])
+        vec("time_in_state", 1, lambda c: c.get_time() - self._x(c)[1], {self.xd_ticket(), self.time_ticket()})
+        vec("legs_in_stance", 2, lambda c: self._state(c).legs_in_stance())
+        vec("support_side", 1, lambda c: -1.0 if self._state(c).support_side is None
+            else float(self._state(c).support_side))
+        vec("swing_mode", 1, lambda c: float(swing_mode_of(self._state(c), self._memory(c))))
+        vec("stepping", 1, lambda c: float(not math.isnan(self._x(c)[3])))
+        vec("steps_taken", 1, lambda c: self._x(c)[4])
+        vec("time_to_step", 1, self._time_to_step, {self.xd_ticket(), self.time_ticket()})
         # These read the feet but never the ICP, which is computed from them downstream.
         feet_and_state = {self.xd_ticket(), self._feet.ticket()}
-        self.DeclareVectorOutputPort("desired_icp", 2, lambda c, o: o.SetFromVector(
-            desired_icp_for_balancing(self._state(c), self._feet.Eval(c).polygons)),
-            prerequisites_of_calc=feet_and_state)
+        vec("desired_icp", 2, lambda c: desired_icp_for_balancing(self._state(c), self._feet.Eval(c).polygons),
+            feet_and_state)
         self.DeclareAbstractOutputPort("support_polygon", lambda: AbstractValue.Make(Polygon()),
                                        lambda c, o: o.set_value(support_polygon_of(
                                            self._state(c), self._feet.Eval(c).polygons)),
+                                       prerequisites_of_calc=feet_and_state)
+        self.DeclareAbstractOutputPort("allowable_cop_regions", lambda: AbstractValue.Make([Polygon()]),
+                                       lambda c, o: o.set_value(self._allowable(c)),
                                        prerequisites_of_calc=feet_and_state)
         self.DeclareVectorOutputPort("stance_reference_point", 2, self._stance_reference,
                                      prerequisites_of_calc=feet_and_state)
@@ -190,6 +250,26 @@ class StateMachine(LeafSystem):
     def _state(self, context) -> ControllerState:
         return ControllerState(int(round(self._x(context)[0])))
 
+    def _memory(self, context) -> BalanceMemory:
+        x = self._x(context)
+        return BalanceMemory(x[2], x[3], int(x[4]))
+
+    def _time_to_step(self, context) -> float:
+        step_start = self._x(context)[3]
+        if math.isnan(step_start):
+            return self._params.min_swing_time
+        return max(0.0, step_start + self._params.min_swing_time - context.get_time())
+
+    def _allowable(self, context) -> list[Polygon]:
+        state = self._state(context)
+        feet = self._feet.Eval(context)
+        side = state.support_side
+        centre = feet.reference[:, :2].mean(axis=0) if side is None else feet.reference[side, :2]
+        if not state.single_support:
+            return unbounded_ground(centre, self._size)
+        yaw = RollPitchYaw(RotationMatrix(feet.rotation[side])).yaw_angle()
+        return [no_cross_over_region(centre, yaw, 1 - side, self._params.min_step_width, self._size)]
+
     def _stance_reference(self, context, output):
         feet = self._feet.Eval(context)
         side = self._state(context).support_side
@@ -199,7 +279,13 @@ class StateMachine(LeafSystem):
     def _update(self, context, discrete_state):
         x = self._x(context)
         state, t = self._state(context), context.get_time()
-        nxt, settled = balance_transition(state, t - x[1], t, self._icp.Eval(context),
-                                          self._feet.Eval(context).polygons, x[2], self._params)
+        feet = self._feet.Eval(context)
+        swing_height = math.inf
+        if state.single_support:
+            swing_height = float(feet.reference[1 - state.support_side, 2])
+        nxt, memory = balance_transition(state, t - x[1], t, self._icp.Eval(context), feet.polygons,
+                                         self._memory(context), self._params, swing_height,
+                                         self._done.Eval(context)[0] > 0.5)
         entered = t if nxt != state else x[1]
-        discrete_state.set_value(self._xd, np.array([float(nxt), entered, settled]))
+        discrete_state.set_value(self._xd, np.array([float(nxt), entered, memory.settled_since,
+                                                     memory.step_start, float(memory.steps_taken)]))

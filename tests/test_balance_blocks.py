@@ -1,12 +1,14 @@
 """The balance controller's LeafSystems through their ports: SupportGeometry, StateMachine,
-StanceController, SwingLegHold."""
+StanceController, SwingController, FootstepCalculator."""
 
 import numpy as np
 import pytest
 from pydrake.common.value import AbstractValue
 from pydrake.systems.analysis import Simulator
+from shapely.geometry import Point, box
 
-from m2v2.joint_pd import SwingHoldParams, SwingLegHold, lifted_leg_posture
+from m2v2.footstep_calculator import FootstepCalculator, FootstepParams
+from m2v2.swing_controller import SwingController, SwingMode
 from m2v2.model import NUM_JOINTS, Posture, standing_state
 from m2v2.stance_controller import StanceController
 from m2v2.state_machine import BalanceTaskParams, ControllerState, StateMachine
@@ -46,6 +48,7 @@ def _machine_context(machine, feet, icp):
     ctx = machine.CreateDefaultContext()
     machine.GetInputPort("feet").FixValue(ctx, AbstractValue.Make(feet))
     machine.GetInputPort("icp").FixValue(ctx, icp)
+    machine.GetInputPort("trajectory_done").FixValue(ctx, [0.0])
     return ctx
 
 
@@ -126,22 +129,99 @@ def test_stance_controller_single_support_leaves_the_swing_leg_alone(plant, x0):
     assert cop[0] == pytest.approx(feet.polygons[0].bounds[2]) and cop[1] == pytest.approx(centre[1])
 
 
-def test_swing_leg_hold_lifts_only_the_swing_leg(plant, x0):
-    hold = SwingLegHold(plant, 0.001, SwingHoldParams(lift_time=0.2))
-    ctx = hold.CreateDefaultContext()
-    q = x0[7:19]
-    hold.GetInputPort("joint_state").FixValue(ctx, np.concatenate([q, np.zeros(12)]))
-    hold.GetInputPort("legs_in_stance").FixValue(ctx, [1, 0])
-    hold.GetInputPort("estimated_state").FixValue(ctx, x0)
-    sim = Simulator(hold, ctx)
+def test_state_machine_steps_when_the_icp_leaves_the_foot_and_stops_at_touchdown(plant, x0):
+    """One-leg balance on the left: ICP out of the foot -> a step (mid swing, swing_mode STEP,
+    time_to_step counting down); trajectory done -> terminal swing; the right sole's estimated
+    height below touchdown_height -> stop in double support, one step taken, no re-transfer."""
+    feet = _feet(plant, x0)
+    params = BalanceTaskParams(balance_side="left", balance_start=0.0, transfer_min_time=0.0,
+                               transfer_settle_time=0.0, min_swing_time=0.4)
+    machine = StateMachine(0.001, params)
+    ctx = _machine_context(machine, feet, np.array(feet.polygons[0].centroid.coords[0]))
+    sim = Simulator(machine, ctx)
+    out = lambda name: machine.GetOutputPort(name).Eval(sim.get_context())  # noqa: E731
+    sim.AdvanceTo(0.01)
+    assert ControllerState(int(out("controller_state")[0])) == ControllerState.LEFT_MID_STANCE_RIGHT_MID_SWING
+    assert out("swing_mode")[0] == SwingMode.HOLD and out("time_to_step")[0] == pytest.approx(0.4)
+    machine.GetInputPort("icp").FixValue(sim.get_context(), [0.4, 0.1])      # pushed forward
+    sim.AdvanceTo(0.1)
+    assert out("swing_mode")[0] == SwingMode.STEP and out("stepping")[0] == 1.0
+    assert 0.3 < out("time_to_step")[0] < 0.4
+    lifted = _feet(plant, x0)
+    lifted.reference[1, 2] = 0.05                       # the swing sole is still up
+    machine.GetInputPort("feet").FixValue(sim.get_context(), AbstractValue.Make(lifted))
+    machine.GetInputPort("trajectory_done").FixValue(sim.get_context(), [1.0])
+    sim.AdvanceTo(0.12)
+    assert ControllerState(int(out("controller_state")[0])) == \
+        ControllerState.LEFT_TERMINAL_STANCE_RIGHT_TERMINAL_SWING
+    assert out("swing_mode")[0] == SwingMode.TERMINAL
+    machine.GetInputPort("feet").FixValue(sim.get_context(), AbstractValue.Make(feet))  # landed
+    sim.AdvanceTo(0.15)
+    assert ControllerState(int(out("controller_state")[0])) == ControllerState.STOP_IN_DOUBLE_SUPPORT
+    assert out("steps_taken")[0] == 1.0 and out("legs_in_stance") == pytest.approx([1, 1])
     sim.AdvanceTo(0.5)
-    tau = hold.GetOutputPort("swing_torque").Eval(sim.get_context())
-    assert np.all(tau[:6] == 0.0)
-    # The right leg is pulled toward the lifted posture: the knee flexes (positive torque).
-    expected_knee = SwingHoldParams().kp[3] * (lifted_leg_posture(1.1)[3] - q[9])
-    assert tau[9] > 0.5 * expected_knee
-    w = hold.GetOutputPort("w_comp").Eval(sim.get_context())
-    leg_mass = sum(plant.GetJointByName(f"r_{j}").child_body().default_mass()
-                   for j in ("hip_yaw", "hip_roll", "hip_pitch", "knee", "ankle_pitch", "ankle_roll"))
-    assert w[5] == pytest.approx(leg_mass * 9.81)
-    assert w[0] < 0   # the right leg hangs at -y: carrying it takes a negative roll torque
+    assert ControllerState(int(out("controller_state")[0])) == ControllerState.STOP_IN_DOUBLE_SUPPORT
+
+
+def test_allowable_regions_forbid_cross_over_in_single_support(plant, x0):
+    feet = _feet(plant, x0)
+    machine = StateMachine(0.001, BalanceTaskParams(balance_side="left", balance_start=0.0,
+                                                    transfer_min_time=0.0, transfer_settle_time=0.0))
+    ctx = _machine_context(machine, feet, np.array(feet.polygons[0].centroid.coords[0]))
+    (double,) = machine.GetOutputPort("allowable_cop_regions").Eval(ctx)
+    assert double.covers(Point(0.0, 0.2)) and double.covers(Point(0.0, -0.2))
+    sim = Simulator(machine, ctx)
+    sim.AdvanceTo(0.01)
+    (single,) = machine.GetOutputPort("allowable_cop_regions").Eval(sim.get_context())
+    assert single.covers(Point(0.1, -0.1)) and not single.covers(Point(0.1, 0.05))
+
+
+def test_swing_controller_holds_then_steps_through_its_ports(plant, x0):
+    swing = SwingController(plant, 0.001)
+    ctx = swing.CreateDefaultContext()
+    swing.GetInputPort("estimated_state").FixValue(ctx, x0)
+    swing.GetInputPort("legs_in_stance").FixValue(ctx, [1.0, 0.0])
+    swing.GetInputPort("swing_mode").FixValue(ctx, [float(SwingMode.HOLD)])
+    swing.GetInputPort("step_target").FixValue(ctx, [0.25, -0.12, 0.0])
+    sim = Simulator(swing, ctx)
+    sim.AdvanceTo(0.5)
+    out = lambda name: swing.GetOutputPort(name).Eval(sim.get_context())  # noqa: E731
+    tau = out("swing_torque")
+    assert np.all(tau[:6] == 0.0) and np.all(np.isfinite(tau))
+    desired = out("swing_foot_desired")
+    feet = _feet(plant, x0)
+    assert desired[:2] == pytest.approx(feet.reference[1, :2] - [0.04, 0.0], abs=1e-3)  # ankle stays
+    assert desired[2] == pytest.approx(0.06 + 0.07)                                      # lifted
+    w = out("w_comp")
+    assert w[5] > 8.0 * 9.81                 # carries about the leg's weight (9.9 kg) at rest
+    swing.GetInputPort("swing_mode").FixValue(sim.get_context(), [float(SwingMode.STEP)])
+    sim.AdvanceTo(1.5)
+    assert out("swing_foot_desired")[:2] == pytest.approx([0.25, -0.12], abs=1e-6)
+    assert out("trajectory_done")[0] == 1.0
+
+
+def test_footstep_calculator_plans_toward_the_icp_within_the_capture_region(plant, x0):
+    feet = _feet(plant, x0)
+    calc = FootstepCalculator(0.001, FootstepParams(step_length=0.3, region_margin=0.02, min_step_width=0.15))
+    ctx = calc.CreateDefaultContext()
+    calc.GetInputPort("feet").FixValue(ctx, AbstractValue.Make(feet))
+    calc.GetInputPort("support_side").FixValue(ctx, [0.0])
+    calc.GetInputPort("icp").FixValue(ctx, [0.3, 0.092])
+    big = box(-1, -1, 1, 1)
+    calc.GetInputPort("capture_region").FixValue(ctx, AbstractValue.Make(big))
+    calc.GetInputPort("stepping").FixValue(ctx, [1.0])
+    sim = Simulator(calc, ctx)
+    sim.AdvanceTo(0.05)
+    target = calc.GetOutputPort("step_target").Eval(sim.get_context())
+    ankle = feet.reference[0, :2] - [0.04, 0.0]
+    # Eq. 1 straight ahead would cross over onto the stance foot's line; kept 0.15 m + margin aside.
+    assert target[0] == pytest.approx(ankle[0] + 0.3, abs=0.02)
+    assert target[1] <= feet.reference[0, 1] - 0.15 - 0.02 + 1e-9
+    guide = calc.GetOutputPort("guide_point").Eval(sim.get_context())
+    assert guide == pytest.approx(target[:2] + [0.04, 0.0], abs=1e-6)
+    # After adjust_time the direction is frozen even if the ICP moves.
+    sim.AdvanceTo(0.2)
+    frozen = calc.GetOutputPort("step_target").Eval(sim.get_context()).copy()
+    calc.GetInputPort("icp").FixValue(sim.get_context(), [0.0, -0.4])
+    sim.AdvanceTo(0.3)
+    assert calc.GetOutputPort("step_target").Eval(sim.get_context()) == pytest.approx(frozen)

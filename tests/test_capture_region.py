@@ -199,7 +199,7 @@ def test_calculator_defaults_to_unbounded_ground_and_validates_its_support_polyg
     inside = _calculator_context(calc, [0.0, 0.0, 0.97], [0.0, 0.0, 0.0], foot, [0.04, 0.0], 0.5)
     # ICP in the foot: C = disk(l_max) about the reference point (within the polygonal disk).
     margin = calc.GetOutputPort("capturability_margin").Eval(inside)[0]
-    assert margin == pytest.approx(math.pi * 0.55 ** 2, rel=0.01)
+    assert margin == pytest.approx(math.pi * CaptureRegionParams().l_max ** 2, rel=0.01)
     bad = _calculator_context(calc, [0.0, 0.0, 0.97], [0.0, 0.0, 0.0],
                               Polygon([(0, 0), (1, 1), (1, 0), (0, 1)]), [0.04, 0.0], 0.5)
     with pytest.raises(ValueError, match="support_polygon"):

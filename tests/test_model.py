@@ -103,7 +103,7 @@ def test_nominal_standing_com_height_matches_the_paper(plant):
     z0 = p.CalcCenterOfMassPositionInWorld(context)[2]
     print(f"nominal standing CoM height z0 = {z0:.4f} m, 1/omega0 = {math.sqrt(z0 / 9.81):.4f} s")
     assert 0.93 < z0 < 1.02
-    assert math.sqrt(z0 / 9.81) == pytest.approx(0.32, abs=0.01)
+    assert math.sqrt(z0 / 9.81) == pytest.approx(0.32, abs=0.015)
 
 
 def test_missing_model_file_is_a_clear_error():

@@ -11,13 +11,14 @@ from m2v2.model import (HIP_MIDPOINT_IN_PELVIS, JOINT_NAMES, PELVIS, Posture, ad
 from m2v2.push_disturbance import Push, PushDisturbance, push_force_at
 
 
-@pytest.mark.parametrize("time_step", [0.001, 0.0])
+@pytest.mark.parametrize("time_step", [0.0001, 0.0])
 def test_momentum_change_equals_impulse_on_a_floating_robot(time_step):
     """No gravity, no ground: total linear momentum changes by exactly the push's impulse.
 
-    Joint limits are lifted: Drake's discrete joint-limit constraints are not exactly
-    momentum-conserving (measured: 2 % drift when the flailing legs hit them), and that would
-    test Drake, not the push."""
+    Joint limits are lifted and the discrete plant steps at 0.1 ms: the free legs flail, and
+    Drake's discrete stepping of a free multibody is momentum-conserving only to O(dt) (at 1 ms
+    we measured 1 % drift over these 0.2 s, 2-4 % over 0.5 s), which would test Drake's
+    integrator, not the push."""
     builder = DiagramBuilder()
     plant = builder.AddSystem(MultibodyPlant(time_step))
     instance = add_m2v2(plant)
@@ -25,8 +26,8 @@ def test_momentum_change_equals_impulse_on_a_floating_robot(time_step):
         plant.GetJointByName(name).set_position_limits([-np.inf], [np.inf])
     plant.mutable_gravity_field().set_gravity_vector(np.zeros(3))
     plant.Finalize()
-    pushes = [Push(start=0.1, duration=0.05, impulse=21.0, direction=[1.0, 1.0, 0.2]),
-              Push(start=0.3, duration=0.1, force=[0.0, -150.0, 0.0])]
+    pushes = [Push(start=0.05, duration=0.05, impulse=21.0, direction=[1.0, 1.0, 0.2]),
+              Push(start=0.1, duration=0.1, force=[0.0, -150.0, 0.0])]
     push = builder.AddSystem(PushDisturbance(plant.GetBodyByName(PELVIS).index(),
                                              HIP_MIDPOINT_IN_PELVIS, pushes, 0.001))
     builder.Connect(push.GetOutputPort("spatial_forces"), plant.get_applied_spatial_force_input_port())
@@ -36,7 +37,7 @@ def test_momentum_change_equals_impulse_on_a_floating_robot(time_step):
     plant_context = plant.GetMyMutableContextFromRoot(context)
     plant.SetPositionsAndVelocities(plant_context, standing_state(plant, instance, Posture()))
     plant.get_actuation_input_port().FixValue(plant_context, np.zeros(12))
-    simulator.AdvanceTo(0.5)
+    simulator.AdvanceTo(0.205)  # a tick after the last pulse: the discrete plant applies it one step late
     mass = plant.CalcTotalMass(plant_context)
     momentum = mass * plant.CalcCenterOfMassTranslationalVelocityInWorld(plant_context)
     expected = sum(p.impulse_vector() for p in pushes)

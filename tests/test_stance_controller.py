@@ -188,3 +188,12 @@ def test_jacobian_transpose_torques_produce_the_wrench_on_the_real_robot():
     assert moment == pytest.approx(W[:3], abs=0.5)
     cop, _ = center_of_pressure(results)
     assert cop == pytest.approx(p_vtp[:2], abs=0.005)
+
+
+def test_overlapping_feet_fall_back_to_the_line_between_their_centres():
+    """Feet that overlap have no two connecting edges: L_vtp runs through the CoP along the
+    centroid line, and the result is still a valid split (no exception mid-simulation)."""
+    a, b = box(0.0, 0.0, 0.2, 0.1), box(0.1, 0.05, 0.3, 0.15)
+    v = virtual_toe_points(np.array([0.15, 0.075]), a, b)
+    assert np.all(np.isfinite(v.points)) and v.fractions.sum() == pytest.approx(1.0)
+    assert np.all((v.fractions >= 0) & (v.fractions <= 1))

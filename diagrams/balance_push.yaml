@@ -1,0 +1,23 @@
+# Balancing push recovery (Sec. 5.1, Figs. 14-15): stand, transfer to the left leg, balance
+# on it, get pushed at the hips; the ICP leaves the foot, the robot steps into the 1-step
+# capture region with the right leg and ends standing in double support.
+name: balance_push
+description: >
+  One-leg balance on the left foot, a 21 N s forward push at 3.5 s, one recovery step.
+duration: 6.0
+plant:
+  time_step: 0.001
+  contact_model: point
+  discrete_contact_approximation: lagged
+foot_contact: points
+control_period: 0.001
+controller: balance
+balance_controller:
+  balance:
+    balance_side: left
+    balance_start: 0.5
+pushes:
+  - start: 3.5
+    duration: 0.1
+    impulse: 21.0
+    direction: [1.0, 0.0, 0.0]
