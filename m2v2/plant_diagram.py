@@ -1,6 +1,7 @@
 """The simulated M2V2: MultibodyPlant + SceneGraph on flat ground, used by every scenario."""
 
 
+import logging
 from dataclasses import dataclass
 
 import numpy as np
@@ -16,6 +17,17 @@ from pydrake.systems.framework import DiagramBuilder
 from m2v2.model import DEFAULT_MODEL_URL, FOOT_BODIES, SIDES, add_m2v2
 
 FOOT_CONTACT_CHOICES = ("points", "box")
+
+
+class _NoDeformableHalfSpaceWarning(logging.Filter):
+    """Drake warns that a half space takes no part in *deformable* contact, which m2v2 does
+    not use; without this every run would print it."""
+
+    def filter(self, record: logging.LogRecord) -> bool:
+        return "not currently supported for deformable contact" not in record.getMessage()
+
+
+logging.getLogger("drake").addFilter(_NoDeformableHalfSpaceWarning())
 
 
 @dataclass

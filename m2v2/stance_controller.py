@@ -226,6 +226,9 @@ class StanceParams:
     Jacobian-transpose statics assume. Without it (the paper) the massless-leg statics leave
     the legs' weight to the over-compensation of f_z; we measured the knees then snap
     straight and the height limit-cycles (BUILD_NOTES.md).
+    single_support_yaw_arm [m]: on one foot the yaw torque is limited to this times f_z, about
+    what the sole's friction can hold (mu ~0.9 over a ~3 cm mean radius): asking more only
+    spins the stance foot, which also ruins the leg-kinematics estimate.
     """
 
     k_ic: float = 1.5
@@ -237,6 +240,7 @@ class StanceParams:
     orientation_kp: list[float] = field(default_factory=lambda: [400.0, 400.0, 150.0])
     orientation_kd: list[float] = field(default_factory=lambda: [40.0, 40.0, 15.0])
     leg_gravity_compensation: bool = True
+    single_support_yaw_arm: float = 0.025
 
 
 @dataclass
@@ -332,6 +336,9 @@ class StanceController(LeafSystem):
         result.body_torque = orientation_torque(X_WB.rotation().matrix(), R_des, V_WB.rotational(),
                                                 self._kp_rpy, self._kd_rpy,
                                                 w_comp[:3] if single else np.zeros(3))
+        if single:
+            limit = p.single_support_yaw_arm * max(result.fz, 0.0)
+            result.body_torque[2] = float(np.clip(result.body_torque[2], -limit, limit))
 
         # 4.5.3: desired CoP
         support = feet.polygons[legs[0]] if single else feet.polygons[0].union(feet.polygons[1]).convex_hull
