@@ -342,16 +342,18 @@ class StanceController(LeafSystem):
 
         # 4.5.3: desired CoP
         support = feet.polygons[legs[0]] if single else feet.polygons[0].union(feet.polygons[1]).convex_hull
+        # The CoP is kept off the very edge in both modes (the paper's note): at the edge the
+        # foot tips onto it, and leg kinematics then loses the pelvis.
+        shrunk = support.buffer(-p.polygon_shrink)
+        shrunk = shrunk if not shrunk.is_empty else support
         if support.covers(Point(icp)) or not single:
-            shrunk = support.buffer(-p.polygon_shrink)
-            shrunk = shrunk if not shrunk.is_empty else support
             result.cop = icp_control_inside(icp, self.GetInputPort("desired_icp").Eval(context),
                                             p.k_ic, shrunk)
         else:
             guide = self.GetInputPort("guide_point").Eval(context)
             ref = feet.reference[legs[0], :2]
             result.cop = icp_control_outside(icp, ref, icp if np.any(np.isnan(guide)) else guide,
-                                             p.k_guide, feet.polygons[legs[0]])
+                                             p.k_guide, shrunk)
 
         # 4.5.4
         if single:

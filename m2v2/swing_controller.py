@@ -103,7 +103,9 @@ class SwingParams:
     half its inertia over the loop delay, 0.0023 kg m^2 / 5 ms: at 0.6 N m s/rad the swing
     ankle roll went unstable at ~50 Hz); terminal_ankle_gain: scale of the
     ankle gains in terminal swing (softer for impact); touchdown_height [m]: sole height
-    (estimated) below which the foot counts as landed.
+    (estimated) below which the foot counts as landed; pre_swing_hip_torque [N m]: the
+    constant hip pitch torque of pre-swing (negative flexes the hip), which unlocks the knee
+    while every other swing-leg torque is zero (Sec. 4.1.2).
     """
 
     max_acceleration: float = 6.0
@@ -119,6 +121,7 @@ class SwingParams:
     kd: list[float] = field(default_factory=lambda: [1.0, 15.0, 20.0, 10.0, 0.15, 0.15])
     terminal_ankle_gain: float = 0.3
     touchdown_height: float = 0.006
+    pre_swing_hip_torque: float = -8.0
 
 
 class SwingLegModel:
@@ -206,6 +209,7 @@ class SwingMode:
     HOLD = 1      # lifted and held (one-leg balance)
     STEP = 2      # mid swing: tracking toward the step target
     TERMINAL = 3  # terminal swing: trajectory done, soft ankle, waiting for touchdown
+    PRE_SWING = 4  # pre-swing (walking): constant hip torque only, the foot still down
 
 
 class SwingController(LeafSystem):
@@ -222,7 +226,8 @@ class SwingController(LeafSystem):
     the height follows take-off slope, cruise height and landing slope, and the orientation a
     quintic from the measured one to the target yaw. DLS IK turns the reference into q_d,
     qd_d, qdd_d; torques are inverse dynamics plus joint PD (ankle gains reduced in terminal
-    swing).
+    swing). In pre-swing (walking's loading/pre-swing state) only a constant hip torque is
+    applied; the balancing task starts its steps from the hold and never uses it.
     """
 
     # discrete state layout
@@ -276,6 +281,14 @@ class SwingController(LeafSystem):
             discrete_state.set_value(self._xd, x)
             return
         leg = swing[0]
+        if mode == SwingMode.PRE_SWING:
+            # Sec. 4.1.2: only a constant hip torque; the trajectory starts at mid swing.
+            tau = np.zeros(NUM_JOINTS)
+            tau[6 * leg + 2] = p.pre_swing_hip_torque
+            x[self._TAU], x[self._W], x[self._MODE], x[self._DONE] = tau, 0.0, SwingMode.NONE, 0.0
+            x[self._LEG] = -1
+            discrete_state.set_value(self._xd, x)
+            return
         X_WP = plant.EvalBodyPoseInWorld(ctx, m.pelvis)
         X_WF = plant.EvalBodyPoseInWorld(ctx, m.feet[leg])
         q_leg = est[:plant.num_positions()][m.leg_q[leg]]

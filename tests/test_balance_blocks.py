@@ -10,7 +10,7 @@ from shapely.geometry import Point, box
 from m2v2.footstep_calculator import FootstepCalculator, FootstepParams
 from m2v2.swing_controller import SwingController, SwingMode
 from m2v2.model import NUM_JOINTS, Posture, standing_state
-from m2v2.stance_controller import StanceController
+from m2v2.stance_controller import StanceController, StanceParams
 from m2v2.state_machine import BalanceTaskParams, ControllerState, StateMachine
 from m2v2.support_geometry import SupportGeometry, controller_plant, feet_state
 
@@ -123,10 +123,11 @@ def test_stance_controller_single_support_leaves_the_swing_leg_alone(plant, x0):
     assert stance.GetOutputPort("leg_support_fractions").Eval(ctx) == pytest.approx([1.0, 0.0])
     vtp = stance.GetOutputPort("virtual_toe_points").Eval(ctx).reshape(2, 2)
     assert vtp[0] == pytest.approx(centre)
-    # ICP outside the foot, no planned step: the CoP goes to the foot edge toward the ICP.
+    # ICP outside the foot, no planned step: the CoP goes to the (shrunk) foot edge toward the ICP.
     ctx = _stance_context(stance, plant, x0, [1, 0], centre + [0.3, 0.0], centre)
     cop = stance.GetOutputPort("desired_cop").Eval(ctx)
-    assert cop[0] == pytest.approx(feet.polygons[0].bounds[2]) and cop[1] == pytest.approx(centre[1])
+    edge = feet.polygons[0].bounds[2] - StanceParams().polygon_shrink
+    assert cop[0] == pytest.approx(edge) and cop[1] == pytest.approx(centre[1])
 
 
 def test_state_machine_steps_when_the_icp_leaves_the_foot_and_stops_at_touchdown(plant, x0):
@@ -225,3 +226,18 @@ def test_footstep_calculator_plans_toward_the_icp_within_the_capture_region(plan
     calc.GetInputPort("icp").FixValue(sim.get_context(), [0.0, -0.4])
     sim.AdvanceTo(0.3)
     assert calc.GetOutputPort("step_target").Eval(sim.get_context()) == pytest.approx(frozen)
+
+
+def test_pre_swing_applies_only_the_constant_hip_torque(plant, x0):
+    swing = SwingController(plant, 0.001)
+    ctx = swing.CreateDefaultContext()
+    swing.GetInputPort("estimated_state").FixValue(ctx, x0)
+    swing.GetInputPort("legs_in_stance").FixValue(ctx, [1.0, 0.0])
+    swing.GetInputPort("swing_mode").FixValue(ctx, [float(SwingMode.PRE_SWING)])
+    swing.GetInputPort("step_target").FixValue(ctx, [0.25, -0.12, 0.0])
+    sim = Simulator(swing, ctx)
+    sim.AdvanceTo(0.01)
+    tau = swing.GetOutputPort("swing_torque").Eval(sim.get_context())
+    expected = np.zeros(12)
+    expected[8] = -8.0
+    assert tau == pytest.approx(expected)
