@@ -16,7 +16,6 @@ import time
 from concurrent.futures import ProcessPoolExecutor
 from multiprocessing import get_context
 
-import numpy as np
 
 DIRECTIONS = {"forward": 0.0, "30 deg toward lifted leg": -30.0, "60 deg toward lifted leg": -60.0,
               "sideways toward lifted leg": -90.0}
@@ -57,7 +56,7 @@ def bisect(case: tuple[str, float, float, int, float]) -> tuple[str, float, floa
 def lipm_bound() -> tuple[float, dict]:
     """m omega0 d_1 [N s] from the model's own parameters, and those parameters."""
     from m2v2.capturability import capture_radius
-    from m2v2.capture_region import CaptureRegionParams, omega0_of
+    from m2v2.capture_region import omega0_of
     from m2v2.scenario import load_scenario
     from m2v2.support_geometry import controller_plant
     scenario = load_scenario(SCENARIO)

@@ -9,7 +9,6 @@ Wrenches are Drake-ordered 6-vectors [torque (3); force (3)], expressed in world
 pelvis origin: what a leg exerts on the upper body.
 """
 
-import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -17,7 +16,7 @@ from pydrake.common.value import AbstractValue
 from pydrake.math import RollPitchYaw, RotationMatrix
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import JacobianWrtVariable
-from pydrake.systems.framework import BasicVector, LeafSystem, ValueProducer
+from pydrake.systems.framework import LeafSystem, ValueProducer
 from shapely.geometry import LineString, Point, Polygon
 from shapely.ops import nearest_points
 

@@ -118,8 +118,7 @@ def support_polygon_of(state: ControllerState, feet_polygons: list[Polygon]) -> 
     return feet_polygons[0].union(feet_polygons[1]).convex_hull
 
 
-def desired_icp_for_balancing(state: ControllerState, feet_polygons: list[Polygon],
-                              steps_taken: int = 0) -> np.ndarray:
+def desired_icp_for_balancing(state: ControllerState, feet_polygons: list[Polygon]) -> np.ndarray:
     """Sec. 4.5.3, balancing: the centroid of the support polygon in double support; the
     centroid of the (upcoming) support foot once transferring or balancing on it."""
     side = state.support_side

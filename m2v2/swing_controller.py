@@ -10,7 +10,6 @@ from dataclasses import dataclass, field
 
 import numpy as np
 from pydrake.common.eigen_geometry import AngleAxis
-from pydrake.common.value import AbstractValue
 from pydrake.math import RigidTransform, RollPitchYaw, RotationMatrix
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import JacobianWrtVariable, MultibodyForces
@@ -102,8 +101,7 @@ class SwingParams:
     ik_damping, ik_iterations: DLS; kp, kd per leg joint (the ankle's kd must stay below about
     half its inertia over the loop delay, 0.0023 kg m^2 / 5 ms: at 0.6 N m s/rad the swing
     ankle roll went unstable at ~50 Hz); terminal_ankle_gain: scale of the
-    ankle gains in terminal swing (softer for impact); touchdown_height [m]: sole height
-    (estimated) below which the foot counts as landed; pre_swing_hip_torque [N m]: the
+    ankle gains in terminal swing (softer for impact); pre_swing_hip_torque [N m]: the
     constant hip pitch torque of pre-swing (negative flexes the hip), which unlocks the knee
     while every other swing-leg torque is zero (Sec. 4.1.2).
     """
@@ -120,7 +118,6 @@ class SwingParams:
     kp: list[float] = field(default_factory=lambda: [100.0, 300.0, 300.0, 300.0, 15.0, 15.0])
     kd: list[float] = field(default_factory=lambda: [1.0, 15.0, 20.0, 10.0, 0.15, 0.15])
     terminal_ankle_gain: float = 0.3
-    touchdown_height: float = 0.006
     pre_swing_hip_torque: float = -8.0
 
 

@@ -9,7 +9,7 @@ from shapely.geometry import Point, box
 
 from m2v2.footstep_calculator import FootstepCalculator, FootstepParams
 from m2v2.swing_controller import SwingController, SwingMode
-from m2v2.model import NUM_JOINTS, Posture, standing_state
+from m2v2.model import Posture, standing_state
 from m2v2.stance_controller import StanceController, StanceParams
 from m2v2.state_machine import BalanceTaskParams, ControllerState, StateMachine
 from m2v2.support_geometry import SupportGeometry, controller_plant, feet_state

@@ -1,6 +1,5 @@
-"""Every notebook in notebooks/ runs top to bottom (M2V2_NOTEBOOK_FAST=1 keeps simulations short)."""
+"""Every notebook in notebooks/ runs top to bottom, writing its outputs to a temporary folder."""
 
-import os
 import pathlib
 
 import nbformat
@@ -12,7 +11,6 @@ NOTEBOOKS = sorted((pathlib.Path(__file__).resolve().parent.parent / "notebooks"
 
 @pytest.mark.parametrize("path", NOTEBOOKS, ids=[p.name for p in NOTEBOOKS])
 def test_notebook_runs(path, tmp_path, monkeypatch):
-    monkeypatch.setenv("M2V2_NOTEBOOK_FAST", "1")
     monkeypatch.setenv("M2V2_NOTEBOOK_OUT", str(tmp_path))
     monkeypatch.setenv("MPLBACKEND", "Agg")
     nb = nbformat.read(path, as_version=4)
