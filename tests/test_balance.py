@@ -75,3 +75,14 @@ def test_balances_on_one_leg(side):
     rms = float(np.sqrt(np.mean(np.sum(cop_err ** 2, axis=1))))
     print(f"{side} leg: CoP tracking RMS {rms * 1000:.1f} mm over {settled.sum()} samples")
     assert rms < 0.02
+
+
+def test_ground_truth_debug_switch_feeds_the_controller_the_true_state():
+    scenario = load_scenario(DIAGRAMS / "stand.yaml")
+    scenario.duration = 1.0
+    scenario.use_ground_truth_state = True
+    result = run_scenario(scenario)
+    assert result.outcome == "stood"
+    logs = result.logs
+    # The controller's view is now the plant's own state, exactly.
+    assert np.array_equal(logs["estimated_state"], logs["plant_state"])

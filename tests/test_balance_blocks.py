@@ -177,14 +177,19 @@ def test_allowable_regions_forbid_cross_over_in_single_support(plant, x0):
     assert single.covers(Point(0.1, -0.1)) and not single.covers(Point(0.1, 0.05))
 
 
-def test_swing_controller_holds_then_steps_through_its_ports(plant, x0):
+def _swing_simulator(plant, x0, mode):
+    """A SwingController on its own: standing state, right leg swinging, in `mode`."""
     swing = SwingController(plant, 0.001)
     ctx = swing.CreateDefaultContext()
     swing.GetInputPort("estimated_state").FixValue(ctx, x0)
     swing.GetInputPort("legs_in_stance").FixValue(ctx, [1.0, 0.0])
-    swing.GetInputPort("swing_mode").FixValue(ctx, [float(SwingMode.HOLD)])
+    swing.GetInputPort("swing_mode").FixValue(ctx, [float(mode)])
     swing.GetInputPort("step_target").FixValue(ctx, [0.25, -0.12, 0.0])
-    sim = Simulator(swing, ctx)
+    return swing, Simulator(swing, ctx)
+
+
+def test_swing_controller_holds_then_steps_through_its_ports(plant, x0):
+    swing, sim = _swing_simulator(plant, x0, SwingMode.HOLD)
     sim.AdvanceTo(0.5)
     out = lambda name: swing.GetOutputPort(name).Eval(sim.get_context())  # noqa: E731
     tau = out("swing_torque")
@@ -229,13 +234,7 @@ def test_footstep_calculator_plans_toward_the_icp_within_the_capture_region(plan
 
 
 def test_pre_swing_applies_only_the_constant_hip_torque(plant, x0):
-    swing = SwingController(plant, 0.001)
-    ctx = swing.CreateDefaultContext()
-    swing.GetInputPort("estimated_state").FixValue(ctx, x0)
-    swing.GetInputPort("legs_in_stance").FixValue(ctx, [1.0, 0.0])
-    swing.GetInputPort("swing_mode").FixValue(ctx, [float(SwingMode.PRE_SWING)])
-    swing.GetInputPort("step_target").FixValue(ctx, [0.25, -0.12, 0.0])
-    sim = Simulator(swing, ctx)
+    swing, sim = _swing_simulator(plant, x0, SwingMode.PRE_SWING)
     sim.AdvanceTo(0.01)
     tau = swing.GetOutputPort("swing_torque").Eval(sim.get_context())
     expected = np.zeros(12)
