@@ -11,6 +11,8 @@ pelvis origin: what a leg exerts on the upper body.
 
 from dataclasses import dataclass, field
 
+import math
+
 import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.math import RollPitchYaw, RotationMatrix
@@ -262,7 +264,8 @@ class StanceController(LeafSystem):
       `guide_point` (2) [m]: the planned step's guide point (Eq. 3), used when the ICP is
       outside the stance foot (NaN: guide toward the ICP); `w_comp` (6, [tau; f] world, on
       the body at the pelvis origin; zero without a swing controller);
-      `desired_pelvis_rpy` (3) [rad]; `desired_pelvis_height` (1) [m].
+      `desired_pelvis_rpy` (3) [rad], in double support with the yaw relative to the feet's
+      mean heading; `desired_pelvis_height` (1) [m].
     Outputs: `stance_torque` (12) [N m], zero on swing-leg joints; for logging `desired_cop`
       (2), `virtual_toe_points` (4), `leg_support_fractions` (2), `fz` (1) [N], `body_torque` (3).
     """
@@ -331,7 +334,14 @@ class StanceController(LeafSystem):
                                  V_WB.translational()[2],
                                  float(self.GetInputPort("desired_pelvis_height").Eval(context)[0]),
                                  p.height_kp, p.height_kd, w_comp[5] if single else 0.0)
-        R_des = RollPitchYaw(self.GetInputPort("desired_pelvis_rpy").Eval(context)).ToRotationMatrix().matrix()
+        rpy = self.GetInputPort("desired_pelvis_rpy").Eval(context).copy()
+        if not single:
+            # Double support: yaw relative to the feet's mean heading (Sec. 4.5.2: the yaw
+            # depends on the support), so a recovery step that landed turned is not fought
+            # against with the hip yaw joints.
+            yaws = [math.atan2(feet.rotation[i][1, 0], feet.rotation[i][0, 0]) for i in legs]
+            rpy[2] += math.atan2(np.mean(np.sin(yaws)), np.mean(np.cos(yaws)))
+        R_des = RollPitchYaw(rpy).ToRotationMatrix().matrix()
         result.body_torque = orientation_torque(X_WB.rotation().matrix(), R_des, V_WB.rotational(),
                                                 self._kp_rpy, self._kd_rpy,
                                                 w_comp[:3] if single else np.zeros(3))
