@@ -263,7 +263,7 @@ class StanceController(LeafSystem):
       `legs_in_stance` (2: left, right, > 0.5 = stance); `icp` (2) [m]; `desired_icp` (2) [m];
       `guide_point` (2) [m]: the planned step's guide point (Eq. 3), used when the ICP is
       outside the stance foot (NaN: guide toward the ICP); `w_comp` (6, [tau; f] world, on
-      the body at the pelvis origin; zero without a swing controller);
+      the body at the pelvis origin, from the swing sub-controller; zero in double support);
       `desired_pelvis_rpy` (3) [rad], in double support with the yaw relative to the feet's
       mean heading; `desired_pelvis_height` (1) [m].
     Outputs: `stance_torque` (12) [N m], zero on swing-leg joints; for logging `desired_cop`
