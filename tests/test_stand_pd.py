@@ -33,11 +33,16 @@ def test_estimator_errors_while_standing(stand_discrete):
     _assert_estimator_within(stand_discrete.logs, 0.01)
 
 
-def test_estimator_errors_during_a_push():
+def _pushed_statue(start: float, impulse: float):
+    """The PD test bed for 3 s with one forward 0.1 s push at the hips."""
     scenario = load_scenario(DIAGRAMS / "stand_pd.yaml")
     scenario.duration = 3.0
-    scenario.pushes = [Push(start=1.0, duration=0.1, impulse=10.0, direction=[1, 0, 0])]
-    result = run_scenario(scenario)
+    scenario.pushes = [Push(start=start, duration=0.1, impulse=impulse, direction=[1, 0, 0])]
+    return run_scenario(scenario)
+
+
+def test_estimator_errors_during_a_push():
+    result = _pushed_statue(1.0, 10.0)
     assert result.outcome == "stood"
     assert abs(result.logs["com_velocity_true"][:, 0]).max() > 0.1  # the push did move it
     _assert_estimator_within(result.logs, 0.9)
@@ -48,8 +53,9 @@ def test_stands_ten_seconds_on_the_continuous_plant():
 
     The PD statue sways (about 3 cm, 0.45 Hz) and on the continuous plant's regularized
     friction the rocking feet creep backward (measured 1.5 cm in 10 s, with or without sensor
-    noise). Leg kinematics assumes still feet, so the CoM error grows with the creep: the bound
-    here is 2.5 cm, not the 1 cm that holds on the discrete plant (BUILD_NOTES.md)."""
+    noise) with the first posture (knees 0.5 rad); leg kinematics assumes still feet, so the
+    CoM error grew with the creep to 21 mm. With the final posture and velocity filter we
+    measure 7.5 mm; the bound stays 2.5 cm for that reason (BUILD_NOTES.md)."""
     result = run_scenario(load_scenario(DIAGRAMS / "stand_pd_continuous.yaml"))
     assert result.outcome == "stood"
     assert result.sim_time == pytest.approx(10.0)
@@ -57,10 +63,7 @@ def test_stands_ten_seconds_on_the_continuous_plant():
 
 
 def test_a_fall_is_a_result_with_logs():
-    scenario = load_scenario(DIAGRAMS / "stand_pd.yaml")
-    scenario.duration = 3.0
-    scenario.pushes = [Push(start=0.5, duration=0.1, impulse=80.0, direction=[1, 0, 0])]
-    result = run_scenario(scenario)
+    result = _pushed_statue(0.5, 80.0)
     assert result.outcome == "fell"
     assert 0.5 < result.fall_time < 3.0
     assert result.sim_time == pytest.approx(result.fall_time)
