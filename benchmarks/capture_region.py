@@ -42,7 +42,7 @@ def main() -> None:
     parser.add_argument("--calls", type=int, default=2000)
     parser.add_argument("--repeats", type=int, default=7)
     args = parser.parse_args()
-    p = CaptureRegionParams()
+    p = CaptureRegionParams(z0=0.94)
     w = omega0_of(p.z0)
     window = (REFERENCE, p.l_max + p.r_max)
     ground = unbounded_ground(REFERENCE, p.l_max + p.r_max)

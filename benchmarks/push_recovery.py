@@ -57,14 +57,17 @@ def lipm_bound() -> tuple[float, dict]:
     """m omega0 d_1 [N s] from the model's own parameters, and those parameters."""
     from m2v2.capturability import capture_radius
     from m2v2.capture_region import omega0_of
+    from m2v2.model import nominal_com_height
     from m2v2.scenario import load_scenario
     from m2v2.support_geometry import controller_plant
     scenario = load_scenario(SCENARIO)
     p = scenario.balance_controller.capture_region
-    w = omega0_of(p.z0)
+    plant = controller_plant()
+    z0 = p.z0 if p.z0 is not None else nominal_com_height(
+        plant, plant.GetModelInstanceByName("m2v2"), scenario.initial.posture)
+    w = omega0_of(z0)
     t_s = scenario.balance_controller.balance.min_swing_time
     d1 = capture_radius(1, p.r_max, p.l_max, w, t_s)
-    plant = controller_plant()
     m = plant.CalcTotalMass(plant.CreateDefaultContext())
     return m * w * d1, {"m": m, "omega0": w, "r_max": p.r_max, "l_max": p.l_max, "t_s": t_s, "d1": d1}
 

@@ -5,6 +5,7 @@ Every block is its own LeafSystem; this module only wires them. Swap a block by 
 your own Diagram from the same pieces.
 """
 
+import dataclasses
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -14,7 +15,7 @@ from pydrake.systems.primitives import Adder, ConstantVectorSource
 
 from m2v2.capture_region import CaptureRegionCalculator, CaptureRegionParams
 from m2v2.footstep_calculator import FootstepCalculator, FootstepParams
-from m2v2.model import NUM_JOINTS
+from m2v2.model import NUM_JOINTS, Posture, nominal_com_height, standing_state
 from m2v2.stance_controller import StanceController, StanceParams
 from m2v2.state_machine import BalanceTaskParams, StateMachine
 from m2v2.support_geometry import SupportGeometry
@@ -33,9 +34,11 @@ class BalanceControllerParams:
     desired_pelvis_rpy: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
 
 
-def build_balance_controller(plant: MultibodyPlant, period: float, desired_pelvis_height: float,
+def build_balance_controller(plant: MultibodyPlant, period: float, posture: Posture = Posture(),
                              params: BalanceControllerParams = BalanceControllerParams()) -> Diagram:
-    """The controller Diagram. `plant`: the controller's own MultibodyPlant of M2V2.
+    """The controller Diagram. `plant`: the controller's own MultibodyPlant of M2V2;
+    `posture`: the nominal standing posture, which sets the desired pelvis height and, unless
+    params.capture_region.z0 is given, the 3D-LIPM's CoM height z0.
 
     Inputs: `estimated_state`, `com` (3), `com_velocity` (3).
     Outputs: `desired_torque` (12) [N m]; `legs_in_stance` (2, the estimator's feet in
@@ -44,6 +47,11 @@ def build_balance_controller(plant: MultibodyPlant, period: float, desired_pelvi
     `leg_support_fractions`, `fz`, `body_torque`, `foot_reference_points`, `step_target`,
     `swing_foot_desired`, `w_comp`, `steps_taken`.
     """
+    instance = plant.GetModelInstanceByName("m2v2")
+    desired_pelvis_height = standing_state(plant, instance, posture, ground_clearance=0.0)[6]
+    if params.capture_region.z0 is None:
+        params = dataclasses.replace(params, capture_region=dataclasses.replace(
+            params.capture_region, z0=nominal_com_height(plant, instance, posture)))
     b = DiagramBuilder()
     geometry = b.AddNamedSystem("support_geometry", SupportGeometry(plant))
     machine = b.AddNamedSystem("state_machine", StateMachine(period, params.balance))

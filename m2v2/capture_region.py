@@ -6,6 +6,7 @@ CaptureRegionCalculator at the bottom only reads ports, calls them and writes po
 
 import math
 from dataclasses import dataclass, field
+from typing import Optional
 
 import numpy as np
 from pydrake.common.value import AbstractValue
@@ -14,6 +15,7 @@ from shapely.geometry import Polygon
 from shapely.geometry.base import BaseGeometry
 from shapely.ops import unary_union
 
+from m2v2.model import sole_r_max
 from m2v2.geometry import (as_polygon, as_polygons, clip_list_right_of, clockwise_tuples, disk,
                            half_plane_right_of, is_convex_tuples, polygons_of, unbounded_ground)
 
@@ -239,13 +241,15 @@ def vertices_vector(C: BaseGeometry, max_vertices: int) -> np.ndarray:
 
 @dataclass
 class CaptureRegionParams:
-    """z0 [m]: CoM height of the 3D-LIPM (measured nominal standing height of our model);
-    r_max [m]: largest distance from the contact reference point to the foot polygon's edge
-    (0.123 for our 0.22 x 0.11 m sole about its centroid); l_max [m]: maximum step length
-    between contact reference points; max_vertices: size of the vertex log record."""
+    """z0 [m]: CoM height of the 3D-LIPM; None (the default) takes the model's nominal standing
+    CoM height when the controller is built (m2v2.model.nominal_com_height); r_max [m]: largest
+    distance from the contact reference point to the foot polygon's edge (default from the
+    sole geometry, m2v2.model.sole_r_max: 0.123 for our 0.22 x 0.11 m sole about its
+    centroid); l_max [m]: maximum step length between contact reference points;
+    max_vertices: size of the vertex log record."""
 
-    z0: float = 0.9377
-    r_max: float = 0.1230
+    z0: Optional[float] = None
+    r_max: float = field(default_factory=sole_r_max)
     l_max: float = 0.45
     max_vertices: int = 96
     quad_segs: int = 8
@@ -276,6 +280,9 @@ class CaptureRegionCalculator(LeafSystem):
 
     def __init__(self, params: CaptureRegionParams = CaptureRegionParams()):
         super().__init__()
+        if params.z0 is None:
+            raise ValueError("CaptureRegionCalculator needs a CoM height: set "
+                             "CaptureRegionParams.z0 (build_balance_controller fills in the model's)")
         self._params = params
         self._omega0 = omega0_of(params.z0)
         self.DeclareVectorInputPort("com", 3)

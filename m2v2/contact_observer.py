@@ -7,7 +7,7 @@ desired and measured CoP); the controller never sees it.
 import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.multibody.plant import ContactResults
-from pydrake.systems.framework import LeafSystem
+from pydrake.systems.framework import LeafSystem, ValueProducer
 
 
 def center_of_pressure(results: ContactResults) -> tuple[np.ndarray, float]:
@@ -39,7 +39,11 @@ class CenterOfPressureObserver(LeafSystem):
     def __init__(self):
         super().__init__()
         self.DeclareAbstractInputPort("contact_results", AbstractValue.Make(ContactResults()))
-        self.DeclareVectorOutputPort("measured_cop", 2, lambda c, o: o.SetFromVector(
-            center_of_pressure(self.get_input_port(0).Eval(c))[0]))
-        self.DeclareVectorOutputPort("normal_force", 1, lambda c, o: o.SetFromVector(
-            [center_of_pressure(self.get_input_port(0).Eval(c))[1]]))
+        # Both outputs read one evaluation of the contact forces.
+        self._cache = self.DeclareCacheEntry(
+            "center_of_pressure",
+            ValueProducer(allocate=lambda: AbstractValue.Make((np.full(2, np.nan), 0.0)),
+                          calc=lambda c, v: v.set_value(center_of_pressure(self.get_input_port(0).Eval(c)))),
+            {self.all_input_ports_ticket()})
+        self.DeclareVectorOutputPort("measured_cop", 2, lambda c, o: o.SetFromVector(self._cache.Eval(c)[0]))
+        self.DeclareVectorOutputPort("normal_force", 1, lambda c, o: o.SetFromVector([self._cache.Eval(c)[1]]))

@@ -43,6 +43,21 @@ def sole_polygon_in_foot() -> np.ndarray:
     return np.array([[x1, w], [x0, w], [x0, -w], [x1, -w]])
 
 
+def sole_r_max() -> float:
+    """r_max [m] of Sec. 4.2: the largest distance from the contact reference point to the
+    sole's edge (its farthest corner), for a foot whose orientation may be chosen freely."""
+    c = contact_reference_point_in_foot()[:2]
+    return float(np.max(np.linalg.norm(sole_polygon_in_foot() - c, axis=1)))
+
+
+def nominal_com_height(plant: MultibodyPlant, instance: ModelInstanceIndex, posture: "Posture") -> float:
+    """z0 [m]: the CoM height standing in `posture` with the soles on the ground (the 3D-LIPM
+    height of Part 1; paper: about 1.0 m)."""
+    context = plant.CreateDefaultContext()
+    plant.SetPositionsAndVelocities(context, standing_state(plant, instance, posture, ground_clearance=0.0))
+    return float(plant.CalcCenterOfMassPositionInWorld(context)[2])
+
+
 def contact_reference_point_in_foot() -> np.ndarray:
     """The contact reference point: the sole centroid, in the foot frame (3,), metres.
 

@@ -88,7 +88,7 @@ def build_scenario_diagram(scenario: Scenario, meshcat: Meshcat | None = None) -
         builder.Connect(sensors.joint_state, controller.GetInputPort("joint_state"))
     else:
         controller = builder.AddNamedSystem("controller", build_balance_controller(
-            ctrl_plant, period, desired_pelvis_height=x0[6], params=scenario.balance_controller))
+            ctrl_plant, period, scenario.initial.posture, scenario.balance_controller))
         for name in ("estimated_state", "com", "com_velocity"):
             builder.Connect(state_source.GetOutputPort(name), controller.GetInputPort(name))
         builder.Connect(controller.GetOutputPort("legs_in_stance"), estimator.GetInputPort("feet_in_contact"))

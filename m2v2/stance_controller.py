@@ -24,6 +24,7 @@ from shapely.ops import nearest_points
 
 from m2v2.geometry import clockwise_vertices
 from m2v2.model import FOOT_BODIES, LEG_JOINTS, NUM_JOINTS, PELVIS, SIDES, joint_velocity_indices
+from m2v2.support_geometry import support_polygon
 
 GRAVITY = 9.81
 
@@ -275,9 +276,10 @@ class StanceController(LeafSystem):
         self._plant = plant
         self._context = plant.CreateDefaultContext()
         self._params = params
-        self._pelvis = plant.GetBodyByName(PELVIS).body_frame()
+        self._pelvis_body = plant.GetBodyByName(PELVIS)
+        self._pelvis = self._pelvis_body.body_frame()
         self._feet = [plant.GetBodyByName(FOOT_BODIES[s]).body_frame() for s in SIDES]
-        instance = plant.GetBodyByName(PELVIS).model_instance()
+        instance = self._pelvis_body.model_instance()
         iv = joint_velocity_indices(plant, instance)
         self._leg_v = [iv[:len(LEG_JOINTS)], iv[len(LEG_JOINTS):]]
         ctx = self._context
@@ -325,7 +327,7 @@ class StanceController(LeafSystem):
             return
         X_WB = plant.CalcRelativeTransform(ctx, plant.world_frame(), self._pelvis)
         p_body = X_WB.translation()
-        V_WB = plant.EvalBodySpatialVelocityInWorld(ctx, plant.GetBodyByName(PELVIS))
+        V_WB = plant.EvalBodySpatialVelocityInWorld(ctx, self._pelvis_body)
         single = len(legs) == 1
 
         # 4.5.1 and 4.5.2
@@ -350,7 +352,7 @@ class StanceController(LeafSystem):
             result.body_torque[2] = float(np.clip(result.body_torque[2], -limit, limit))
 
         # 4.5.3: desired CoP
-        support = feet.polygons[legs[0]] if single else feet.polygons[0].union(feet.polygons[1]).convex_hull
+        support = support_polygon(feet.polygons, stance)
         # The CoP is kept off the very edge in both modes (the paper's note): at the edge the
         # foot tips onto it, and leg kinematics then loses the pelvis.
         shrunk = support.buffer(-p.polygon_shrink)

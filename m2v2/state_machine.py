@@ -19,6 +19,7 @@ from shapely.geometry import Point, Polygon
 
 from m2v2.footstep_calculator import no_cross_over_region
 from m2v2.geometry import unbounded_ground
+from m2v2.support_geometry import support_polygon
 
 SIDE_INDEX = {"left": 0, "right": 1}
 
@@ -113,9 +114,7 @@ class BalanceTaskParams:
 
 def support_polygon_of(state: ControllerState, feet_polygons: list[Polygon]) -> Polygon:
     """The support polygon in state `state`: the stance foot, or the hull of both feet."""
-    if state.single_support:
-        return feet_polygons[state.support_side]
-    return feet_polygons[0].union(feet_polygons[1]).convex_hull
+    return support_polygon(feet_polygons, state.legs_in_stance() > 0.5)
 
 
 def desired_icp_for_balancing(state: ControllerState, feet_polygons: list[Polygon]) -> np.ndarray:

@@ -37,10 +37,13 @@ class FeetState:
     rotation: np.ndarray
 
 
+_SOLE_CORNERS = np.column_stack([sole_polygon_in_foot(), -SOLE_DEPTH * np.ones(4)])
+_REFERENCE = contact_reference_point_in_foot().reshape(3, 1)
+
+
 def feet_state(plant: MultibodyPlant, context) -> FeetState:
     """Evaluates FeetState at `context`'s positions and velocities."""
-    sole = np.column_stack([sole_polygon_in_foot(), -SOLE_DEPTH * np.ones(4)])
-    ref = contact_reference_point_in_foot().reshape(3, 1)
+    sole, ref = _SOLE_CORNERS, _REFERENCE
     polygons, refs, vels, rots = [], [], [], []
     for side in SIDES:
         frame = plant.GetBodyByName(FOOT_BODIES[side]).body_frame()
@@ -53,6 +56,14 @@ def feet_state(plant: MultibodyPlant, context) -> FeetState:
         vels.append(J @ plant.GetVelocities(context))
         rots.append(X.rotation().matrix())
     return FeetState(polygons, np.array(refs), np.array(vels), np.array(rots))
+
+
+def support_polygon(feet_polygons: list[Polygon], legs_in_stance) -> Polygon:
+    """The support polygon: the one stance foot's sole, or the convex hull of both soles."""
+    legs = [i for i in range(2) if legs_in_stance[i]]
+    if len(legs) == 1:
+        return feet_polygons[legs[0]]
+    return feet_polygons[0].union(feet_polygons[1]).convex_hull
 
 
 class SupportGeometry(LeafSystem):

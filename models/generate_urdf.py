@@ -11,7 +11,11 @@ BUILD_NOTES.md ("Model choices").
 from __future__ import annotations
 
 import pathlib
+import sys
 from dataclasses import dataclass
+
+sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent.parent))
+from m2v2.model import LEG_JOINTS, MOMENT_ARMS, SOLE_DEPTH, SOLE_HALF_WIDTH, SOLE_X  # noqa: E402
 
 # --- Table A1, verbatim (left leg). Offsets are from the parent joint with all angles zero;
 # CoM offsets from the joint origin; inertias about the CoM.
@@ -45,17 +49,13 @@ LINK_NAMES = {
     "ankle_pitch": "ankle_pitch_link",
     "ankle_roll": "foot",
 }
-# Moment arm [m] of each joint's 1.3 kN SEA: effort limit = 1300 N * arm.
-MOMENT_ARM = {"hip_yaw": 0.04, "hip_roll": 0.06, "hip_pitch": 0.06, "knee": 0.06,
-              "ankle_pitch": 0.05, "ankle_roll": 0.05}
+# Moment arm [m] of each joint's 1.3 kN SEA (effort limit = 1300 N * arm), and the sole,
+# come from m2v2.model, so the controller and the URDF cannot disagree.
+MOMENT_ARM = dict(zip(LEG_JOINTS, MOMENT_ARMS))
 ACTUATOR_FORCE_MAX = 1300.0  # N, Sec. 3
 JOINT_LIMITS = {"hip_yaw": (-0.6, 0.6), "hip_roll": (-0.5, 0.5), "hip_pitch": (-1.6, 0.6),
                 "knee": (0.0, 2.3), "ankle_pitch": (-0.8, 0.8), "ankle_roll": (-0.5, 0.5)}
 VELOCITY_LIMIT = 12.0  # rad/s
-# Foot (sole) in the foot (ankle-roll) frame: a rectangle below the ankle.
-SOLE_DEPTH = 0.07          # m, ankle axis height above the sole
-SOLE_X = (-0.07, 0.15)     # m, heel and toe
-SOLE_HALF_WIDTH = 0.055    # m
 CORNER_RADIUS = 0.005      # m, sole-corner spheres for point contact
 POINT_STIFFNESS = 2.0e5    # N/m per corner sphere
 HC_DISSIPATION = 20.0      # s/m, Hunt-Crossley

@@ -194,7 +194,9 @@ def test_calculator_through_its_ports():
 
 
 def test_calculator_defaults_to_unbounded_ground_and_validates_its_support_polygon():
-    calc = CaptureRegionCalculator()
+    with pytest.raises(ValueError, match="z0"):
+        CaptureRegionCalculator()   # no CoM height given: refuse rather than guess
+    calc = CaptureRegionCalculator(CaptureRegionParams(z0=0.94))
     foot = box(-0.07, -0.055, 0.15, 0.055)
     inside = _calculator_context(calc, [0.0, 0.0, 0.97], [0.0, 0.0, 0.0], foot, [0.04, 0.0], 0.5)
     # ICP in the foot: C = disk(l_max) about the reference point (within the polygonal disk).

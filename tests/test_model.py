@@ -9,8 +9,7 @@ from pydrake.multibody.plant import MultibodyPlant, MultibodyPlantConfig
 from pydrake.multibody.tree import RevoluteJoint
 from pydrake.systems.framework import DiagramBuilder
 
-from m2v2.model import (JOINT_NAMES, ModelError, Posture, add_m2v2, resolve_model,
-                        standing_state)
+from m2v2.model import JOINT_NAMES, ModelError, Posture, add_m2v2, nominal_com_height, resolve_model
 from m2v2.plant_diagram import add_plant
 
 # joint: (parent joint, offset xyz, axis, mass, com xyz, Ixx, Iyy, Izz) -- Table A1, left leg.
@@ -97,10 +96,7 @@ def test_effort_limits_are_the_sea_force_times_the_moment_arm(plant):
 def test_nominal_standing_com_height_matches_the_paper(plant):
     """Paper, Sec. 6.2: z0 ~ 1.0 m and 1/omega0 ~ 0.32 s."""
     p, instance = plant
-    x0 = standing_state(p, instance, Posture(), ground_clearance=0.0)
-    context = p.CreateDefaultContext()
-    p.SetPositionsAndVelocities(context, x0)
-    z0 = p.CalcCenterOfMassPositionInWorld(context)[2]
+    z0 = nominal_com_height(p, instance, Posture())
     print(f"nominal standing CoM height z0 = {z0:.4f} m, 1/omega0 = {math.sqrt(z0 / 9.81):.4f} s")
     assert 0.93 < z0 < 1.02
     assert math.sqrt(z0 / 9.81) == pytest.approx(0.32, abs=0.015)
