@@ -28,8 +28,9 @@ class StateEstimatorParams:
     velocity_cutoff: float = 25.0
 
 
-#: Layout of the `estimated_state` output and of the estimator's discrete state.
 def _layout(plant: MultibodyPlant) -> dict[str, slice]:
+    """Slices of the estimator's discrete state: [q; v], CoM, CoM velocity, foot anchors,
+    contact flags (the first three are its outputs)."""
     nq, nv = plant.num_positions(), plant.num_velocities()
     n = nq + nv
     return {"state": slice(0, n), "com": slice(n, n + 3), "com_velocity": slice(n + 3, n + 6),
