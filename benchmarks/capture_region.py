@@ -16,9 +16,9 @@ import numpy as np
 from pydrake.common.value import AbstractValue
 from shapely.geometry import box
 
-from m2v2.capture_region import (CaptureRegionCalculator, CaptureRegionParams, capture_polygons,
+from m2v2.capturability.capture_region import (CaptureRegionCalculator, CaptureRegionParams, capture_polygons,
                                  capture_region, omega0_of)
-from m2v2.geometry import unbounded_ground
+from m2v2.capturability.geometry import unbounded_ground
 
 FOOT = box(-0.07, -0.055, 0.15, 0.055)
 REFERENCE = np.array([0.04, 0.0])

@@ -25,9 +25,9 @@ SCENARIO = "diagrams/balance_push.yaml"
 
 def recovers(angle_deg: float, duration: float, impulse: float) -> bool:
     """One simulation: True if the robot is up 2 s after the push."""
-    from m2v2.push_disturbance import Push
-    from m2v2.scenario import load_scenario
-    from m2v2.simulation import run_scenario
+    from m2v2.robot.push_disturbance import Push
+    from m2v2.experiments.scenario import load_scenario
+    from m2v2.experiments.runner import run_scenario
     scenario = load_scenario(SCENARIO)
     start = scenario.pushes[0].start
     a = math.radians(angle_deg)
@@ -55,11 +55,11 @@ def bisect(case: tuple[str, float, float, int, float]) -> tuple[str, float, floa
 
 def lipm_bound() -> tuple[float, dict]:
     """m omega0 d_1 [N s] from the model's own parameters, and those parameters."""
-    from m2v2.capturability import capture_radius
-    from m2v2.capture_region import omega0_of
+    from m2v2.capturability.n_step import capture_radius
+    from m2v2.capturability.capture_region import omega0_of
     from m2v2.model import nominal_com_height
-    from m2v2.scenario import load_scenario
-    from m2v2.support_geometry import controller_plant
+    from m2v2.experiments.scenario import load_scenario
+    from m2v2.control.support_geometry import controller_plant
     scenario = load_scenario(SCENARIO)
     p = scenario.balance_controller.capture_region
     plant = controller_plant()

@@ -21,9 +21,9 @@ from pydrake.systems.framework import Diagram, DiagramBuilder, LeafSystem
 from pydrake.systems.primitives import ConstantVectorSource, MatrixGain
 
 from m2v2.model import NUM_JOINTS, joint_position_indices, joint_velocity_indices
-from m2v2.plant_diagram import add_plant
-from m2v2.scenario import load_scenario
-from m2v2.simulation import build_scenario_diagram, run_scenario
+from m2v2.robot.plant import add_plant
+from m2v2.experiments.scenario import load_scenario
+from m2v2.experiments.runner import build_scenario_diagram, run_scenario
 
 
 def rtf_python(path: str, seconds: float) -> float:

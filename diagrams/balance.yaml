@@ -1,18 +1,18 @@
 # Weight transfer and one-leg balance (Sec. 4.5.3, Sec. 5.1 before the push): the desired
-# ICP moves to the centroid of the support foot, the other foot lifts and is held up by a
-# joint PD, and the robot balances on one leg.
+# ICP moves to the centroid of the support foot, the other foot lifts and is held up by
+# the swing sub-controller's hold, and the robot balances on one leg.
 name: balance
 description: >
   Stand, transfer the weight to the left foot from 0.5 s, lift the right foot, balance.
 duration: 10.0
-plant:
-  time_step: 0.001
-  contact_model: point
-  discrete_contact_approximation: lagged
-foot_contact: points
 control_period: 0.001
-controller: balance
-balance_controller:
+robot:
+  plant:
+    time_step: 0.001
+    contact_model: point
+    discrete_contact_approximation: lagged
+  foot_contact: points
+controller: !BalanceController
   balance:
     balance_side: left
     balance_start: 0.5

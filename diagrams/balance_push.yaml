@@ -5,14 +5,14 @@ name: balance_push
 description: >
   One-leg balance on the left foot, a 21 N s forward push at 3.5 s, one recovery step.
 duration: 6.0
-plant:
-  time_step: 0.001
-  contact_model: point
-  discrete_contact_approximation: lagged
-foot_contact: points
 control_period: 0.001
-controller: balance
-balance_controller:
+robot:
+  plant:
+    time_step: 0.001
+    contact_model: point
+    discrete_contact_approximation: lagged
+  foot_contact: points
+controller: !BalanceController
   balance:
     balance_side: left
     balance_start: 0.5

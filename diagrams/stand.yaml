@@ -5,10 +5,11 @@ name: stand
 description: >
   Double support, desired ICP at the support polygon's centroid; sensor noise on.
 duration: 10.0
-plant:
-  time_step: 0.001
-  contact_model: point
-  discrete_contact_approximation: lagged
-foot_contact: points
 control_period: 0.001
-controller: balance
+robot:
+  plant:
+    time_step: 0.001
+    contact_model: point
+    discrete_contact_approximation: lagged
+  foot_contact: points
+controller: !BalanceController {}

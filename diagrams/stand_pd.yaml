@@ -4,10 +4,11 @@ name: stand_pd
 description: >
   Double support, nominal posture, joint-space PD behind the 40 Hz SEA model; sensor noise on.
 duration: 10.0
-plant:
-  time_step: 0.001
-  contact_model: point
-  discrete_contact_approximation: lagged
-foot_contact: points
 control_period: 0.001
-controller: joint_pd
+robot:
+  plant:
+    time_step: 0.001
+    contact_model: point
+    discrete_contact_approximation: lagged
+  foot_contact: points
+controller: !JointPd {}

@@ -1,5 +1,10 @@
-"""Command line: `m2v2 simulate SCENARIO.yaml [--out DIR] [--meshcat-html]`,
-`m2v2 diagram SCENARIO.yaml [--out FILE]`."""
+"""Command line: `m2v2 simulate SCENARIO.yaml [--set YAML]... [--out DIR] [--meshcat-html]`,
+`m2v2 diagram SCENARIO.yaml [--set YAML]... [--out FILE.svg]`.
+
+Exit status: 0 the robot stayed up (recovered from every push), 3 it fell, 4 the simulation
+diverged, 5 the estimator failed, 1 bad input (scenario, model or output folder), 2 a usage
+error on the command line.
+"""
 
 import argparse
 import pathlib
@@ -7,60 +12,75 @@ import shutil
 import subprocess
 import sys
 
+from m2v2.experiments.scenario import ScenarioError, load_scenario
 from m2v2.model import ModelError
-from m2v2.scenario import ScenarioError, load_scenario
+
+EXIT_BAD_INPUT = 1
+
+
+def _load(args):
+    overrides = list(args.set or [])
+    if getattr(args, "duration", None) is not None:
+        overrides.append(f"duration: {args.duration!r}")
+    return load_scenario(args.scenario, data=overrides)
 
 
 def _simulate(args) -> int:
-    from m2v2.simulation import run_scenario
-    scenario = load_scenario(args.scenario)
-    if args.duration is not None:
-        scenario.duration = args.duration
-    out = pathlib.Path(args.out) if args.out else pathlib.Path("out") / scenario.name
-    print(f"simulating '{scenario.name}' for {scenario.duration:g} s "
-          f"({'continuous' if scenario.plant.time_step == 0 else 'discrete'} plant) ...", flush=True)
+    from m2v2.experiments.runner import prepare_out_dir, run_scenario, safe_name
+    scenario = _load(args)
+    out = prepare_out_dir(args.out if args.out else pathlib.Path("out") / safe_name(scenario.name))
+    plant = "continuous" if scenario.robot.plant.time_step == 0 else "discrete"
+    print(f"simulating '{scenario.name}' for {scenario.duration:g} s ({plant} plant) ...", flush=True)
     result = run_scenario(scenario, out_dir=out, meshcat_html=args.meshcat_html)
     print(result.summary())
-    return 2 if result.diverged else 0
+    return result.outcome.exit_code
 
 
 def _diagram(args) -> int:
-    from m2v2.simulation import build_scenario_diagram
-    scenario = load_scenario(args.scenario)
+    from m2v2.experiments.runner import build_scenario_diagram, prepare_out_dir, safe_name
+    scenario = _load(args)
+    out = (pathlib.Path(args.out) if args.out
+           else pathlib.Path("out") / f"{safe_name(scenario.name)}_diagram.svg")
+    prepare_out_dir(out.parent)
     built = build_scenario_diagram(scenario)
-    out = pathlib.Path(args.out) if args.out else pathlib.Path("out") / f"{scenario.name}_diagram.svg"
-    out.parent.mkdir(parents=True, exist_ok=True)
-    dot = built.diagram.GetGraphvizString(max_depth=1)
+    dot = built.diagram.GetGraphvizString(max_depth=2)
     dot_path = out.with_suffix(".dot")
     dot_path.write_text(dot)
     if shutil.which("dot"):
         subprocess.run(["dot", "-Tsvg", str(dot_path), "-o", str(out)], check=True)
         print(f"wrote {out} (and {dot_path})")
     else:
-        print(f"wrote {dot_path}; install Graphviz ('dot') to render it as SVG")
+        print(f"wrote {dot_path}; Graphviz's 'dot' is not installed, so no SVG "
+              f"(install it, e.g. 'apt-get install graphviz' or 'conda install graphviz', "
+              f"and run this again)")
     return 0
 
 
 def main(argv=None) -> int:
-    """Entry point; returns the process exit code (0 ok, 1 bad input, 2 diverged)."""
-    parser = argparse.ArgumentParser(prog="m2v2", description=__doc__)
+    """Entry point; returns the process exit code (see the module docstring)."""
+    parser = argparse.ArgumentParser(prog="m2v2", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     sub = parser.add_subparsers(dest="command", required=True)
+    overrides = dict(action="append", metavar="YAML",
+                     help="YAML text applied on top of the scenario file (repeatable), e.g. "
+                          "--set 'duration: 2' --set 'pushes: [{start: 1, impulse: 10}]'")
     sim = sub.add_parser("simulate", help="run a scenario, print what happened, write logs and plots")
     sim.add_argument("scenario", help="scenario YAML file, e.g. diagrams/stand.yaml")
+    sim.add_argument("--set", **overrides)
     sim.add_argument("--out", help="output folder (default: out/<scenario name>)")
     sim.add_argument("--meshcat-html", action="store_true", help="also save a Meshcat replay as HTML")
     sim.add_argument("--duration", type=float, help="override the scenario's duration [s]")
     sim.set_defaults(run=_simulate)
     dia = sub.add_parser("diagram", help="write the scenario's Diagram as Graphviz (SVG if 'dot' exists)")
     dia.add_argument("scenario")
+    dia.add_argument("--set", **overrides)
     dia.add_argument("--out", help="output .svg path (default: out/<name>_diagram.svg)")
     dia.set_defaults(run=_diagram)
     args = parser.parse_args(argv)
     try:
         return args.run(args)
-    except (ScenarioError, ModelError) as e:
+    except (ScenarioError, ModelError, OSError) as e:
         print(f"error: {e}", file=sys.stderr)
-        return 1
+        return EXIT_BAD_INPUT
 
 
 if __name__ == "__main__":

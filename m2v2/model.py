@@ -5,6 +5,7 @@ so that controllers, estimators and tests agree on names, orders and foot geomet
 """
 
 
+import enum
 import pathlib
 from dataclasses import dataclass
 
@@ -14,17 +15,66 @@ from pydrake.multibody.parsing import Parser
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import ModelInstanceIndex
 
-MODELS_DIR = pathlib.Path(__file__).resolve().parent.parent / "models"
+
+
+def _models_dir() -> pathlib.Path:
+    # Installed from a wheel, models/ ships inside the package as m2v2/models; in a source
+    # checkout (and an editable install) it is the top-level models/ beside the package.
+    here = pathlib.Path(__file__).resolve().parent
+    for candidate in (here / "models", here.parent / "models"):
+        if (candidate / "package.xml").is_file():
+            return candidate
+    return here / "models"
+
+
+MODELS_DIR = _models_dir()
 PACKAGE_XML = MODELS_DIR / "package.xml"
 DEFAULT_MODEL_URL = "package://m2v2/m2v2.urdf"
 
-SIDES = ("l", "r")
+#: Standard gravity [m/s^2] (DESIGN.md's convention; the plants use Drake's default, the same).
+GRAVITY = 9.81
+#: Largest force of one series elastic actuator [N] (Sec. 3); joint effort limits are this
+#: times each joint's moment arm.
+SEA_MAX_FORCE = 1300.0
+
+
+class Side(enum.IntEnum):
+    """A leg. The value is the index of the leg in every per-leg array (left first)."""
+
+    LEFT = 0
+    RIGHT = 1
+
+    @property
+    def other(self) -> "Side":
+        """The opposite leg."""
+        return Side(1 - self)
+
+    @property
+    def prefix(self) -> str:
+        """'l' or 'r': the prefix of the leg's joint and body names in the URDF."""
+        return "l" if self == Side.LEFT else "r"
+
+    @property
+    def sign(self) -> float:
+        """+1 for the left leg, -1 for the right: the sign of its side's y in the body frame."""
+        return 1.0 if self == Side.LEFT else -1.0
+
+    @classmethod
+    def from_name(cls, name: str) -> "Side":
+        """'left' or 'right' (as scenario files spell it) to a Side; ValueError otherwise."""
+        try:
+            return cls[name.upper()]
+        except (KeyError, AttributeError):
+            raise ValueError(f"expected 'left' or 'right', got {name!r}") from None
+
+
 LEG_JOINTS = ("hip_yaw", "hip_roll", "hip_pitch", "knee", "ankle_pitch", "ankle_roll")
 #: Actuated joint names in the plant's actuation order (left leg, then right leg).
-JOINT_NAMES = tuple(f"{s}_{j}" for s in SIDES for j in LEG_JOINTS)
+JOINT_NAMES = tuple(f"{s.prefix}_{j}" for s in Side for j in LEG_JOINTS)
 NUM_JOINTS = len(JOINT_NAMES)
 PELVIS = "pelvis"
-FOOT_BODIES = {"l": "l_foot", "r": "r_foot"}
+#: Foot (ankle-roll) body names, indexed by Side.
+FOOT_BODIES = tuple(f"{s.prefix}_foot" for s in Side)
 
 #: Sole geometry in the foot (ankle-roll) frame; see models/generate_urdf.py and BUILD_NOTES.md.
 SOLE_DEPTH = 0.07
@@ -124,8 +174,8 @@ class Posture:
         leg = {"hip_yaw": 0.0, "hip_roll": 0.0, "hip_pitch": -half, "knee": self.knee_bend,
                "ankle_pitch": -half, "ankle_roll": 0.0}
         q = []
-        for side in SIDES:
-            sign = 1.0 if side == "l" else -1.0
+        for side in Side:
+            sign = side.sign
             for j in LEG_JOINTS:
                 if j == "hip_roll":
                     q.append(sign * self.hip_roll)
@@ -166,7 +216,7 @@ def standing_state(plant: MultibodyPlant, instance: ModelInstanceIndex, posture:
     lowest = min(
         plant.CalcPointsPositions(context, plant.GetBodyByName(FOOT_BODIES[s], instance).body_frame(),
                                   contact_reference_point_in_foot(), plant.world_frame())[2, 0]
-        for s in SIDES)
+        for s in Side)
     plant.SetFreeBodyPose(context, pelvis, RigidTransform(
         RotationMatrix.MakeZRotation(yaw), [pelvis_xy[0], pelvis_xy[1], -lowest + ground_clearance]))
     return np.concatenate([plant.GetPositions(context), np.zeros(plant.num_velocities())])
@@ -180,4 +230,4 @@ def foot_reference_positions(plant: MultibodyPlant, instance: ModelInstanceIndex
     return np.array([
         plant.CalcPointsPositions(context, plant.GetBodyByName(FOOT_BODIES[s], instance).body_frame(),
                                   contact_reference_point_in_foot(), plant.world_frame())[:, 0]
-        for s in SIDES])
+        for s in Side])

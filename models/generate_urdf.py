@@ -15,7 +15,7 @@ import sys
 from dataclasses import dataclass
 
 sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent.parent))
-from m2v2.model import LEG_JOINTS, MOMENT_ARMS, SOLE_DEPTH, SOLE_HALF_WIDTH, SOLE_X  # noqa: E402
+from m2v2.model import LEG_JOINTS, MOMENT_ARMS, SEA_MAX_FORCE, SOLE_DEPTH, SOLE_HALF_WIDTH, SOLE_X  # noqa: E402
 
 # --- Table A1, verbatim (left leg). Offsets are from the parent joint with all angles zero;
 # CoM offsets from the joint origin; inertias about the CoM.
@@ -52,7 +52,6 @@ LINK_NAMES = {
 # Moment arm [m] of each joint's 1.3 kN SEA (effort limit = 1300 N * arm), and the sole,
 # come from m2v2.model, so the controller and the URDF cannot disagree.
 MOMENT_ARM = dict(zip(LEG_JOINTS, MOMENT_ARMS))
-ACTUATOR_FORCE_MAX = 1300.0  # N, Sec. 3
 JOINT_LIMITS = {"hip_yaw": (-0.6, 0.6), "hip_roll": (-0.5, 0.5), "hip_pitch": (-1.6, 0.6),
                 "knee": (0.0, 2.3), "ankle_pitch": (-0.8, 0.8), "ankle_roll": (-0.5, 0.5)}
 VELOCITY_LIMIT = 12.0  # rad/s
@@ -140,7 +139,7 @@ def make_urdf() -> str:
             parent = "pelvis" if row.parent == "root" else f"{side}_{LINK_NAMES[row.parent]}"
             ox, oy, oz = row.offset
             lo, hi = JOINT_LIMITS[row.joint]
-            effort = ACTUATOR_FORCE_MAX * MOMENT_ARM[row.joint]
+            effort = SEA_MAX_FORCE * MOMENT_ARM[row.joint]
             axis = {"x": (1, 0, 0), "y": (0, 1, 0), "z": (0, 0, 1)}[row.axis]
             geometry = _foot_geometry(f"{side}_") if row.joint == "ankle_roll" else _link_visual(row.joint)
             parts.append(f'  <link name="{link}">\n{_inertial(row, y_sign)}{geometry}  </link>\n')

@@ -4,7 +4,7 @@ import pathlib
 
 import pytest
 
-from m2v2.scenario import load_scenario
+from m2v2.experiments.scenario import load_scenario
 
 ROOT = pathlib.Path(__file__).resolve().parent.parent
 DIAGRAMS = ROOT / "diagrams"

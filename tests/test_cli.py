@@ -3,7 +3,7 @@
 import numpy as np
 
 from m2v2.cli import main
-from m2v2.signal_logs import SignalLogs
+from m2v2.analysis.signal_logs import SignalLogs
 
 from conftest import DIAGRAMS
 

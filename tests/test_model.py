@@ -10,7 +10,7 @@ from pydrake.multibody.tree import RevoluteJoint
 from pydrake.systems.framework import DiagramBuilder
 
 from m2v2.model import JOINT_NAMES, ModelError, Posture, add_m2v2, nominal_com_height, resolve_model
-from m2v2.plant_diagram import add_plant
+from m2v2.robot.plant import add_plant
 
 # joint: (parent joint, offset xyz, axis, mass, com xyz, Ixx, Iyy, Izz) -- Table A1, left leg.
 TABLE_A1 = {

@@ -1,0 +1,120 @@
+"""Desired footstep calculator, balancing task (Sec. 4.3, 4.3.1, Fig. 7).
+
+Eq. 1 puts the step a fixed length toward the ICP, recomputed for the first 0.1 s after the
+ICP leaves the foot and then fixed; the location is then kept inside the 1-step capture
+region by a margin (Sec. 4.3). The foot's orientation is the stance foot's, never adjusted.
+"""
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from pydrake.common.containers import namedview
+from pydrake.common.value import AbstractValue
+from pydrake.math import RollPitchYaw, RotationMatrix
+from pydrake.systems.framework import LeafSystem
+from shapely.geometry import Polygon
+
+from m2v2 import params as check
+from m2v2.control.footsteps import keep_in_region, reference_offset
+from m2v2.model import Side
+
+
+def balancing_step(stance_ankle: np.ndarray, icp: np.ndarray, step_length: float) -> np.ndarray:
+    """Eq. 1: r_step,init = r_ankle + l_step (r_ic - r_ankle) / |r_ic - r_ankle|, in x-y [m]."""
+    d = np.asarray(icp, dtype=float) - np.asarray(stance_ankle, dtype=float)
+    n = float(np.linalg.norm(d))
+    if n < 1e-9:
+        raise ValueError("the ICP is at the stance ankle: Eq. 1 has no direction")
+    return np.asarray(stance_ankle, dtype=float) + step_length * d / n
+
+
+@dataclass
+class FootstepParams:
+    """step_length [m]: Eq. 1's l_step; adjust_time [s]: how long after the ICP leaves the
+    foot Eq. 1 keeps being recomputed (0.1 s in the paper); region_margin [m]: how far inside
+    the capture region the step is kept. (The capture region comes already cut to the
+    allowable CoP regions, which keep the step on the swing leg's own side: see
+    BalanceTaskParams.min_step_width.)"""
+
+    step_length: float = 0.30
+    adjust_time: float = 0.1
+    region_margin: float = 0.03
+
+    def validate(self, where: str = "footstep") -> None:
+        """Raises ValueError naming the bad field by its YAML path."""
+        check.positive(where, "step_length", self.step_length)
+        check.nonnegative(where, "adjust_time", self.adjust_time)
+        check.nonnegative(where, "region_margin", self.region_margin)
+
+
+#: The footstep calculator's discrete state: the initial step r_step,init (x, y) [m], when the
+#: ICP left the foot [s] (NaN: not yet), the stance foot's yaw then [rad], the current step
+#: (x, y) [m] (the swing ankle's target).
+StepState = namedview("StepState", ["init_x", "init_y", "since", "yaw", "x", "y"])
+_NO_STEP = (math.nan, math.nan, math.nan, 0.0, math.nan, math.nan)
+
+
+class FootstepCalculator(LeafSystem):
+    """Balancing footsteps (Sec. 4.3.1).
+
+    Inputs: `feet` (abstract FeetState), `support_side` (1: Side value, -1 none),
+      `icp` (2) [m], `capture_region` (abstract shapely geometry, for the contact reference
+      point, already cut to the allowable CoP regions), `stepping` (1: > 0.5 once the state
+      machine has started the step).
+    Outputs: `step_target` (3: swing ankle x, y [m], yaw [rad]) and `guide_point` (2: the
+      planned step's contact reference point, for the stance controller's guide line; NaN
+      before a step is planned).
+    State: StepState.
+    """
+
+    def __init__(self, period: float, params: FootstepParams = FootstepParams()):
+        super().__init__()
+        params.validate()
+        self._params = params
+        self._feet = self.DeclareAbstractInputPort("feet", AbstractValue.Make(None))
+        self._side = self.DeclareVectorInputPort("support_side", 1)
+        self._icp = self.DeclareVectorInputPort("icp", 2)
+        self._region = self.DeclareAbstractInputPort("capture_region", AbstractValue.Make(Polygon()))
+        self._stepping = self.DeclareVectorInputPort("stepping", 1)
+        self._xd = self.DeclareDiscreteState(np.array(_NO_STEP))
+        self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._update)
+        state_only = {self.xd_ticket()}
+        self.DeclareVectorOutputPort("step_target", 3, lambda c, o: o.SetFromVector(
+            self._target(self._step(c))), prerequisites_of_calc=state_only)
+        self.DeclareVectorOutputPort("guide_point", 2, lambda c, o: o.SetFromVector(
+            self._guide(self._step(c))), prerequisites_of_calc=state_only)
+
+    def _step(self, context) -> StepState:
+        return StepState(context.get_discrete_state(self._xd).value())
+
+    @staticmethod
+    def _target(x: StepState) -> np.ndarray:
+        return np.array([x.x, x.y, x.yaw])
+
+    @staticmethod
+    def _guide(x: StepState) -> np.ndarray:
+        return np.array([x.x, x.y]) + reference_offset(x.yaw)
+
+    def _update(self, context, discrete_state):
+        p = self._params
+        x = StepState(context.get_discrete_state(self._xd).value().copy())
+        side = int(round(self._side.Eval(context)[0]))
+        if side < 0 or self._stepping.Eval(context)[0] <= 0.5:
+            discrete_state.set_value(self._xd, np.array(_NO_STEP))
+            return
+        side = Side(side)
+        feet = self._feet.Eval(context)
+        t = context.get_time()
+        if math.isnan(x.since):
+            x.since = t
+            x.yaw = RollPitchYaw(RotationMatrix(feet.rotation[side])).yaw_angle()
+        offset = reference_offset(x.yaw)
+        ankle = feet.reference[side, :2] - offset
+        if t - x.since <= p.adjust_time or math.isnan(x.init_x):
+            x.init_x, x.init_y = balancing_step(ankle, self._icp.Eval(context), p.step_length)
+        # Keep the step's reference point inside the capture region (it is computed for it).
+        ref = keep_in_region(np.array([x.init_x, x.init_y]) + offset, self._region.Eval(context),
+                             p.region_margin)
+        x.x, x.y = ref - offset
+        discrete_state.set_value(self._xd, x[:])

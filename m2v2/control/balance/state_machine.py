@@ -1,0 +1,242 @@
+"""The gait state machine (Sec. 4.1, Fig. 3), with the balancing task's transitions.
+
+One structure for both tasks: the nine states of Fig. 3 (stop in double support, transfer to
+either side, and the six walking states that pair one stance phase with one swing phase);
+the task decides the actions and transition conditions. The balancing task (Sec. 5.1) uses
+stop -> transfer -> mid stance/mid swing (balancing on one leg, the other foot held up; a
+recovery step once pushed) -> terminal stance/terminal swing -> stop at touchdown.
+"""
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from pydrake.common.containers import namedview
+from pydrake.common.value import AbstractValue
+from pydrake.math import RollPitchYaw, RotationMatrix
+from pydrake.systems.framework import LeafSystem
+from shapely.geometry import Point, Polygon
+
+from m2v2 import params as check
+from m2v2.capturability.geometry import unbounded_ground
+from m2v2.control.footsteps import no_cross_over_region
+from m2v2.control.gait import (ControllerState, SwingMode, single_support_state, terminal_state,
+                              transfer_state)
+from m2v2.control.support_geometry import support_polygon
+from m2v2.model import Side
+
+
+@dataclass
+class BalanceTaskParams:
+    """The balancing task (Sec. 5.1). balance_side: 'left', 'right' or 'none' (stay in double
+    support); balance_start [s]: when to start transferring the weight; transfer_tolerance
+    [m]: the ICP must stay this close to the support foot's centroid for transfer_settle_time
+    [s], and at least transfer_min_time [s] must have passed, before the other foot lifts
+    (an ICP just passing through must not lift the foot); min_swing_time [s]: the shortest
+    step, t_s,min - t for the capture region; touchdown_height [m]: the swing sole's estimated
+    height below which it has landed (the robot's own sensing, never the simulator's
+    contacts), touchdown_timeout [s]: terminal swing ends at the latest after this long;
+    min_step_width [m]: the swing foot's reference point keeps at least this far to its own
+    side of the stance foot's (Sec. 4.2: the allowable CoP regions exclude cross-over steps,
+    and leave room between the feet); the capture region, and so the step, is cut to it."""
+
+    balance_side: str = "none"
+    balance_start: float = 0.5
+    transfer_tolerance: float = 0.01
+    transfer_min_time: float = 1.0
+    transfer_settle_time: float = 0.3
+    min_swing_time: float = 0.4
+    touchdown_height: float = 0.008
+    touchdown_timeout: float = 0.4
+    min_step_width: float = 0.15
+
+    def validate(self, where: str = "balance") -> None:
+        """Raises ValueError naming the bad field by its YAML path."""
+        check.choice(where, "balance_side", self.balance_side, ("left", "right", "none"))
+        for name in ("balance_start", "transfer_tolerance", "transfer_min_time",
+                     "transfer_settle_time", "min_swing_time", "touchdown_height",
+                     "touchdown_timeout", "min_step_width"):
+            check.nonnegative(where, name, getattr(self, name))
+
+
+def support_polygon_of(state: ControllerState, feet_polygons: list[Polygon]) -> Polygon:
+    """The support polygon in state `state`: the stance foot, or the hull of both feet."""
+    return support_polygon(feet_polygons, state.legs_in_stance() > 0.5)
+
+
+def desired_icp_for_balancing(state: ControllerState, feet_polygons: list[Polygon]) -> np.ndarray:
+    """Sec. 4.5.3, balancing: the centroid of the support polygon in double support; the
+    centroid of the (upcoming) support foot once transferring or balancing on it."""
+    side = state.support_side
+    target = support_polygon_of(state, feet_polygons) if side is None else feet_polygons[side]
+    return np.array(target.centroid.coords[0])
+
+
+@dataclass
+class BalanceMemory:
+    """What the balancing transitions remember besides the state: since when the ICP has been
+    settled (NaN: not), when the step started (NaN: no step), how many steps were taken."""
+
+    settled_since: float = math.nan
+    step_start: float = math.nan
+    steps_taken: int = 0
+
+
+def swing_mode_of(state: ControllerState, memory: BalanceMemory) -> SwingMode:
+    """What the swing leg does in this state of the balancing task."""
+    if not state.single_support:
+        return SwingMode.NONE
+    if state in (ControllerState.LEFT_TERMINAL_STANCE_RIGHT_TERMINAL_SWING,
+                 ControllerState.RIGHT_TERMINAL_STANCE_LEFT_TERMINAL_SWING):
+        return SwingMode.TERMINAL
+    return SwingMode.HOLD if math.isnan(memory.step_start) else SwingMode.STEP
+
+
+def balance_transition(state: ControllerState, time_in_state: float, t: float, icp: np.ndarray,
+                       feet_polygons: list[Polygon], memory: BalanceMemory, params: BalanceTaskParams,
+                       swing_sole_height: float = math.inf, trajectory_done: bool = False
+                       ) -> tuple[ControllerState, BalanceMemory]:
+    """The balancing task's next state (Fig. 3 with the balancing transitions, Sec. 5.1):
+    stop -> transfer -> one-leg balance (mid stance, swing leg held) -> a step once the ICP
+    leaves the stance foot (mid swing) -> terminal swing once the swing trajectory is done ->
+    stop in double support at touchdown. Returns (next state, updated memory)."""
+    m = BalanceMemory(memory.settled_since, memory.step_start, memory.steps_taken)
+    if state == ControllerState.STOP_IN_DOUBLE_SUPPORT:
+        if (params.balance_side != "none" and m.steps_taken == 0 and t >= params.balance_start
+                and time_in_state > 0):
+            return transfer_state(Side.from_name(params.balance_side)), m
+        return state, m
+    if state in (ControllerState.TRANSFER_TO_LEFT, ControllerState.TRANSFER_TO_RIGHT):
+        target = desired_icp_for_balancing(state, feet_polygons)
+        if np.linalg.norm(icp - target) > params.transfer_tolerance:
+            m.settled_since = math.nan
+            return state, m
+        m.settled_since = t if math.isnan(m.settled_since) else m.settled_since
+        if time_in_state >= params.transfer_min_time and t - m.settled_since >= params.transfer_settle_time:
+            m.settled_since = math.nan
+            return single_support_state(state.support_side), m
+        return state, m
+    side = state.support_side
+    if state == single_support_state(side):
+        if math.isnan(m.step_start):
+            if not feet_polygons[side].covers(Point(icp)):
+                m.step_start = t      # pushed: the ICP left the foot, step now
+            return state, m
+        if trajectory_done:
+            return terminal_state(side), m
+        return state, m
+    # terminal stance / terminal swing: wait for the foot to land
+    if swing_sole_height <= params.touchdown_height or time_in_state >= params.touchdown_timeout:
+        m.step_start = math.nan
+        m.steps_taken += 1
+        return ControllerState.STOP_IN_DOUBLE_SUPPORT, m
+    return state, m
+
+
+#: The state machine's discrete state: the controller state s, when it was entered [s], and
+#: the BalanceMemory (settled since, step start [s], steps taken).
+MachineState = namedview("MachineState", ["state", "entered", "settled_since", "step_start", "steps_taken"])
+
+
+class StateMachine(LeafSystem):
+    """Controller state s (Sec. 4.1) for the balancing task, kept in discrete state
+    (MachineState).
+
+    Inputs: `feet` (abstract FeetState), `icp` (2) [m], `trajectory_done` (1, the swing
+      controller's).
+    Outputs (from the state; no direct feedthrough except where noted):
+      `controller_state` (1, ControllerState value); `time_in_state` (1) [s];
+      `legs_in_stance` (2: left, right), also the estimator's feet in contact;
+      `support_side` (1: Side value, -1 none); `swing_mode` (1, SwingMode);
+      `stepping` (1: 1 while a recovery step is under way); `steps_taken` (1);
+      `time_to_step` (1) [s]: t_s,min - t for the capture region;
+      `desired_icp` (2) [m], `support_polygon` (abstract shapely Polygon),
+      `allowable_cop_regions` (abstract list of Polygons: no cross-over steps) and
+      `stance_reference_point` (2) [m] -- these read `feet`.
+    """
+
+    def __init__(self, period: float, params: BalanceTaskParams = BalanceTaskParams(),
+                 allowable_size: float = 1.0):
+        super().__init__()
+        params.validate()
+        self._params = params
+        self._size = allowable_size
+        self._feet = self.DeclareAbstractInputPort("feet", AbstractValue.Make(None))
+        self._icp = self.DeclareVectorInputPort("icp", 2)
+        self._done = self.DeclareVectorInputPort("trajectory_done", 1)
+        x0 = MachineState(np.zeros(len(MachineState._fields)))
+        x0.state, x0.entered = float(ControllerState.STOP_IN_DOUBLE_SUPPORT), 0.0
+        x0.settled_since, x0.step_start, x0.steps_taken = math.nan, math.nan, 0.0
+        self._xd = self.DeclareDiscreteState(x0[:])
+        self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._update)
+        state_only = {self.xd_ticket()}
+        vec = lambda name, n, f, pre=state_only: self.DeclareVectorOutputPort(  # noqa: E731
+            name, n, lambda c, o: o.SetFromVector(np.atleast_1d(f(c))), prerequisites_of_calc=pre)
+        vec("controller_state", 1, lambda c: self._x(c).state)
+        vec("time_in_state", 1, lambda c: c.get_time() - self._x(c).entered, {self.xd_ticket(), self.time_ticket()})
+        vec("legs_in_stance", 2, lambda c: self._state(c).legs_in_stance())
+        vec("support_side", 1, lambda c: -1.0 if self._state(c).support_side is None
+            else float(self._state(c).support_side))
+        vec("swing_mode", 1, lambda c: float(swing_mode_of(self._state(c), self._memory(c))))
+        vec("stepping", 1, lambda c: float(not math.isnan(self._x(c).step_start)))
+        vec("steps_taken", 1, lambda c: self._x(c).steps_taken)
+        vec("time_to_step", 1, self._time_to_step, {self.xd_ticket(), self.time_ticket()})
+        # These read the feet but never the ICP, which is computed from them downstream.
+        feet_and_state = {self.xd_ticket(), self._feet.ticket()}
+        vec("desired_icp", 2, lambda c: desired_icp_for_balancing(self._state(c), self._feet.Eval(c).polygons),
+            feet_and_state)
+        self.DeclareAbstractOutputPort("support_polygon", lambda: AbstractValue.Make(Polygon()),
+                                       lambda c, o: o.set_value(support_polygon_of(
+                                           self._state(c), self._feet.Eval(c).polygons)),
+                                       prerequisites_of_calc=feet_and_state)
+        self.DeclareAbstractOutputPort("allowable_cop_regions", lambda: AbstractValue.Make([Polygon()]),
+                                       lambda c, o: o.set_value(self._allowable(c)),
+                                       prerequisites_of_calc=feet_and_state)
+        self.DeclareVectorOutputPort("stance_reference_point", 2, self._stance_reference,
+                                     prerequisites_of_calc=feet_and_state)
+
+    def _x(self, context) -> MachineState:
+        return MachineState(context.get_discrete_state(self._xd).value())
+
+    def _state(self, context) -> ControllerState:
+        return ControllerState(int(round(self._x(context).state)))
+
+    def _memory(self, context) -> BalanceMemory:
+        x = self._x(context)
+        return BalanceMemory(x.settled_since, x.step_start, int(x.steps_taken))
+
+    def _time_to_step(self, context) -> float:
+        step_start = self._x(context).step_start
+        if math.isnan(step_start):
+            return self._params.min_swing_time
+        return max(0.0, step_start + self._params.min_swing_time - context.get_time())
+
+    def _allowable(self, context) -> list[Polygon]:
+        state = self._state(context)
+        feet = self._feet.Eval(context)
+        side = state.support_side
+        centre = feet.reference[:, :2].mean(axis=0) if side is None else feet.reference[side, :2]
+        if not state.single_support:
+            return unbounded_ground(centre, self._size)
+        yaw = RollPitchYaw(RotationMatrix(feet.rotation[side])).yaw_angle()
+        return [no_cross_over_region(centre, yaw, side.other, self._params.min_step_width, self._size)]
+
+    def _stance_reference(self, context, output):
+        feet = self._feet.Eval(context)
+        side = self._state(context).support_side
+        ref = feet.reference[:, :2].mean(axis=0) if side is None else feet.reference[side, :2]
+        output.SetFromVector(ref)
+
+    def _update(self, context, discrete_state):
+        x = self._x(context)
+        state, t = self._state(context), context.get_time()
+        feet = self._feet.Eval(context)
+        swing_height = math.inf
+        if state.single_support:
+            swing_height = float(feet.reference[state.support_side.other, 2])
+        nxt, memory = balance_transition(state, t - x.entered, t, self._icp.Eval(context), feet.polygons,
+                                         self._memory(context), self._params, swing_height,
+                                         self._done.Eval(context)[0] > 0.5)
+        out = MachineState(np.array([float(nxt), t if nxt != state else x.entered, memory.settled_since,
+                                     memory.step_start, float(memory.steps_taken)]))
+        discrete_state.set_value(self._xd, out[:])

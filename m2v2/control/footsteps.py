@@ -1,0 +1,42 @@
+"""Footstep geometry shared by every task's footstep calculator (Sec. 4.3): keeping a step in
+the capture region, the ankle-to-reference offset, the no-cross-over allowable region."""
+
+import numpy as np
+from pydrake.math import RotationMatrix
+from shapely.geometry import Point, Polygon
+from shapely.geometry.base import BaseGeometry
+from shapely.ops import nearest_points
+
+from m2v2.model import Side, contact_reference_point_in_foot
+
+
+def keep_in_region(point: np.ndarray, region: BaseGeometry, margin: float) -> np.ndarray:
+    """Sec. 4.3: `point` itself if it lies at least `margin` [m] inside `region`, else the
+    nearest point that does (or, if the region is thinner than 2 margins, the nearest point
+    of the region). An empty region (nothing capturable) leaves the point as it is."""
+    if region.is_empty:
+        return np.asarray(point, dtype=float)
+    inner = region.buffer(-margin) if margin > 0 else region
+    target = inner if not inner.is_empty else region
+    p = Point(point)
+    if target.covers(p):
+        return np.asarray(point, dtype=float)
+    return np.array(nearest_points(target, p)[0].coords[0])
+
+
+def reference_offset(yaw: float) -> np.ndarray:
+    """World x-y offset from the ankle to the contact reference point of a level foot at yaw."""
+    return (RotationMatrix.MakeZRotation(yaw).matrix() @ contact_reference_point_in_foot())[:2]
+
+
+def no_cross_over_region(stance_reference: np.ndarray, yaw: float, swing_side: Side,
+                         min_width: float, size: float) -> Polygon:
+    """Allowable CoP region that keeps the swing foot on its own side (Sec. 4.2: A avoids
+    cross-over steps): the square of half-size `size` about the stance foot's reference point,
+    cut to at least `min_width` [m] to the swing side (-y of the stance foot for a right swing
+    leg, +y for a left one) in the stance foot's heading `yaw`."""
+    R = RotationMatrix.MakeZRotation(yaw).matrix()[:2, :2]
+    sign = Side(swing_side).sign
+    lo, hi = (min_width, size) if sign > 0 else (-size, -min_width)
+    corners = np.array([[-size, lo], [size, lo], [size, hi], [-size, hi]])
+    return Polygon(stance_reference + corners @ R.T)

@@ -1,0 +1,361 @@
+"""Swing sub-controller (Sec. 4.4, Fig. 8): realtime Cartesian trajectory toward a moving
+step target, damped least-squares IK, inverse dynamics plus joint PD, and W_comp.
+
+Numerics first (trajectory generator, height profile, orientation interpolation, DLS IK,
+the swing leg's wrench on the body), then the SwingController LeafSystem.
+"""
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+from pydrake.common.eigen_geometry import AngleAxis
+from pydrake.math import RigidTransform, RollPitchYaw, RotationMatrix
+from pydrake.multibody.plant import MultibodyPlant
+from pydrake.multibody.tree import JacobianWrtVariable, MultibodyForces
+from pydrake.systems.framework import LeafSystem
+
+from m2v2 import params as check
+from m2v2.control.gait import SwingMode
+from m2v2.model import (FOOT_BODIES, LEG_JOINTS, NUM_JOINTS, PELVIS, SOLE_DEPTH, GRAVITY, Side,
+                        joint_position_indices, joint_velocity_indices)
+
+
+
+# ------------------------------------------------------------ trajectory generator
+def bang_zero_bang_step(p: np.ndarray, v: np.ndarray, target: np.ndarray, dt: float,
+                        a_max: float, v_max: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """One tick of the horizontal trajectory generator (Sec. 4.4): maximum acceleration toward
+    the target, cruise at v_max, maximum deceleration to stop on it; the target may move.
+
+    p, v (2,) [m, m/s]: the reference's position and velocity; returns (p, v, a) after dt.
+    The speed along the line to the target never exceeds sqrt(2 a_max d) (what can still be
+    stopped in the remaining distance d), so the reference does not overshoot a still target.
+    """
+    to_go = target - p
+    d = float(np.linalg.norm(to_go))
+    if d < 1e-9 and float(np.linalg.norm(v)) < a_max * dt:
+        return target.copy(), np.zeros(2), -v / dt
+    u = to_go / d if d > 1e-12 else np.zeros(2)
+    speed = min(v_max, math.sqrt(2.0 * a_max * d))
+    v_wanted = speed * u
+    dv = v_wanted - v
+    a = dv / dt
+    norm = float(np.linalg.norm(a))
+    if norm > a_max:
+        a *= a_max / norm
+    v_next = v + a * dt
+    p_next = p + 0.5 * (v + v_next) * dt
+    # Do not step past a target we are already at (discrete-time overshoot guard).
+    if float((target - p_next) @ u) < 0 and float(np.linalg.norm(target - p_next)) < float(np.linalg.norm(v_next)) * dt:
+        p_next, v_next = target.copy(), np.zeros(2)
+    return p_next, v_next, a
+
+
+def swing_height(start_xy: np.ndarray, p_xy: np.ndarray, target_xy: np.ndarray, start_z: float,
+                 cruise_z: float, takeoff_slope: float, landing_slope: float,
+                 landing_z: float) -> float:
+    """Desired sole height [m] from a take-off slope, a cruise height and a landing slope, as a
+    function of the horizontal distances travelled from the start and left to the target."""
+    travelled = float(np.linalg.norm(p_xy - start_xy))
+    left = float(np.linalg.norm(target_xy - p_xy))
+    up = max(start_z, 0.0) + takeoff_slope * travelled
+    down = landing_z + landing_slope * left
+    return min(max(cruise_z, start_z), up, down)
+
+
+def quintic(s: float) -> float:
+    """Quintic time scaling 10 s^3 - 15 s^4 + 6 s^5 on [0, 1] (zero rate and acceleration at
+    both ends)."""
+    s = min(1.0, max(0.0, s))
+    return s * s * s * (10 - 15 * s + 6 * s * s)
+
+
+def interpolate_orientation(R0: np.ndarray, R1: np.ndarray, s: float) -> np.ndarray:
+    """Rotation between R0 (s = 0) and R1 (s = 1) along the geodesic, with quintic timing."""
+    rel = RotationMatrix(R0.T @ R1).ToAngleAxis()
+    return R0 @ RotationMatrix(AngleAxis(rel.angle() * quintic(s), rel.axis())).matrix()
+
+
+# ------------------------------------------------------------------- inverse kinematics
+def pose_error(X_current: RigidTransform, X_desired: RigidTransform) -> np.ndarray:
+    """[rotation error (axis-angle, 3); position error (3)] of X_desired against X_current,
+    both expressed in the common parent frame."""
+    R_err = X_desired.rotation().multiply(X_current.rotation().inverse()).ToAngleAxis()
+    return np.concatenate([R_err.axis() * R_err.angle(), X_desired.translation() - X_current.translation()])
+
+
+def damped_least_squares(J: np.ndarray, e: np.ndarray, damping: float) -> np.ndarray:
+    """Buss's damped least squares: dq = J^T (J J^T + lambda^2 I)^-1 e; stays finite at the
+    straight-knee singularity."""
+    return J.T @ np.linalg.solve(J @ J.T + damping ** 2 * np.eye(J.shape[0]), e)
+
+
+@dataclass
+class SwingParams:
+    """Swing sub-controller settings (ours; the paper gives none).
+
+    max_acceleration [m/s^2], max_velocity [m/s]: the horizontal bang-zero-bang profile;
+    cruise_height [m] of the sole; takeoff_slope, landing_slope [-]: height gained per metre
+    travelled / lost per metre left; landing_height [m]: the sole's final target, a little
+    below the ground so the foot does land; orientation_time [s]: the quintic's duration;
+    ik_damping, ik_iterations: DLS; kp, kd per leg joint (the ankle's kd must stay below about
+    half its inertia over the loop delay, 0.0023 kg m^2 / 5 ms: at 0.6 N m s/rad the swing
+    ankle roll went unstable at ~50 Hz); terminal_ankle_gain: scale of the
+    ankle gains in terminal swing (softer for impact); pre_swing_hip_torque [N m]: the
+    constant hip pitch torque of pre-swing (negative flexes the hip), which unlocks the knee
+    while every other swing-leg torque is zero (Sec. 4.1.2).
+    """
+
+    max_acceleration: float = 6.0
+    max_velocity: float = 1.2
+    cruise_height: float = 0.06
+    takeoff_slope: float = 1.5
+    landing_slope: float = 0.6
+    landing_height: float = -0.01
+    orientation_time: float = 0.35
+    ik_damping: float = 0.03
+    ik_iterations: int = 2
+    kp: list[float] = field(default_factory=lambda: [100.0, 300.0, 300.0, 300.0, 15.0, 15.0])
+    kd: list[float] = field(default_factory=lambda: [1.0, 15.0, 20.0, 10.0, 0.15, 0.15])
+    terminal_ankle_gain: float = 0.3
+    pre_swing_hip_torque: float = -8.0
+
+    def validate(self, where: str = "swing") -> None:
+        """Raises ValueError naming the bad field by its YAML path."""
+        for name in ("max_acceleration", "max_velocity", "orientation_time"):
+            check.positive(where, name, getattr(self, name))
+        for name in ("cruise_height", "takeoff_slope", "landing_slope", "ik_damping"):
+            check.nonnegative(where, name, getattr(self, name))
+        check.number(where, "landing_height", self.landing_height)
+        check.integer(where, "ik_iterations", self.ik_iterations, lo=1)
+        check.vector(where, "kp", self.kp, len(LEG_JOINTS), lo=0.0)
+        check.vector(where, "kd", self.kd, len(LEG_JOINTS), lo=0.0)
+        check.number(where, "terminal_ankle_gain", self.terminal_ankle_gain, lo=0.0, hi=1.0)
+        check.number(where, "pre_swing_hip_torque", self.pre_swing_hip_torque)
+
+
+class SwingLegModel:
+    """Kinematics and dynamics of one swing leg on the controller's MultibodyPlant."""
+
+    def __init__(self, plant: MultibodyPlant):
+        self.plant = plant
+        self.context = plant.CreateDefaultContext()
+        self.pelvis = plant.GetBodyByName(PELVIS)
+        instance = self.pelvis.model_instance()
+        iv = joint_velocity_indices(plant, instance)
+        iq = joint_position_indices(plant, instance)
+        self.leg_v = [iv[:6], iv[6:]]
+        self.leg_q = [iq[:6], iq[6:]]
+        self.feet = [plant.GetBodyByName(FOOT_BODIES[s]) for s in Side]
+        self.links = [[plant.GetJointByName(f"{s.prefix}_{j}").child_body() for j in LEG_JOINTS] for s in Side]
+        self.lower = [np.array([plant.GetJointByName(f"{s.prefix}_{j}").position_lower_limits()[0] for j in LEG_JOINTS])
+                      for s in Side]
+        self.upper = [np.array([plant.GetJointByName(f"{s.prefix}_{j}").position_upper_limits()[0] for j in LEG_JOINTS])
+                      for s in Side]
+        self.forces = MultibodyForces(plant)
+
+    def foot_in_pelvis(self, leg: int, q_leg: np.ndarray) -> tuple[RigidTransform, np.ndarray]:
+        """(X_PF, J (6 x 6) of the foot frame in the pelvis frame w.r.t. the leg's joints)."""
+        plant, ctx = self.plant, self.context
+        q = plant.GetPositions(ctx)
+        q[self.leg_q[leg]] = q_leg
+        plant.SetPositions(ctx, q)
+        X = plant.CalcRelativeTransform(ctx, self.pelvis.body_frame(), self.feet[leg].body_frame())
+        J = plant.CalcJacobianSpatialVelocity(ctx, JacobianWrtVariable.kV, self.feet[leg].body_frame(),
+                                              np.zeros(3), self.pelvis.body_frame(), self.pelvis.body_frame())
+        return X, J[:, self.leg_v[leg]]
+
+    def solve_ik(self, leg: int, X_PF_desired: RigidTransform, q_guess: np.ndarray, damping: float,
+                 iterations: int) -> tuple[np.ndarray, np.ndarray]:
+        """DLS IK for the foot pose in the pelvis frame; returns (q_leg, J at q_leg)."""
+        q = q_guess.copy()
+        for _ in range(iterations):
+            X, J = self.foot_in_pelvis(leg, q)
+            q = np.clip(q + damped_least_squares(J, pose_error(X, X_PF_desired), damping),
+                        self.lower[leg], self.upper[leg])
+        _, J = self.foot_in_pelvis(leg, q)
+        return q, J
+
+
+def static_wrench_of(plant: MultibodyPlant, context, bodies, p_body: np.ndarray) -> np.ndarray:
+    """The wrench (6, [tau; f] world, about p_body) that holds `bodies` up against gravity."""
+    w = np.zeros(6)
+    for b in bodies:
+        m = b.default_mass()
+        if m <= 0:
+            continue
+        f = np.array([0.0, 0.0, m * GRAVITY])
+        p = plant.EvalBodyPoseInWorld(context, b).multiply(b.default_com())
+        w += np.concatenate([np.cross(p - p_body, f), f])
+    return w
+
+
+def swing_inverse_dynamics(model: SwingLegModel, swing: int, qdd_swing: np.ndarray,
+                           forces: MultibodyForces) -> tuple[np.ndarray, np.ndarray]:
+    """Inverse dynamics of the swing leg with the upper body's spatial acceleration zero and
+    the stance leg excluded (Sec. 4.4), at model.context's q and v.
+
+    Returns (swing joints' torques (6) [N m], W_comp (6, [tau; f] world about the pelvis
+    origin)). Drake's inverse dynamics of the whole tree gives the floating joint's wrench for
+    body + both legs; the stance leg and body's own share (held static) is taken back out, so
+    W_comp is what the swing leg's motion and weight demand of the body.
+    """
+    plant, ctx = model.plant, model.context
+    vdot = np.zeros(plant.num_velocities())
+    vdot[model.leg_v[swing]] = qdd_swing
+    # Drake's inverse dynamics applies only the forces it is given: gravity comes in through
+    # the force elements.
+    plant.CalcForceElementsContribution(ctx, forces)
+    tau = plant.CalcInverseDynamics(ctx, vdot, forces)
+    p_body = plant.EvalBodyPoseInWorld(ctx, model.pelvis).translation()
+    own = static_wrench_of(plant, ctx, [model.pelvis] + model.links[1 - swing], p_body)
+    return tau[model.leg_v[swing]], tau[:6] - own
+
+
+class SwingController(LeafSystem):
+    """Swing sub-controller (Sec. 4.4, Fig. 8).
+
+    Inputs: `estimated_state` ([q; v]); `legs_in_stance` (2); `swing_mode` (1, SwingMode);
+      `step_target` (3: desired swing ankle x, y [m] and foot yaw [rad], world) while stepping.
+    Outputs (discrete state, refreshed every `period` s): `swing_torque` (12) [N m], zero on
+      stance legs; `w_comp` (6, [tau; f] world about the pelvis origin) for the stance
+      controller; `swing_foot_desired` (3, desired ankle position [m]) and
+      `trajectory_done` (1) for the state machine.
+    Holding, the lifted foot keeps its lift-off x-y at the cruise height; stepping, a
+    bang-zero-bang reference runs from wherever the reference is to the (moving) target while
+    the height follows take-off slope, cruise height and landing slope, and the orientation a
+    quintic from the measured one to the target yaw. DLS IK turns the reference into q_d,
+    qd_d, qdd_d; torques are inverse dynamics plus joint PD (ankle gains reduced in terminal
+    swing). In pre-swing (walking's loading/pre-swing state) only a constant hip torque is
+    applied; the balancing task starts its steps from the hold and never uses it.
+    """
+
+    # discrete state layout
+    _P, _V, _START, _Z0, _T0, _QD, _QDD, _LEG, _MODE, _R0, _TAU, _W, _DES, _DONE, _VQD, _VZ = (
+        slice(0, 2), slice(2, 4), slice(4, 6), 6, 7, slice(8, 14), slice(14, 20), 20, 21,
+        slice(22, 31), slice(31, 43), slice(43, 49), slice(49, 52), 52, slice(53, 59), 59)
+    _N = 60
+
+    def __init__(self, plant: MultibodyPlant, period: float, params: SwingParams = SwingParams()):
+        super().__init__()
+        params.validate()
+        self._model = SwingLegModel(plant)
+        self._forces = MultibodyForces(plant)
+        self._params = params
+        self._dt = period
+        self._kp, self._kd = np.asarray(params.kp, dtype=float), np.asarray(params.kd, dtype=float)
+        self.DeclareVectorInputPort("estimated_state", plant.num_multibody_states())
+        self.DeclareVectorInputPort("legs_in_stance", 2)
+        self.DeclareVectorInputPort("swing_mode", 1)
+        self.DeclareVectorInputPort("step_target", 3)
+        x0 = np.zeros(self._N)
+        x0[self._LEG] = -1
+        self._xd = self.DeclareDiscreteState(x0)
+        self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._update)
+        out = lambda sl: (lambda c, o: o.SetFromVector(np.atleast_1d(c.get_discrete_state(self._xd).value()[sl])))  # noqa: E731
+        state_only = {self.xd_ticket()}
+        self.DeclareVectorOutputPort("swing_torque", NUM_JOINTS, out(self._TAU), prerequisites_of_calc=state_only)
+        self.DeclareVectorOutputPort("w_comp", 6, out(self._W), prerequisites_of_calc=state_only)
+        self.DeclareVectorOutputPort("swing_foot_desired", 3, out(self._DES), prerequisites_of_calc=state_only)
+        self.DeclareVectorOutputPort("trajectory_done", 1, out(slice(self._DONE, self._DONE + 1)),
+                                     prerequisites_of_calc=state_only)
+
+    def _start_phase(self, x, t, start_xy, start_sole_z, R_start: RotationMatrix):
+        x[self._START] = start_xy
+        x[self._Z0] = start_sole_z
+        x[self._T0] = t
+        x[self._R0] = R_start.matrix().reshape(9)
+
+    def _update(self, context, discrete_state):
+        p = self._params
+        m = self._model
+        plant, ctx = m.plant, m.context
+        x = context.get_discrete_state(self._xd).value().copy()
+        est = self.GetInputPort("estimated_state").Eval(context)
+        stance = self.GetInputPort("legs_in_stance").Eval(context) > 0.5
+        mode = int(round(self.GetInputPort("swing_mode").Eval(context)[0]))
+        t = context.get_time()
+        plant.SetPositionsAndVelocities(ctx, est)
+        swing = [i for i in range(2) if not stance[i]]
+        if not swing or mode == SwingMode.NONE:
+            x[self._TAU], x[self._W], x[self._LEG], x[self._MODE], x[self._DONE] = 0.0, 0.0, -1, SwingMode.NONE, 0.0
+            discrete_state.set_value(self._xd, x)
+            return
+        leg = swing[0]
+        if mode == SwingMode.PRE_SWING:
+            # Sec. 4.1.2: only a constant hip torque; the trajectory starts at mid swing.
+            tau = np.zeros(NUM_JOINTS)
+            tau[6 * leg + 2] = p.pre_swing_hip_torque
+            x[self._TAU], x[self._W], x[self._MODE], x[self._DONE] = tau, 0.0, SwingMode.NONE, 0.0
+            x[self._LEG] = -1
+            discrete_state.set_value(self._xd, x)
+            return
+        X_WP = plant.EvalBodyPoseInWorld(ctx, m.pelvis)
+        X_WF = plant.EvalBodyPoseInWorld(ctx, m.feet[leg])
+        q_leg = est[:plant.num_positions()][m.leg_q[leg]]
+        v_leg = est[plant.num_positions():][m.leg_v[leg]]
+        previous_mode = int(x[self._MODE])
+        if int(x[self._LEG]) != leg or previous_mode == SwingMode.NONE:
+            # A new swing leg: start from where its foot is.
+            x[self._P] = X_WF.translation()[:2]
+            x[self._V] = 0.0
+            x[self._QD] = q_leg
+            x[self._VQD] = 0.0
+            x[self._QDD] = 0.0
+            x[self._VZ] = 0.0
+            self._start_phase(x, t, x[self._P], X_WF.translation()[2] - SOLE_DEPTH, X_WF.rotation())
+            x[self._LEG] = leg
+        elif mode == SwingMode.STEP and previous_mode == SwingMode.HOLD:
+            # The step starts from the held reference.
+            self._start_phase(x, t, x[self._P], x[self._DES][2] - SOLE_DEPTH, X_WF.rotation())
+        x[self._MODE] = mode
+        R0 = x[self._R0].reshape(3, 3)
+        s = (t - x[self._T0]) / p.orientation_time
+
+        if mode == SwingMode.HOLD:
+            target_xy, yaw = x[self._START], RollPitchYaw(RotationMatrix(R0)).yaw_angle()
+            ramp = quintic((t - x[self._T0]) / max(p.orientation_time, 1e-9))
+            z_sole = x[self._Z0] + (p.cruise_height - x[self._Z0]) * ramp
+            pos, vel, acc = target_xy, np.zeros(2), np.zeros(2)
+        else:
+            target = self.GetInputPort("step_target").Eval(context)
+            target_xy, yaw = target[:2], target[2]
+            pos, vel, acc = bang_zero_bang_step(x[self._P], x[self._V], target_xy, self._dt,
+                                                p.max_acceleration, p.max_velocity)
+            z_sole = swing_height(x[self._START], pos, target_xy, x[self._Z0], p.cruise_height,
+                                  p.takeoff_slope, p.landing_slope, p.landing_height)
+        x[self._P], x[self._V] = pos, vel
+        R_des = interpolate_orientation(R0, RotationMatrix.MakeZRotation(yaw).matrix(), s)
+        z_prev = x[self._DES][2] if previous_mode != SwingMode.NONE else z_sole + SOLE_DEPTH
+        X_WF_des = RigidTransform(RotationMatrix(R_des), [pos[0], pos[1], z_sole + SOLE_DEPTH])
+        x[self._DES] = X_WF_des.translation()
+        vz = (X_WF_des.translation()[2] - z_prev) / self._dt
+        x[self._DONE] = float(mode != SwingMode.HOLD and np.linalg.norm(target_xy - pos) < 0.01
+                              and z_sole <= p.landing_height + 0.02)
+
+        # IK (warm-started at the last q_d), then rates by the same DLS map.
+        X_PF_des = X_WP.inverse().multiply(X_WF_des)
+        q_d, J = m.solve_ik(leg, X_PF_des, x[self._QD], p.ik_damping, p.ik_iterations)
+        # Rates and accelerations map through the same DLS inverse (J-dot q-dot neglected):
+        # differencing q_d instead would feed the pelvis estimate's noise into the torques.
+        R_PW = X_WP.rotation().inverse().matrix()
+        # The height profile's kinks (take-off, cruise, landing) make its rate jump; the
+        # feed-forward only takes what the foot can physically do.
+        az = float(np.clip((vz - x[self._VZ]) / self._dt, -p.max_acceleration, p.max_acceleration))
+        qd_d = damped_least_squares(J, np.concatenate([np.zeros(3), R_PW @ np.array([vel[0], vel[1], vz])]),
+                                    p.ik_damping)
+        qdd_d = damped_least_squares(J, np.concatenate([np.zeros(3), R_PW @ np.array([acc[0], acc[1], az])]),
+                                     p.ik_damping)
+        x[self._QD], x[self._VQD], x[self._QDD], x[self._VZ] = q_d, qd_d, qdd_d, vz
+
+        plant.SetPositionsAndVelocities(ctx, est)
+        tau_id, w_comp = swing_inverse_dynamics(m, leg, x[self._QDD], self._forces)
+        kp, kd = self._kp.copy(), self._kd.copy()
+        if mode == SwingMode.TERMINAL:
+            kp[4:] *= p.terminal_ankle_gain
+            kd[4:] *= p.terminal_ankle_gain
+        tau = np.zeros(NUM_JOINTS)
+        tau[6 * leg:6 * leg + 6] = tau_id + kp * (q_d - q_leg) + kd * (qd_d - v_leg)
+        x[self._TAU], x[self._W] = tau, w_comp
+        discrete_state.set_value(self._xd, x)

@@ -1,0 +1,99 @@
+"""Pushes (Sec. 5): constant-force pulses at the midpoint between the hip joints."""
+
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from pydrake.common.value import AbstractValue
+from pydrake.multibody.math import SpatialForce
+from pydrake.multibody.plant import ExternallyAppliedSpatialForce
+from pydrake.multibody.tree import BodyIndex
+from pydrake.systems.framework import LeafSystem
+
+from m2v2 import params as check
+
+
+@dataclass
+class Push:
+    """One push: a constant world-frame force for `duration` s from `start` s.
+
+    Give either `force` [N] (3, world frame), or `impulse` [N s] with `direction` (3, world,
+    any length): then force = impulse / duration along the unit direction.
+    """
+
+    start: float = 1.0
+    duration: float = 0.1
+    force: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
+    impulse: float = 0.0
+    direction: list[float] = field(default_factory=lambda: [1.0, 0.0, 0.0])
+
+    def validate(self, where: str = "push") -> None:
+        """Raises ValueError naming the bad field by its YAML path."""
+        check.nonnegative(where, "start", self.start)
+        check.positive(where, "duration", self.duration)
+        check.vector(where, "force", self.force, 3)
+        check.nonnegative(where, "impulse", self.impulse)
+        check.vector(where, "direction", self.direction, 3)
+        if self.impulse > 0:
+            if any(self.force):
+                raise ValueError(f"{where}: give force or impulse, not both")
+            if not np.linalg.norm(self.direction) > 0:
+                raise ValueError(f"{where}.direction: expected a nonzero 3-vector, got {self.direction}")
+
+    def force_vector(self) -> np.ndarray:
+        """The constant force [N] (3, world) of this push."""
+        if self.impulse > 0:
+            d = np.asarray(self.direction, dtype=float)
+            return self.impulse / self.duration * d / np.linalg.norm(d)
+        return np.asarray(self.force, dtype=float)
+
+    def impulse_vector(self) -> np.ndarray:
+        """force * duration [N s] (3, world)."""
+        return self.force_vector() * self.duration
+
+
+def push_force_at(pushes: list[Push], t: float) -> np.ndarray:
+    """Sum of the forces [N] of the pushes active at time t (start <= t < start + duration)."""
+    total = np.zeros(3)
+    for p in pushes:
+        if p.start <= t < p.start + p.duration:
+            total += p.force_vector()
+    return total
+
+
+class PushDisturbance(LeafSystem):
+    """Applies a schedule of pushes to one body at a fixed point (Sec. 5).
+
+    Outputs `spatial_forces` (abstract list of ExternallyAppliedSpatialForce, for the plant's
+    applied_spatial_force input) and `push_force` (3, N, world) for logging. The force is a
+    discrete state sampled every `period` s, so a pulse whose start and duration are multiples
+    of `period` delivers exactly force * duration, in discrete and continuous plants alike.
+    """
+
+    def __init__(self, body_index: BodyIndex, point_in_body: np.ndarray, pushes: list[Push],
+                 period: float):
+        super().__init__()
+        for i, p in enumerate(pushes):
+            p.validate(f"pushes[{i}]")
+        self._pushes = list(pushes)
+        self._body_index = body_index
+        self._point = np.asarray(point_in_body, dtype=float)
+        self._state = self.DeclareDiscreteState(3)
+        self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._update)
+        self.DeclareAbstractOutputPort(
+            "spatial_forces", lambda: AbstractValue.Make([ExternallyAppliedSpatialForce()]),
+            self._spatial_forces, prerequisites_of_calc={self.xd_ticket()})
+        self.DeclareVectorOutputPort("push_force", 3,
+                                     lambda c, o: o.SetFromVector(c.get_discrete_state(self._state).value()),
+                                     prerequisites_of_calc={self.xd_ticket()})
+
+    def _update(self, context, discrete_state):
+        # Evaluated at event time t: the force that holds over [t, t + period).
+        discrete_state.set_value(self._state, push_force_at(self._pushes, context.get_time() + 1e-9))
+
+    def _spatial_forces(self, context, output):
+        f = ExternallyAppliedSpatialForce()
+        f.body_index = self._body_index
+        f.p_BoBq_B = self._point
+        f.F_Bq_W = SpatialForce(np.zeros(3), context.get_discrete_state(self._state).value())
+        output.set_value([f])

@@ -1,0 +1,242 @@
+"""The balance controller's LeafSystems through their ports: SupportGeometry, StateMachine,
+StanceController, SwingController, FootstepCalculator."""
+
+import numpy as np
+import pytest
+from pydrake.common.value import AbstractValue
+from pydrake.systems.analysis import Simulator
+from shapely.geometry import Point, box
+
+from m2v2.control.balance.footstep_calculator import FootstepCalculator, FootstepParams
+from m2v2.control.swing_controller import SwingController, SwingMode
+from m2v2.model import Posture, standing_state
+from m2v2.control.stance_controller import StanceController, StanceParams
+from m2v2.control.balance.state_machine import BalanceTaskParams, ControllerState, StateMachine
+from m2v2.control.support_geometry import SupportGeometry, controller_plant, feet_state
+
+
+@pytest.fixture(scope="module")
+def plant():
+    return controller_plant()
+
+
+@pytest.fixture(scope="module")
+def x0(plant):
+    return standing_state(plant, plant.GetModelInstanceByName("m2v2"), Posture(), ground_clearance=0.0)
+
+
+def _feet(plant, x):
+    ctx = plant.CreateDefaultContext()
+    plant.SetPositionsAndVelocities(ctx, x)
+    return feet_state(plant, ctx)
+
+
+def test_support_geometry_feet_in_the_standing_pose(plant, x0):
+    geo = SupportGeometry(plant)
+    ctx = geo.CreateDefaultContext()
+    geo.get_input_port().FixValue(ctx, x0)
+    feet = geo.GetOutputPort("feet").Eval(ctx)
+    refs = geo.GetOutputPort("foot_reference_points").Eval(ctx).reshape(2, 3)
+    assert refs[:, 2] == pytest.approx([0.0, 0.0], abs=1e-9)     # soles on the ground
+    assert refs[:, 1] == pytest.approx([0.092, -0.092], abs=1e-9)
+    for poly, ref in zip(feet.polygons, refs):
+        assert poly.area == pytest.approx(0.22 * 0.11)
+        assert np.array(poly.centroid.coords[0]) == pytest.approx(ref[:2])
+
+
+def _machine_context(machine, feet, icp):
+    ctx = machine.CreateDefaultContext()
+    machine.GetInputPort("feet").FixValue(ctx, AbstractValue.Make(feet))
+    machine.GetInputPort("icp").FixValue(ctx, icp)
+    machine.GetInputPort("trajectory_done").FixValue(ctx, [0.0])
+    return ctx
+
+
+def test_state_machine_transfers_then_lifts_once_the_icp_has_settled(plant, x0):
+    feet = _feet(plant, x0)
+    params = BalanceTaskParams(balance_side="right", balance_start=0.2, transfer_min_time=0.5,
+                               transfer_settle_time=0.3, transfer_tolerance=0.01)
+    machine = StateMachine(0.001, params)
+    target = np.array(feet.polygons[1].centroid.coords[0])
+    ctx = _machine_context(machine, feet, np.zeros(2))  # ICP between the feet
+    sim = Simulator(machine, ctx)
+    state = lambda: ControllerState(int(machine.GetOutputPort("controller_state").Eval(sim.get_context())[0]))  # noqa: E731
+    assert state() == ControllerState.STOP_IN_DOUBLE_SUPPORT
+    assert machine.GetOutputPort("desired_icp").Eval(ctx) == pytest.approx(
+        np.array(feet.polygons[0].union(feet.polygons[1]).convex_hull.centroid.coords[0]))
+    sim.AdvanceTo(0.3)
+    assert state() == ControllerState.TRANSFER_TO_RIGHT
+    assert machine.GetOutputPort("desired_icp").Eval(sim.get_context()) == pytest.approx(target)
+    sim.AdvanceTo(1.5)                     # the ICP never arrives: no lift
+    assert state() == ControllerState.TRANSFER_TO_RIGHT
+    machine.GetInputPort("icp").FixValue(sim.get_context(), target + [0.005, 0.0])
+    sim.AdvanceTo(1.7)                     # arrived, but not yet settled for 0.3 s
+    assert state() == ControllerState.TRANSFER_TO_RIGHT
+    sim.AdvanceTo(1.9)
+    assert state() == ControllerState.RIGHT_MID_STANCE_LEFT_MID_SWING
+    assert machine.GetOutputPort("legs_in_stance").Eval(sim.get_context()) == pytest.approx([0, 1])
+    assert machine.GetOutputPort("support_side").Eval(sim.get_context())[0] == 1
+    assert machine.GetOutputPort("support_polygon").Eval(sim.get_context()).equals(feet.polygons[1])
+
+
+def test_state_machine_rejects_a_bad_side():
+    with pytest.raises(ValueError, match="balance_side"):
+        StateMachine(0.001, BalanceTaskParams(balance_side="middle"))
+
+
+def _stance_context(stance, plant, x, legs, icp, desired_icp):
+    ctx = stance.CreateDefaultContext()
+    stance.GetInputPort("estimated_state").FixValue(ctx, x)
+    stance.GetInputPort("feet").FixValue(ctx, AbstractValue.Make(_feet(plant, x)))
+    stance.GetInputPort("legs_in_stance").FixValue(ctx, legs)
+    stance.GetInputPort("icp").FixValue(ctx, icp)
+    stance.GetInputPort("desired_icp").FixValue(ctx, desired_icp)
+    stance.GetInputPort("guide_point").FixValue(ctx, [np.nan, np.nan])
+    stance.GetInputPort("w_comp").FixValue(ctx, np.zeros(6))
+    stance.GetInputPort("desired_pelvis_rpy").FixValue(ctx, np.zeros(3))
+    stance.GetInputPort("desired_pelvis_height").FixValue(ctx, [x[6]])
+    return ctx
+
+
+def test_stance_controller_double_support_through_its_ports(plant, x0):
+    stance = StanceController(plant)
+    centre = np.array([0.0358, 0.0])
+    ctx = _stance_context(stance, plant, x0, [1, 1], centre + [0.01, 0.0], centre)
+    cop = stance.GetOutputPort("desired_cop").Eval(ctx)
+    assert cop == pytest.approx(centre + [0.01 * 2.5, 0.0])         # Eq. 2 with k_ic = 1.5
+    w = stance.GetOutputPort("leg_support_fractions").Eval(ctx)
+    assert w == pytest.approx([0.5, 0.5], abs=1e-6)                  # CoP midway between feet
+    fz = stance.GetOutputPort("fz").Eval(ctx)[0]
+    assert fz == pytest.approx(plant.CalcTotalMass(plant.CreateDefaultContext()) * 9.81)
+    tau = stance.GetOutputPort("stance_torque").Eval(ctx)
+    assert np.all(np.isfinite(tau)) and np.abs(tau).max() < 80
+    assert tau[:6] == pytest.approx(tau[6:] * np.array([-1, -1, 1, 1, 1, -1]), abs=1e-6)  # mirror
+
+
+def test_stance_controller_single_support_leaves_the_swing_leg_alone(plant, x0):
+    stance = StanceController(plant)
+    feet = _feet(plant, x0)
+    centre = np.array(feet.polygons[0].centroid.coords[0])
+    ctx = _stance_context(stance, plant, x0, [1, 0], centre, centre)
+    tau = stance.GetOutputPort("stance_torque").Eval(ctx)
+    assert np.all(tau[6:] == 0.0) and np.any(tau[:6] != 0.0)
+    assert stance.GetOutputPort("leg_support_fractions").Eval(ctx) == pytest.approx([1.0, 0.0])
+    vtp = stance.GetOutputPort("virtual_toe_points").Eval(ctx).reshape(2, 2)
+    assert vtp[0] == pytest.approx(centre)
+    # ICP outside the foot, no planned step: the CoP goes to the (shrunk) foot edge toward the ICP.
+    ctx = _stance_context(stance, plant, x0, [1, 0], centre + [0.3, 0.0], centre)
+    cop = stance.GetOutputPort("desired_cop").Eval(ctx)
+    edge = feet.polygons[0].bounds[2] - StanceParams().polygon_shrink
+    assert cop[0] == pytest.approx(edge) and cop[1] == pytest.approx(centre[1])
+
+
+def test_state_machine_steps_when_the_icp_leaves_the_foot_and_stops_at_touchdown(plant, x0):
+    """One-leg balance on the left: ICP out of the foot -> a step (mid swing, swing_mode STEP,
+    time_to_step counting down); trajectory done -> terminal swing; the right sole's estimated
+    height below touchdown_height -> stop in double support, one step taken, no re-transfer."""
+    feet = _feet(plant, x0)
+    params = BalanceTaskParams(balance_side="left", balance_start=0.0, transfer_min_time=0.0,
+                               transfer_settle_time=0.0, min_swing_time=0.4)
+    machine = StateMachine(0.001, params)
+    ctx = _machine_context(machine, feet, np.array(feet.polygons[0].centroid.coords[0]))
+    sim = Simulator(machine, ctx)
+    out = lambda name: machine.GetOutputPort(name).Eval(sim.get_context())  # noqa: E731
+    sim.AdvanceTo(0.01)
+    assert ControllerState(int(out("controller_state")[0])) == ControllerState.LEFT_MID_STANCE_RIGHT_MID_SWING
+    assert out("swing_mode")[0] == SwingMode.HOLD and out("time_to_step")[0] == pytest.approx(0.4)
+    machine.GetInputPort("icp").FixValue(sim.get_context(), [0.4, 0.1])      # pushed forward
+    sim.AdvanceTo(0.1)
+    assert out("swing_mode")[0] == SwingMode.STEP and out("stepping")[0] == 1.0
+    assert 0.3 < out("time_to_step")[0] < 0.4
+    lifted = _feet(plant, x0)
+    lifted.reference[1, 2] = 0.05                       # the swing sole is still up
+    machine.GetInputPort("feet").FixValue(sim.get_context(), AbstractValue.Make(lifted))
+    machine.GetInputPort("trajectory_done").FixValue(sim.get_context(), [1.0])
+    sim.AdvanceTo(0.12)
+    assert ControllerState(int(out("controller_state")[0])) == \
+        ControllerState.LEFT_TERMINAL_STANCE_RIGHT_TERMINAL_SWING
+    assert out("swing_mode")[0] == SwingMode.TERMINAL
+    machine.GetInputPort("feet").FixValue(sim.get_context(), AbstractValue.Make(feet))  # landed
+    sim.AdvanceTo(0.15)
+    assert ControllerState(int(out("controller_state")[0])) == ControllerState.STOP_IN_DOUBLE_SUPPORT
+    assert out("steps_taken")[0] == 1.0 and out("legs_in_stance") == pytest.approx([1, 1])
+    sim.AdvanceTo(0.5)
+    assert ControllerState(int(out("controller_state")[0])) == ControllerState.STOP_IN_DOUBLE_SUPPORT
+
+
+def test_allowable_regions_forbid_cross_over_in_single_support(plant, x0):
+    feet = _feet(plant, x0)
+    machine = StateMachine(0.001, BalanceTaskParams(balance_side="left", balance_start=0.0,
+                                                    transfer_min_time=0.0, transfer_settle_time=0.0))
+    ctx = _machine_context(machine, feet, np.array(feet.polygons[0].centroid.coords[0]))
+    (double,) = machine.GetOutputPort("allowable_cop_regions").Eval(ctx)
+    assert double.covers(Point(0.0, 0.2)) and double.covers(Point(0.0, -0.2))
+    sim = Simulator(machine, ctx)
+    sim.AdvanceTo(0.01)
+    (single,) = machine.GetOutputPort("allowable_cop_regions").Eval(sim.get_context())
+    assert single.covers(Point(0.1, -0.1)) and not single.covers(Point(0.1, 0.05))
+
+
+def _swing_simulator(plant, x0, mode):
+    """A SwingController on its own: standing state, right leg swinging, in `mode`."""
+    swing = SwingController(plant, 0.001)
+    ctx = swing.CreateDefaultContext()
+    swing.GetInputPort("estimated_state").FixValue(ctx, x0)
+    swing.GetInputPort("legs_in_stance").FixValue(ctx, [1.0, 0.0])
+    swing.GetInputPort("swing_mode").FixValue(ctx, [float(mode)])
+    swing.GetInputPort("step_target").FixValue(ctx, [0.25, -0.12, 0.0])
+    return swing, Simulator(swing, ctx)
+
+
+def test_swing_controller_holds_then_steps_through_its_ports(plant, x0):
+    swing, sim = _swing_simulator(plant, x0, SwingMode.HOLD)
+    sim.AdvanceTo(0.5)
+    out = lambda name: swing.GetOutputPort(name).Eval(sim.get_context())  # noqa: E731
+    tau = out("swing_torque")
+    assert np.all(tau[:6] == 0.0) and np.all(np.isfinite(tau))
+    desired = out("swing_foot_desired")
+    feet = _feet(plant, x0)
+    assert desired[:2] == pytest.approx(feet.reference[1, :2] - [0.04, 0.0], abs=1e-3)  # ankle stays
+    assert desired[2] == pytest.approx(0.06 + 0.07)                                      # lifted
+    w = out("w_comp")
+    assert w[5] > 8.0 * 9.81                 # carries about the leg's weight (9.9 kg) at rest
+    swing.GetInputPort("swing_mode").FixValue(sim.get_context(), [float(SwingMode.STEP)])
+    sim.AdvanceTo(1.5)
+    assert out("swing_foot_desired")[:2] == pytest.approx([0.25, -0.12], abs=1e-6)
+    assert out("trajectory_done")[0] == 1.0
+
+
+def test_footstep_calculator_plans_toward_the_icp_within_the_capture_region(plant, x0):
+    feet = _feet(plant, x0)
+    calc = FootstepCalculator(0.001, FootstepParams(step_length=0.3, region_margin=0.02, min_step_width=0.15))
+    ctx = calc.CreateDefaultContext()
+    calc.GetInputPort("feet").FixValue(ctx, AbstractValue.Make(feet))
+    calc.GetInputPort("support_side").FixValue(ctx, [0.0])
+    calc.GetInputPort("icp").FixValue(ctx, [0.3, 0.092])
+    big = box(-1, -1, 1, 1)
+    calc.GetInputPort("capture_region").FixValue(ctx, AbstractValue.Make(big))
+    calc.GetInputPort("stepping").FixValue(ctx, [1.0])
+    sim = Simulator(calc, ctx)
+    sim.AdvanceTo(0.05)
+    target = calc.GetOutputPort("step_target").Eval(sim.get_context())
+    ankle = feet.reference[0, :2] - [0.04, 0.0]
+    # Eq. 1 straight ahead would cross over onto the stance foot's line; kept 0.15 m + margin aside.
+    assert target[0] == pytest.approx(ankle[0] + 0.3, abs=0.02)
+    assert target[1] <= feet.reference[0, 1] - 0.15 - 0.02 + 1e-9
+    guide = calc.GetOutputPort("guide_point").Eval(sim.get_context())
+    assert guide == pytest.approx(target[:2] + [0.04, 0.0], abs=1e-6)
+    # After adjust_time the direction is frozen even if the ICP moves.
+    sim.AdvanceTo(0.2)
+    frozen = calc.GetOutputPort("step_target").Eval(sim.get_context()).copy()
+    calc.GetInputPort("icp").FixValue(sim.get_context(), [0.0, -0.4])
+    sim.AdvanceTo(0.3)
+    assert calc.GetOutputPort("step_target").Eval(sim.get_context()) == pytest.approx(frozen)
+
+
+def test_pre_swing_applies_only_the_constant_hip_torque(plant, x0):
+    swing, sim = _swing_simulator(plant, x0, SwingMode.PRE_SWING)
+    sim.AdvanceTo(0.01)
+    tau = swing.GetOutputPort("swing_torque").Eval(sim.get_context())
+    expected = np.zeros(12)
+    expected[8] = -8.0
+    assert tau == pytest.approx(expected)

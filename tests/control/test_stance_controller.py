@@ -1,0 +1,199 @@
+"""Stance sub-controller modules (Sec. 4.5) with hand-computed cases, and the
+Jacobian-transpose statics checked on the simulated robot."""
+
+import math
+
+import numpy as np
+import pytest
+from pydrake.math import RigidTransform, RollPitchYaw, RotationMatrix
+from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlantConfig
+from pydrake.multibody.tree import JacobianWrtVariable
+from pydrake.systems.analysis import Simulator
+from pydrake.systems.framework import DiagramBuilder
+from pydrake.geometry import AddContactMaterial, HalfSpace, ProximityProperties
+from pydrake.multibody.plant import CoulombFriction
+from shapely.geometry import Point, box
+
+from m2v2.robot.contact_observer import center_of_pressure
+from m2v2.model import Posture, add_m2v2, joint_velocity_indices, standing_state
+from m2v2.control.stance_controller import (connecting_edges, height_force, icp_control_inside,
+                                    icp_control_outside, leg_wrench, orientation_torque,
+                                    virtual_toe_points, vtp_jacobian)
+from m2v2.control.support_geometry import controller_plant
+
+LEFT = box(-0.07, 0.037, 0.15, 0.147)    # feet side by side, 0.184 m apart
+RIGHT = box(-0.07, -0.147, 0.15, -0.037)
+
+
+# ---------------------------------------------------------------- 4.5.1 and 4.5.2
+def test_height_force():
+    assert height_force(430.0, 1.02, 1.0, 0.0, 1.0, 1000.0, 100.0) == pytest.approx(438.6)
+    # 1 cm low and sinking at 0.1 m/s: +10 N and +10 N; W_comp adds its z-force.
+    assert height_force(430.0, 1.0, 0.99, -0.1, 1.0, 1000.0, 100.0, 5.0) == pytest.approx(455.0)
+
+
+def test_orientation_torque_pushes_back_toward_the_desired_orientation():
+    R = RollPitchYaw(0.1, 0.0, 0.0).ToRotationMatrix().matrix()   # rolled 0.1 rad about x
+    tau = orientation_torque(R, np.eye(3), np.zeros(3), np.array([400.0, 400, 100]), np.zeros(3))
+    assert tau == pytest.approx([-40.0, 0.0, 0.0], abs=1e-9)
+    tau = orientation_torque(np.eye(3), np.eye(3), np.array([0, 0.5, 0]), np.zeros(3),
+                             np.array([10.0, 20.0, 30.0]), np.array([1.0, 2.0, 3.0]))
+    assert tau == pytest.approx([1.0, -8.0, 3.0])
+    # Errors are about the desired frame: yawed desired frame, pitch error about its y-axis.
+    Rd = RotationMatrix.MakeZRotation(math.pi / 2).matrix()
+    Ra = Rd @ RotationMatrix.MakeYRotation(0.05).matrix()
+    tau = orientation_torque(Ra, Rd, np.zeros(3), np.array([0.0, 100.0, 0.0]), np.zeros(3))
+    assert tau == pytest.approx(Rd @ np.array([0, -5.0, 0]), abs=1e-9)
+
+
+# ---------------------------------------------------------------- 4.5.3 ICP control
+def test_eq2_inside_keeps_the_tentative_cop():
+    """Fig. 10a: r_ic = (0.05, 0), desired (0.04, 0), k = 1.5: CoP = 0.05 + 1.5 * 0.01 = 0.065."""
+    cop = icp_control_inside(np.array([0.05, 0.0]), np.array([0.04, 0.0]), 1.5, box(-0.1, -0.1, 0.1, 0.1))
+    assert cop == pytest.approx([0.065, 0.0])
+
+
+def test_eq2_projects_along_the_icp_line_onto_the_edge():
+    """Fig. 10b: r_ic = (0.08, 0.02), desired (0, 0), k = 1: tentative (0.16, 0.04) is beyond
+    the edge x = 0.1; moving back along the line through r_ic and r_ic,des (slope 1/4) it
+    meets the edge at (0.1, 0.025)."""
+    cop = icp_control_inside(np.array([0.08, 0.02]), np.zeros(2), 1.0, box(-0.1, -0.1, 0.1, 0.1))
+    assert cop == pytest.approx([0.1, 0.025])
+
+
+def test_guide_line_control_line_intersection():
+    """Fig. 11: foot [-0.1, 0.1]^2, guide line along +x through the origin, ICP at (0.3, 0.02):
+    2 cm left of L_g; k_guide = 2 puts L_c at y = 0.04, which meets the foot on x in
+    [-0.1, 0.1]; the intersection closest to the ICP is (0.1, 0.04)."""
+    foot = box(-0.1, -0.1, 0.1, 0.1)
+    cop = icp_control_outside(np.array([0.3, 0.02]), np.zeros(2), np.array([1.0, 0.0]), 2.0, foot)
+    assert cop == pytest.approx([0.1, 0.04])
+    # L_c misses the foot (ICP 8 cm off L_g -> 16 cm): take the vertex closest to L_c.
+    cop = icp_control_outside(np.array([0.3, -0.08]), np.zeros(2), np.array([1.0, 0.0]), 2.0, foot)
+    assert cop[1] == pytest.approx(-0.1) and abs(cop[0]) == pytest.approx(0.1)
+
+
+# ---------------------------------------------------------------- 4.5.4 VTPs
+def test_connecting_edges_of_side_by_side_feet():
+    edges = connecting_edges(LEFT, RIGHT)
+    assert len(edges) == 2
+    for a, b in edges:
+        assert abs(a[0] - b[0]) < 1e-12 and {round(a[1], 3), round(b[1], 3)} == {0.147, -0.147}
+
+
+def test_vtps_parallel_connecting_edges():
+    """Side by side: L1 and L2 (toe and heel edges) are parallel, so L_vtp is parallel to them
+    through the CoP (0.02, 0.03); the chords are y in [0.037, 0.147] and [-0.147, -0.037] at
+    x = 0.02, midpoints y = +-0.092; w_left = (0.03 + 0.092) / 0.184."""
+    v = virtual_toe_points(np.array([0.02, 0.03]), LEFT, RIGHT)
+    assert v.points == pytest.approx(np.array([[0.02, 0.092], [0.02, -0.092]]))
+    assert v.fractions == pytest.approx([0.122 / 0.184, 0.062 / 0.184])
+    assert v.fractions.sum() == pytest.approx(1.0)
+
+
+def test_vtps_staggered_feet_line_through_the_edge_intersection():
+    """Left foot 0.2 m ahead: L1 and L2 meet at a point X; L_vtp runs from X through the CoP,
+    so the CoP and both VTPs are collinear (Fig. 12)."""
+    left = box(0.13, 0.037, 0.35, 0.147)
+    cop = np.array([0.12, 0.0])
+    v = virtual_toe_points(cop, left, RIGHT)
+    d0, d1 = v.points[0] - cop, v.points[1] - cop
+    assert abs(d0[0] * d1[1] - d0[1] * d1[0]) < 1e-12     # collinear
+    assert d0 @ d1 < 0                                     # the CoP between the VTPs
+    assert left.buffer(1e-9).covers(Point(v.points[0]))
+    assert 0 < v.fractions[0] < 1 and v.fractions.sum() == pytest.approx(1.0)
+
+
+def test_cop_outside_a_foot_gets_fraction_one():
+    """A CoP at y = 0.12, beyond the left chord's midpoint (0.092): VTP_left = CoP, w = (1, 0)."""
+    v = virtual_toe_points(np.array([0.0, 0.12]), LEFT, RIGHT)
+    assert v.points[0] == pytest.approx([0.0, 0.12]) and v.fractions == pytest.approx([1.0, 0.0])
+    v = virtual_toe_points(np.array([0.0, -0.14]), LEFT, RIGHT)
+    assert v.points[1] == pytest.approx([0.0, -0.14]) and v.fractions == pytest.approx([0.0, 1.0])
+
+
+@pytest.mark.parametrize("cop", [(0.0, 0.0), (0.1, 0.09), (-0.05, -0.1), (0.14, 0.0), (-0.06, 0.146)])
+def test_fractions_are_in_unit_interval_and_sum_to_one(cop):
+    v = virtual_toe_points(np.array(cop), LEFT, RIGHT)
+    assert np.all(v.fractions >= 0) and np.all(v.fractions <= 1)
+    assert v.fractions.sum() == pytest.approx(1.0)
+    # Moment balance about the CoP (Eq. 5's interpretation).
+    assert np.linalg.norm(v.fractions @ (v.points - np.array(cop))) < 1e-12
+
+
+# ---------------------------------------------------------------- 4.5.5 statics
+def test_leg_wrench_has_no_horizontal_moment_at_the_vtp():
+    """Body at (0.05, 0.1, 0.9), VTP at (0.02, 0.09, 0): the leg force must pass the VTP's
+    horizontal axes with zero moment while carrying f_z = 400 N and a body torque."""
+    p_body = np.array([0.05, 0.1, 0.9])
+    p_vtp = np.array([0.02, 0.09, 0.0])
+    tau = np.array([3.0, -5.0, 1.0])
+    W = leg_wrench(400.0, tau, vtp_jacobian(p_vtp, np.eye(3), p_body))
+    assert W[:3] == pytest.approx(tau) and W[5] == pytest.approx(400.0)
+    moment_at_vtp = W[:3] + np.cross(p_body - p_vtp, W[3:])
+    assert moment_at_vtp[:2] == pytest.approx([0.0, 0.0], abs=1e-9)
+    # No body torque: the force points from the VTP at the body (f_x / f_z = dx / dz).
+    W0 = leg_wrench(400.0, np.zeros(3), vtp_jacobian(p_vtp, np.eye(3), p_body))
+    assert W0[3] / W0[5] == pytest.approx(0.03 / 0.9) and W0[4] / W0[5] == pytest.approx(0.01 / 0.9)
+
+
+def test_jacobian_transpose_torques_produce_the_wrench_on_the_real_robot():
+    """Hold the pelvis fixed (welded), no gravity, left sole on the ground. Apply
+    tau = J_leg^T W to the left leg and let it settle: the ground's wrench on the foot,
+    moved to the pelvis origin, equals W (the leg transmits W; Eq. 11)."""
+    builder = DiagramBuilder()
+    cfg = MultibodyPlantConfig(time_step=0.001, contact_model="point", discrete_contact_approximation="lagged")
+    plant, scene_graph = AddMultibodyPlant(cfg, builder)
+    instance = add_m2v2(plant)
+    # Stand the robot on z = 0 and weld the pelvis where it stands.
+    scratch = controller_plant()
+    x0 = standing_state(scratch, scratch.GetModelInstanceByName("m2v2"), Posture(), ground_clearance=0.0)
+    pelvis = plant.GetBodyByName("pelvis")
+    plant.WeldFrames(plant.world_frame(), pelvis.body_frame(),
+                     RigidTransform(x0[4:7] + np.array([0, 0, -0.0003])))
+    props = ProximityProperties()
+    AddContactMaterial(dissipation=20.0, point_stiffness=1e9, friction=CoulombFriction(1.0, 1.0), properties=props)
+    plant.RegisterCollisionGeometry(plant.world_body(), RigidTransform(), HalfSpace(), "ground", props)
+    plant.mutable_gravity_field().set_gravity_vector(np.zeros(3))
+    plant.Finalize()
+    diagram = builder.Build()
+    simulator = Simulator(diagram)
+    ctx = plant.GetMyMutableContextFromRoot(simulator.get_mutable_context())
+    q = plant.GetPositions(ctx)
+    q[:] = x0[7:19]
+    plant.SetPositions(ctx, q)
+    # The wrench on the body: 150 N up, slightly forward, some torque; zero moment at a VTP
+    # 2 cm ahead of the sole centre so the sole stays flat.
+    foot = plant.GetBodyByName("l_foot").body_frame()
+    X_WF = plant.CalcRelativeTransform(ctx, plant.world_frame(), foot)
+    p_vtp = X_WF.multiply(np.array([0.06, 0.0, -0.07]))
+    p_body = x0[4:7]
+    W = leg_wrench(150.0, np.array([1.0, -2.0, 0.5]), vtp_jacobian(p_vtp, X_WF.rotation().matrix(), p_body))
+    J = plant.CalcJacobianSpatialVelocity(ctx, JacobianWrtVariable.kV, pelvis.body_frame(), np.zeros(3),
+                                          foot, plant.world_frame())
+    iv = joint_velocity_indices(plant, instance)[:6]
+    tau = np.zeros(12)
+    tau[:6] = J[:, iv].T @ W
+    plant.get_actuation_input_port().FixValue(ctx, tau)
+    simulator.AdvanceTo(1.0)
+    results = plant.get_contact_results_output_port().Eval(ctx)
+    force, moment = np.zeros(3), np.zeros(3)
+    for i in range(results.num_point_pair_contacts()):
+        info = results.point_pair_contact_info(i)
+        f = info.contact_force() * (1 if plant.get_body(info.bodyB_index()).name() == "l_foot" else -1)
+        force += f
+        moment += np.cross(info.contact_point() - p_body, f)
+    print("W =", W.round(3), "\nground on foot, about the pelvis:", moment.round(3), force.round(3))
+    assert force == pytest.approx(W[3:], abs=0.02 * np.linalg.norm(W[3:]))
+    assert moment == pytest.approx(W[:3], abs=0.5)
+    cop, _ = center_of_pressure(results)
+    assert cop == pytest.approx(p_vtp[:2], abs=0.005)
+
+
+def test_overlapping_feet_fall_back_to_the_line_between_their_centres():
+    """Feet that overlap have no two connecting edges: L_vtp runs through the CoP along the
+    centroid line, and the result is still a valid split (no exception mid-simulation)."""
+    a, b = box(0.0, 0.0, 0.2, 0.1), box(0.1, 0.05, 0.3, 0.15)
+    v = virtual_toe_points(np.array([0.15, 0.075]), a, b)
+    assert np.all(np.isfinite(v.points)) and v.fractions.sum() == pytest.approx(1.0)
+    assert np.all((v.fractions >= 0) & (v.fractions <= 1))

@@ -1,0 +1,135 @@
+"""Swing sub-controller numerics (Sec. 4.4) and the balancing footstep calculator (Sec. 4.3.1)."""
+
+import math
+
+import numpy as np
+import pytest
+from pydrake.math import RigidTransform, RotationMatrix
+from pydrake.multibody.tree import MultibodyForces
+from shapely.geometry import Point, box
+
+from m2v2.control.balance.footstep_calculator import balancing_step, keep_in_region, no_cross_over_region
+from m2v2.model import Posture, standing_state
+from m2v2.control.support_geometry import controller_plant
+from m2v2.control.swing_controller import (SwingLegModel, bang_zero_bang_step, damped_least_squares,
+                                   interpolate_orientation, quintic, static_wrench_of,
+                                   swing_height, swing_inverse_dynamics)
+
+DT = 0.001
+
+
+def _run(target_at, a_max=6.0, v_max=1.2, seconds=1.0):
+    p, v = np.zeros(2), np.zeros(2)
+    path, accel = [], []
+    for k in range(int(seconds / DT)):
+        p, v, a = bang_zero_bang_step(p, v, target_at(k * DT), DT, a_max, v_max)
+        path.append(p.copy())
+        accel.append(a.copy())
+    return np.array(path), np.array(accel)
+
+
+def test_trajectory_reaches_a_still_target_without_overshoot():
+    target = np.array([0.3, -0.1])
+    path, accel = _run(lambda t: target)
+    assert np.linalg.norm(path[-1] - target) < 1e-6
+    progress = path @ (target / np.linalg.norm(target))
+    assert progress.max() <= np.linalg.norm(target) + 1e-9        # never past the target
+    assert np.all(np.linalg.norm(accel[:-1], axis=1) <= 6.0 + 1e-9)
+    speed = np.linalg.norm(np.diff(path, axis=0), axis=1) / DT
+    assert speed.max() <= 1.2 + 1e-6
+
+
+def test_trajectory_follows_a_target_moved_mid_swing():
+    """The step target jumps sideways 0.15 s into the swing (Sec. 4.3: adjusted to the
+    capture region): the reference turns toward it, acceleration stays bounded, it arrives."""
+    first, second = np.array([0.3, 0.0]), np.array([0.25, -0.15])
+    path, accel = _run(lambda t: first if t < 0.15 else second)
+    assert np.linalg.norm(path[-1] - second) < 1e-6
+    assert np.all(np.linalg.norm(accel[:-1], axis=1) <= 6.0 + 1e-9)
+    late = path[int(0.6 / DT):]
+    assert np.all(np.linalg.norm(late - second, axis=1) <= np.linalg.norm(late[0] - second) + 1e-9)
+
+
+def test_height_profile_and_quintic():
+    start, target = np.zeros(2), np.array([0.3, 0.0])
+    z = [swing_height(start, np.array([x, 0.0]), target, 0.0, 0.06, 1.5, 0.6, -0.01)
+         for x in np.linspace(0, 0.3, 31)]
+    assert z[0] == pytest.approx(0.0) and z[-1] == pytest.approx(-0.01)
+    assert max(z) == pytest.approx(0.06)
+    assert z[1] == pytest.approx(1.5 * 0.01)                  # take-off slope
+    assert quintic(0) == 0 and quintic(1) == 1 and quintic(0.5) == pytest.approx(0.5)
+    R1 = RotationMatrix.MakeZRotation(0.6).matrix()
+    assert interpolate_orientation(np.eye(3), R1, 1.0) == pytest.approx(R1)
+    half = interpolate_orientation(np.eye(3), R1, 0.5)
+    assert half == pytest.approx(RotationMatrix.MakeZRotation(0.3).matrix())
+
+
+@pytest.fixture(scope="module")
+def model():
+    plant = controller_plant()
+    return SwingLegModel(plant)
+
+
+def test_ik_converges_and_stays_finite_near_the_straight_knee(model):
+    leg = 1
+    q_true = np.array([0.05, -0.05, -0.3, 0.6, -0.3, 0.05])
+    X_target, _ = model.foot_in_pelvis(leg, q_true)
+    q, _ = model.solve_ik(leg, X_target, np.array([0, 0, -0.25, 0.5, -0.25, 0.0]), 0.03, 30)
+    X, _ = model.foot_in_pelvis(leg, q)
+    assert np.linalg.norm(X.translation() - X_target.translation()) < 1e-4
+    # A target beyond reach (leg fully stretched and 5 cm more): finite, knee near straight.
+    X_far = RigidTransform(X_target.rotation(), X_target.translation() + np.array([0, 0, -0.3]))
+    q_far, J = model.solve_ik(leg, X_far, q, 0.03, 50)
+    assert np.all(np.isfinite(q_far)) and q_far[3] < 0.1
+    dq = damped_least_squares(J, np.ones(6), 0.03)
+    assert np.all(np.isfinite(dq)) and np.linalg.norm(dq) < 1e3
+
+
+def test_inverse_dynamics_agrees_with_drake(model):
+    """At rest, W_comp (the swing leg's demand) plus what holds the body and stance leg up is
+    Drake's floating-joint wrench; moving, the swing joints' torques are Drake's
+    M vdot + C v - tau_g rows."""
+    plant, ctx = model.plant, model.context
+    x = standing_state(plant, plant.GetModelInstanceByName("m2v2"), Posture(), ground_clearance=0.0)
+    plant.SetPositionsAndVelocities(ctx, x)
+    forces = MultibodyForces(plant)
+    tau, w_comp = swing_inverse_dynamics(model, 1, np.zeros(6), forces)
+    p_body = x[4:7]
+    swing_static = static_wrench_of(plant, ctx, model.links[1], p_body)
+    assert w_comp == pytest.approx(swing_static, abs=1e-9)
+    assert tau == pytest.approx(-plant.CalcGravityGeneralizedForces(ctx)[model.leg_v[1]], abs=1e-9)
+    # Moving: compare with M vdot + C v - tau_g.
+    v = np.zeros(plant.num_velocities())
+    v[model.leg_v[1]] = [0.2, -0.5, 1.0, -2.0, 0.7, 0.3]
+    plant.SetVelocities(ctx, v)
+    qdd = np.array([1.0, -2.0, 5.0, -8.0, 3.0, 1.0])
+    tau, _ = swing_inverse_dynamics(model, 1, qdd, forces)
+    vdot = np.zeros(plant.num_velocities())
+    vdot[model.leg_v[1]] = qdd
+    expected = (plant.CalcMassMatrix(ctx) @ vdot + plant.CalcBiasTerm(ctx)
+                - plant.CalcGravityGeneralizedForces(ctx))[model.leg_v[1]]
+    assert tau == pytest.approx(expected, rel=1e-9, abs=1e-9)
+
+
+def test_eq1_step_toward_the_icp():
+    """Ankle at (0, 0.1), ICP at (0.3, 0.5): the step is 0.3 m along (0.6, 0.8)."""
+    assert balancing_step(np.array([0.0, 0.1]), np.array([0.3, 0.5]), 0.3) == pytest.approx([0.18, 0.34])
+    with pytest.raises(ValueError):
+        balancing_step(np.zeros(2), np.zeros(2), 0.3)
+
+
+def test_step_is_kept_inside_the_capture_region_by_a_margin():
+    region = box(0.2, -0.3, 0.5, -0.1)
+    assert keep_in_region(np.array([0.3, -0.2]), region, 0.03) == pytest.approx([0.3, -0.2])
+    moved = keep_in_region(np.array([0.3, 0.1]), region, 0.03)
+    assert moved == pytest.approx([0.3, -0.13])
+    assert region.buffer(-0.03 + 1e-9).covers(Point(moved))
+    assert keep_in_region(np.array([1.0, 1.0]), box(0, 0, 0.1, 0.1).difference(box(0, 0, 0.1, 0.1)), 0.03) == \
+        pytest.approx([1.0, 1.0])  # nothing capturable: leave it
+
+
+def test_no_cross_over_region_is_on_the_swing_side():
+    right_swing = no_cross_over_region(np.array([0.0, 0.1]), 0.0, 1, 0.15, 1.0)
+    assert right_swing.covers(Point(0.2, -0.1)) and not right_swing.covers(Point(0.2, 0.0))
+    left_swing = no_cross_over_region(np.array([0.0, -0.1]), math.pi / 2, 0, 0.15, 1.0)
+    assert left_swing.covers(Point(-0.2, -0.1)) and not left_swing.covers(Point(0.2, -0.1))
