@@ -12,29 +12,33 @@ time: how close the controller gets to its model's limit. Cases run in parallel 
 
 import argparse
 import math
+import pathlib
+import sys
 import time
 from concurrent.futures import ProcessPoolExecutor
 from multiprocessing import get_context
+
+ROOT = pathlib.Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT))  # runnable from any working directory, installed or not
 
 
 DIRECTIONS = {"forward": 0.0, "30 deg toward lifted leg": -30.0, "60 deg toward lifted leg": -60.0,
               "sideways toward lifted leg": -90.0}
 DURATIONS = (0.05, 0.1)
-SCENARIO = "diagrams/balance_push.yaml"
+SCENARIO = ROOT / "diagrams" / "balance_push.yaml"
 
 
 def recovers(angle_deg: float, duration: float, impulse: float) -> bool:
     """One simulation: True if the robot is up 2 s after the push."""
-    from m2v2.robot.push_disturbance import Push
-    from m2v2.experiments.scenario import load_scenario
     from m2v2.experiments.runner import run_scenario
-    scenario = load_scenario(SCENARIO)
-    start = scenario.pushes[0].start
+    from m2v2.experiments.scenario import load_scenario
+    start = load_scenario(SCENARIO).pushes[0].start
     a = math.radians(angle_deg)
-    scenario.pushes = [Push(start=start, duration=duration, impulse=impulse,
-                            direction=[math.cos(a), math.sin(a), 0.0])]
-    scenario.duration = start + duration + 2.0
-    return run_scenario(scenario, plots=False).outcome == "stood"
+    scenario = load_scenario(SCENARIO, data=[
+        f"pushes: [{{start: {start}, duration: {duration}, impulse: {impulse}, "
+        f"direction: [{math.cos(a)}, {math.sin(a)}, 0.0]}}]",
+        f"duration: {start + duration + 2.0}"])
+    return run_scenario(scenario, plots=False).stood
 
 
 def bisect(case: tuple[str, float, float, int, float]) -> tuple[str, float, float, float]:
@@ -61,12 +65,12 @@ def lipm_bound() -> tuple[float, dict]:
     from m2v2.experiments.scenario import load_scenario
     from m2v2.control.support_geometry import controller_plant
     scenario = load_scenario(SCENARIO)
-    p = scenario.balance_controller.capture_region
+    p = scenario.controller.capture_region
     plant = controller_plant()
     z0 = p.z0 if p.z0 is not None else nominal_com_height(
         plant, plant.GetModelInstanceByName("m2v2"), scenario.initial.posture)
     w = omega0_of(z0)
-    t_s = scenario.balance_controller.balance.min_swing_time
+    t_s = scenario.controller.balance.min_swing_time
     d1 = capture_radius(1, p.r_max, p.l_max, w, t_s)
     m = plant.CalcTotalMass(plant.CreateDefaultContext())
     return m * w * d1, {"m": m, "omega0": w, "r_max": p.r_max, "l_max": p.l_max, "t_s": t_s, "d1": d1}
@@ -83,7 +87,7 @@ def main() -> None:
     with ProcessPoolExecutor(max_workers=args.workers, mp_context=get_context("spawn")) as pool:
         results = list(pool.map(bisect, cases))
     res = args.high / 2 ** args.iterations
-    print(f"push recovery on one leg ({SCENARIO}), bisection resolution {res:.2f} N s")
+    print(f"push recovery on one leg ({SCENARIO.relative_to(ROOT)}), bisection resolution {res:.2f} N s")
     print(f"3D-LIPM 1-step bound m*omega0*d_1 = {bound:.1f} N s  (m = {model['m']:.3f} kg, "
           f"omega0 = {model['omega0']:.3f} 1/s, r_max = {model['r_max']:.3f} m, l_max = {model['l_max']:.2f} m, "
           f"t_s = {model['t_s']:.2f} s, d_1 = {model['d1']:.3f} m)")

@@ -45,8 +45,8 @@ def integer(where: str, name: str, value, *, lo: int | None = None) -> None:
         raise ValueError(f"{path}: expected an integer >= {lo}, got {value!r}")
 
 
-def vector(where: str, name: str, values, n: int, *, lo: float | None = None) -> None:
-    """Exactly `n` finite numbers, each >= lo if given."""
+def vector(where: str, name: str, values, n: int, *, lo: float | None = None, lo_open: bool = False) -> None:
+    """Exactly `n` finite numbers, each >= lo (> lo if lo_open) if lo is given."""
     path = f"{where}.{name}" if where else name
     if not isinstance(values, Iterable) or isinstance(values, (str, bytes)):
         raise ValueError(f"{path}: expected {n} numbers, got {values!r}")
@@ -54,7 +54,7 @@ def vector(where: str, name: str, values, n: int, *, lo: float | None = None) ->
     if len(values) != n:
         raise ValueError(f"{path}: expected {n} numbers, got {len(values)}")
     for i, v in enumerate(values):
-        number(where, f"{name}[{i}]", v, lo=lo)
+        number(where, f"{name}[{i}]", v, lo=lo, lo_open=lo_open)
 
 
 def choice(where: str, name: str, value, choices: Iterable[str]) -> None:

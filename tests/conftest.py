@@ -2,18 +2,14 @@
 
 import pathlib
 
-import pytest
-
-from m2v2.experiments.scenario import load_scenario
-
 ROOT = pathlib.Path(__file__).resolve().parent.parent
 DIAGRAMS = ROOT / "diagrams"
 
 
-@pytest.fixture
-def stand_scenario():
-    """diagrams/stand.yaml as a fresh Scenario."""
-    return load_scenario(DIAGRAMS / "stand.yaml")
+def push(start: float, impulse: float, direction, duration: float = 0.1) -> str:
+    """A scenario override (YAML text) replacing the pushes with one push at the hips."""
+    d = ", ".join(f"{float(c):g}" for c in (*direction, 0.0)[:3])
+    return f"pushes: [{{start: {start:g}, duration: {duration:g}, impulse: {impulse:g}, direction: [{d}]}}]"
 
 
 # CI runs the property tests on a fixed set of examples so that main stays reproducibly

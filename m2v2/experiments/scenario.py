@@ -20,13 +20,16 @@ from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource
 
 from m2v2 import params as check
-from m2v2.control.controllers import ControllerParams
+from m2v2.control.controllers import CONTROLLERS, ControllerParams
 from m2v2.control.joint_pd import JointPd
 from m2v2.estimation.estimator import EstimatorParams
 from m2v2.model import Posture, resolve_model
 from m2v2.robot.plant import FOOT_CONTACT_CHOICES
 from m2v2.robot.push_disturbance import Push
 from m2v2.robot.station import SimulatedRobot
+
+
+_LOG_PERIOD_MAX = 0.1
 
 
 class ScenarioError(ValueError):
@@ -101,12 +104,12 @@ class Scenario:
             raise ValueError(f"name: expected a non-empty string, got {self.name!r}")
         for name in ("duration", "control_period", "log_period"):
             check.positive("", name, getattr(self, name))
-        if self.log_period < self.control_period:
-            raise ValueError(f"log_period: expected >= control_period ({self.control_period:g} s), "
-                             f"got {self.log_period:g}")
-        if self.log_period > self.duration:
-            raise ValueError(f"log_period: expected <= duration ({self.duration:g} s) so that "
-                             f"something is logged, got {self.log_period:g}")
+        # Logs sample whole controller ticks, at 10 Hz at least: the figures of merit and plots
+        # resolve the ICP's 0.31 s falling time constant.
+        ticks = self.log_period / self.control_period
+        if ticks < 1 - 1e-9 or abs(ticks - round(ticks)) > 1e-6 or self.log_period > _LOG_PERIOD_MAX:
+            raise ValueError(f"log_period: expected a whole multiple of control_period "
+                             f"({self.control_period:g} s) up to {_LOG_PERIOD_MAX:g} s, got {self.log_period:g}")
         check.integer("", "seed", self.seed, lo=0)
         if self.seed > 2**32 - 1:
             raise ValueError(f"seed: expected an integer < 2^32, got {self.seed}")
@@ -182,6 +185,8 @@ def load_scenario(filename: str | pathlib.Path | None = None,
         scenario = _load_text(text, scenario, f"override {text.strip()!r}" if len(data) == 1
                               else f"override {i + 1} {text.strip()!r}")
     where = str(filename) if filename is not None else "scenario"
+    if data:
+        where += " with its overrides" if filename is not None else " from overrides"
     try:
         scenario.validate()
     except ScenarioError as e:
@@ -202,6 +207,11 @@ def _load_text(text: str, defaults: Scenario, where: str) -> Scenario:
         return defaults
     if not isinstance(node, yaml.MappingNode):
         raise ScenarioError(f"{where}: expected a mapping of scenario keys, got {_kind(node)}")
+    for k, v in node.value:
+        if k.value == "controller" and not isinstance(v, yaml.MappingNode):
+            raise ScenarioError(f"{where}: controller: expected one of the controller types with its "
+                                f"tag ({', '.join(f'!{t.__name__} {{...}}' for t in CONTROLLERS)}), "
+                                f"got {_one_line(yaml.serialize(v)).removesuffix(' ...')!r}")
     bad_tag = _python_tag(node)
     if bad_tag:
         raise ScenarioError(f"{where}: the tag '{bad_tag}' is not allowed in a scenario")
@@ -210,7 +220,18 @@ def _load_text(text: str, defaults: Scenario, where: str) -> Scenario:
     except Exception as e:  # noqa: BLE001 -- Drake's yaml raises RuntimeError, ValueError, TypeError, ...
         key = _culprit(node, defaults)
         detail = _one_line(e)
+        if key and key.split(".")[0].split("[")[0] == "controller" and not _tagged(node, "controller"):
+            detail += (" (a controller needs its type's tag, e.g. 'controller: !BalanceController "
+                       "{...}'; the types are " + ", ".join(f"!{t.__name__}" for t in CONTROLLERS) + ")")
         raise ScenarioError(f"{where}: {key + ': ' if key else ''}{detail}") from None
+
+
+def _tagged(root: yaml.MappingNode, key: str) -> bool:
+    """Whether `key`'s value in the document carries an explicit tag."""
+    for k, v in root.value:
+        if k.value == key:
+            return not v.tag.startswith("tag:yaml.org,2002:")
+    return False
 
 
 def _kind(node) -> str:

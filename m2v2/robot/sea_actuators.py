@@ -42,7 +42,7 @@ class SeaParams:
             check.positive(where, name, getattr(self, name))
         check.nonnegative(where, "force_resolution", self.force_resolution)
         # Every arm > 0: a joint's torque limit is force_max times its arm.
-        check.vector(where, "moment_arms", self.moment_arms, NUM_JOINTS, lo=1e-6)
+        check.vector(where, "moment_arms", self.moment_arms, NUM_JOINTS, lo=0.0, lo_open=True)
 
 
 def sea_filter_coefficient(bandwidth_hz: float, period: float) -> float:

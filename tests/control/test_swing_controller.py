@@ -1,14 +1,10 @@
-"""Swing sub-controller numerics (Sec. 4.4) and the balancing footstep calculator (Sec. 4.3.1)."""
-
-import math
+"""Swing sub-controller numerics (Sec. 4.4)."""
 
 import numpy as np
 import pytest
 from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.multibody.tree import MultibodyForces
-from shapely.geometry import Point, box
 
-from m2v2.control.balance.footstep_calculator import balancing_step, keep_in_region, no_cross_over_region
 from m2v2.model import Posture, standing_state
 from m2v2.control.support_geometry import controller_plant
 from m2v2.control.swing_controller import (SwingLegModel, bang_zero_bang_step, damped_least_squares,
@@ -109,27 +105,3 @@ def test_inverse_dynamics_agrees_with_drake(model):
     expected = (plant.CalcMassMatrix(ctx) @ vdot + plant.CalcBiasTerm(ctx)
                 - plant.CalcGravityGeneralizedForces(ctx))[model.leg_v[1]]
     assert tau == pytest.approx(expected, rel=1e-9, abs=1e-9)
-
-
-def test_eq1_step_toward_the_icp():
-    """Ankle at (0, 0.1), ICP at (0.3, 0.5): the step is 0.3 m along (0.6, 0.8)."""
-    assert balancing_step(np.array([0.0, 0.1]), np.array([0.3, 0.5]), 0.3) == pytest.approx([0.18, 0.34])
-    with pytest.raises(ValueError):
-        balancing_step(np.zeros(2), np.zeros(2), 0.3)
-
-
-def test_step_is_kept_inside_the_capture_region_by_a_margin():
-    region = box(0.2, -0.3, 0.5, -0.1)
-    assert keep_in_region(np.array([0.3, -0.2]), region, 0.03) == pytest.approx([0.3, -0.2])
-    moved = keep_in_region(np.array([0.3, 0.1]), region, 0.03)
-    assert moved == pytest.approx([0.3, -0.13])
-    assert region.buffer(-0.03 + 1e-9).covers(Point(moved))
-    assert keep_in_region(np.array([1.0, 1.0]), box(0, 0, 0.1, 0.1).difference(box(0, 0, 0.1, 0.1)), 0.03) == \
-        pytest.approx([1.0, 1.0])  # nothing capturable: leave it
-
-
-def test_no_cross_over_region_is_on_the_swing_side():
-    right_swing = no_cross_over_region(np.array([0.0, 0.1]), 0.0, 1, 0.15, 1.0)
-    assert right_swing.covers(Point(0.2, -0.1)) and not right_swing.covers(Point(0.2, 0.0))
-    left_swing = no_cross_over_region(np.array([0.0, -0.1]), math.pi / 2, 0, 0.15, 1.0)
-    assert left_swing.covers(Point(-0.2, -0.1)) and not left_swing.covers(Point(0.2, -0.1))

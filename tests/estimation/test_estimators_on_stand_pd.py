@@ -3,11 +3,10 @@
 import pytest
 
 from m2v2.analysis.metrics import estimator_errors
-from m2v2.robot.push_disturbance import Push
 from m2v2.experiments.scenario import load_scenario
 from m2v2.experiments.runner import run_scenario
 
-from conftest import DIAGRAMS
+from conftest import DIAGRAMS, push
 
 
 @pytest.fixture(scope="module")
@@ -17,7 +16,7 @@ def stand_discrete():
 
 def test_stands_ten_seconds_on_the_discrete_plant(stand_discrete):
     assert stand_discrete.sim_time == pytest.approx(10.0)
-    assert stand_discrete.outcome == "stood"
+    assert stand_discrete.stood
 
 
 def _assert_estimator_within(logs, t_start, com_xy_max=0.01):
@@ -35,15 +34,12 @@ def test_estimator_errors_while_standing(stand_discrete):
 
 def _pushed_statue(start: float, impulse: float):
     """The PD test bed for 3 s with one forward 0.1 s push at the hips."""
-    scenario = load_scenario(DIAGRAMS / "stand_pd.yaml")
-    scenario.duration = 3.0
-    scenario.pushes = [Push(start=start, duration=0.1, impulse=impulse, direction=[1, 0, 0])]
-    return run_scenario(scenario)
+    return run_scenario(load_scenario(DIAGRAMS / "stand_pd.yaml", data=["duration: 3.0", push(start, impulse, (1, 0))]))
 
 
 def test_estimator_errors_during_a_push():
     result = _pushed_statue(1.0, 10.0)
-    assert result.outcome == "stood"
+    assert result.stood
     assert abs(result.logs["com_velocity_true"][:, 0]).max() > 0.1  # the push did move it
     _assert_estimator_within(result.logs, 0.9)
 
@@ -57,14 +53,14 @@ def test_stands_ten_seconds_on_the_continuous_plant():
     CoM error grew with the creep to 21 mm. With the final posture and velocity filter we
     measure 7.5 mm; the bound stays 2.5 cm for that reason (BUILD_NOTES.md)."""
     result = run_scenario(load_scenario(DIAGRAMS / "stand_pd_continuous.yaml"))
-    assert result.outcome == "stood"
+    assert result.stood
     assert result.sim_time == pytest.approx(10.0)
     _assert_estimator_within(result.logs, 0.01, com_xy_max=0.025)
 
 
 def test_a_fall_is_a_result_with_logs():
     result = _pushed_statue(0.5, 80.0)
-    assert result.outcome == "fell"
+    assert result.fell
     assert 0.5 < result.fall_time < 3.0
     assert result.sim_time == pytest.approx(result.fall_time)
     assert result.logs.t("com_true")[-1] > 0.5

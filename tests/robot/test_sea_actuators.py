@@ -81,5 +81,5 @@ def test_bad_parameters_name_the_field(field, value):
 
 
 def test_nonpositive_moment_arm_means_nonpositive_torque_limit():
-    with pytest.raises(ValueError, match="torque limit"):
+    with pytest.raises(ValueError, match=r"moment_arms\[11\]: expected a number > 0"):
         SeaActuators(SeaParams(moment_arms=[0.05] * 11 + [0.0]))

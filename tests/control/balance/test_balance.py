@@ -4,17 +4,19 @@ step, and one-leg balance on each leg; SEA model and sensor noise on, estimator 
 import numpy as np
 import pytest
 
-from m2v2.robot.push_disturbance import Push
 from m2v2.experiments.scenario import load_scenario
 from m2v2.experiments.runner import run_scenario
-from m2v2.control.balance.state_machine import ControllerState
+from m2v2.control.gait import ControllerState
+from m2v2.capturability.capture_region import omega0_of
+from m2v2.control.support_geometry import controller_plant
+from m2v2.model import Posture, Side, nominal_com_height
 
-from conftest import DIAGRAMS
+from conftest import DIAGRAMS, push
 
 
 def test_stands_ten_seconds():
     result = run_scenario(load_scenario(DIAGRAMS / "stand.yaml"))
-    assert result.outcome == "stood" and result.sim_time == pytest.approx(10.0)
+    assert result.stood and result.sim_time == pytest.approx(10.0)
     logs = result.logs
     late = logs.t("icp") > 2.0
     err = np.linalg.norm(logs["icp"][late] - logs["desired_icp"][late], axis=1)
@@ -26,11 +28,9 @@ def test_stands_ten_seconds():
 @pytest.mark.parametrize("direction", [(1.0, 0.0), (0.0, 1.0)], ids=["forward", "sideways"])
 def test_ten_newton_second_push_absorbed_without_a_step(direction):
     """A 10 N s push at the hips: the ICP is back within 2 cm of the desired ICP within 1.5 s."""
-    scenario = load_scenario(DIAGRAMS / "stand.yaml")
-    scenario.duration = 3.0
-    scenario.pushes = [Push(start=1.0, duration=0.1, impulse=10.0, direction=[*direction, 0.0])]
+    scenario = load_scenario(DIAGRAMS / "stand.yaml", data=["duration: 3.0", push(1.0, 10.0, direction)])
     result = run_scenario(scenario)
-    assert result.outcome == "stood"
+    assert result.stood
     logs = result.logs
     t = logs.t("icp")
     err = np.linalg.norm(logs["icp"] - logs["desired_icp"], axis=1)
@@ -47,11 +47,10 @@ def test_ten_newton_second_push_absorbed_without_a_step(direction):
 def test_balances_on_one_leg(side):
     """Transfer, lift the other foot, and stand on one leg for 10 s with the ICP in the foot;
     the measured CoP (force plate) tracks the desired CoP."""
-    scenario = load_scenario(DIAGRAMS / "balance.yaml")
-    scenario.balance_controller.balance.balance_side = side
-    scenario.duration = 13.0
+    scenario = load_scenario(DIAGRAMS / "balance.yaml", data=[
+        "duration: 13.0", f"controller: !BalanceController {{balance: {{balance_side: {side}}}}}"])
     result = run_scenario(scenario)
-    assert result.outcome == "stood"
+    assert result.stood
     logs = result.logs
     t = logs.t("icp")
     single = np.isin(logs["controller_state"][:, 0],
@@ -59,13 +58,13 @@ def test_balances_on_one_leg(side):
     assert single.any()
     t_lift = t[single][0]
     assert 13.0 - t_lift >= 10.0, f"lifted the foot only at {t_lift:.2f} s"
-    stance = 0 if side == "left" else 1
+    stance = Side.from_name(side)
     assert np.all(logs["legs_in_stance"][single, stance] == 1.0)
-    assert np.all(logs["legs_in_stance"][single, 1 - stance] == 0.0)
+    assert np.all(logs["legs_in_stance"][single, stance.other] == 0.0)
     # The lifted foot really is up, and the ICP stays inside the stance foot.
     feet = logs["foot_reference_points"].reshape(-1, 2, 3)
     settled = single & (t > t_lift + 0.5)
-    assert feet[settled, 1 - stance, 2].min() > 0.03
+    assert feet[settled, stance.other, 2].min() > 0.03
     sole_x = feet[settled, stance, 0] - 0.04
     sole_y = feet[settled, stance, 1]
     icp = logs["icp"][settled]
@@ -78,11 +77,14 @@ def test_balances_on_one_leg(side):
 
 
 def test_ground_truth_debug_switch_feeds_the_controller_the_true_state():
-    scenario = load_scenario(DIAGRAMS / "stand.yaml")
-    scenario.duration = 1.0
-    scenario.use_ground_truth_state = True
+    scenario = load_scenario(DIAGRAMS / "stand.yaml", data="{duration: 1.0, estimator: {use_ground_truth_state: true}}")
     result = run_scenario(scenario)
-    assert result.outcome == "stood"
+    assert result.stood
     logs = result.logs
-    # The controller's view is now the plant's own state, exactly.
-    assert np.array_equal(logs["estimated_state"], logs["plant_state"])
+    # The controller's ICP is now the true CoM's (Algorithm 1, line 1), exactly; the
+    # estimator still runs and is logged beside it, but nothing reads it.
+    plant = controller_plant()
+    omega0 = omega0_of(nominal_com_height(plant, plant.GetModelInstanceByName("m2v2"), Posture()))
+    truth_icp = logs["com_true"][:, :2] + logs["com_velocity_true"][:, :2] / omega0
+    assert logs["icp"] == pytest.approx(truth_icp, abs=1e-12)
+    assert not np.array_equal(logs["estimated_state"], logs["plant_state"])

@@ -4,26 +4,24 @@ capture region, then standing in double support. SEA model and sensor noise on."
 import numpy as np
 import pytest
 
-from m2v2.robot.push_disturbance import Push
 from m2v2.experiments.scenario import load_scenario
 from m2v2.experiments.runner import run_scenario
-from m2v2.control.balance.state_machine import ControllerState
+from m2v2.control.gait import ControllerState
 
-from conftest import DIAGRAMS
+from conftest import DIAGRAMS, push
 
 
 def _pushed(direction, impulse, duration=0.1, seconds=6.5):
-    scenario = load_scenario(DIAGRAMS / "balance_push.yaml")
-    scenario.duration = seconds
-    start = scenario.pushes[0].start
-    scenario.pushes = [Push(start=start, duration=duration, impulse=impulse, direction=[*direction, 0.0])]
+    start = load_scenario(DIAGRAMS / "balance_push.yaml").pushes[0].start
+    scenario = load_scenario(DIAGRAMS / "balance_push.yaml",
+                             data=[f"duration: {seconds}", push(start, impulse, direction, duration)])
     return run_scenario(scenario), start
 
 
 @pytest.mark.parametrize("direction", [(1.0, 0.0), (0.0, -1.0)], ids=["forward", "sideways_toward_lifted_leg"])
 def test_recovers_from_21_newton_seconds_with_one_step(direction):
     result, t_push = _pushed(direction, 21.0)
-    assert result.outcome == "stood", result.summary()
+    assert result.stood, result.summary()
     logs = result.logs
     t = logs.t("controller_state")
     state = logs["controller_state"][:, 0]
@@ -42,7 +40,7 @@ def test_recovers_from_21_newton_seconds_with_one_step(direction):
 
 def test_a_push_far_beyond_the_bound_is_a_fall_with_logs():
     result, t_push = _pushed((1.0, 0.0), 90.0, seconds=5.0)
-    assert result.outcome == "fell"
+    assert result.fell
     assert result.fall_time > t_push
     assert result.logs.t("icp")[-1] == pytest.approx(result.fall_time, abs=0.01)
     assert "FELL" in result.summary() and "90.0 N s" in result.summary()

@@ -8,10 +8,12 @@ from pydrake.systems.analysis import Simulator
 from shapely.geometry import Point, box
 
 from m2v2.control.balance.footstep_calculator import FootstepCalculator, FootstepParams
-from m2v2.control.swing_controller import SwingController, SwingMode
-from m2v2.model import Posture, standing_state
+from m2v2.control.footsteps import no_cross_over_region
+from m2v2.control.gait import ControllerState, SwingMode
+from m2v2.control.swing_controller import SwingController
+from m2v2.model import Posture, Side, standing_state
 from m2v2.control.stance_controller import StanceController, StanceParams
-from m2v2.control.balance.state_machine import BalanceTaskParams, ControllerState, StateMachine
+from m2v2.control.balance.state_machine import BalanceTaskParams, StateMachine
 from m2v2.control.support_geometry import SupportGeometry, controller_plant, feet_state
 
 
@@ -208,13 +210,16 @@ def test_swing_controller_holds_then_steps_through_its_ports(plant, x0):
 
 def test_footstep_calculator_plans_toward_the_icp_within_the_capture_region(plant, x0):
     feet = _feet(plant, x0)
-    calc = FootstepCalculator(0.001, FootstepParams(step_length=0.3, region_margin=0.02, min_step_width=0.15))
+    calc = FootstepCalculator(0.001, FootstepParams(step_length=0.3, region_margin=0.02))
     ctx = calc.CreateDefaultContext()
     calc.GetInputPort("feet").FixValue(ctx, AbstractValue.Make(feet))
     calc.GetInputPort("support_side").FixValue(ctx, [0.0])
     calc.GetInputPort("icp").FixValue(ctx, [0.3, 0.092])
-    big = box(-1, -1, 1, 1)
-    calc.GetInputPort("capture_region").FixValue(ctx, AbstractValue.Make(big))
+    # The capture region as the capture-region calculator gives it: cut to the allowable CoP
+    # region, which keeps the right foot 0.15 m to the right of the left (stance) foot.
+    allowable = no_cross_over_region(feet.reference[0, :2], 0.0, Side.RIGHT, 0.15, 1.0)
+    region = box(-1, -1, 1, 1).intersection(allowable)
+    calc.GetInputPort("capture_region").FixValue(ctx, AbstractValue.Make(region))
     calc.GetInputPort("stepping").FixValue(ctx, [1.0])
     sim = Simulator(calc, ctx)
     sim.AdvanceTo(0.05)

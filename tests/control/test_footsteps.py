@@ -1,0 +1,27 @@
+"""Footstep geometry shared by the tasks' footstep calculators (Sec. 4.3)."""
+
+import math
+
+import numpy as np
+import pytest
+from shapely.geometry import Point, box
+
+from m2v2.control.footsteps import keep_in_region, no_cross_over_region
+from m2v2.model import Side
+
+
+def test_step_is_kept_inside_the_capture_region_by_a_margin():
+    region = box(0.2, -0.3, 0.5, -0.1)
+    assert keep_in_region(np.array([0.3, -0.2]), region, 0.03) == pytest.approx([0.3, -0.2])
+    moved = keep_in_region(np.array([0.3, 0.1]), region, 0.03)
+    assert moved == pytest.approx([0.3, -0.13])
+    assert region.buffer(-0.03 + 1e-9).covers(Point(moved))
+    assert keep_in_region(np.array([1.0, 1.0]), box(0, 0, 0.1, 0.1).difference(box(0, 0, 0.1, 0.1)), 0.03) == \
+        pytest.approx([1.0, 1.0])  # nothing capturable: leave it
+
+
+def test_no_cross_over_region_is_on_the_swing_side():
+    right_swing = no_cross_over_region(np.array([0.0, 0.1]), 0.0, Side.RIGHT, 0.15, 1.0)
+    assert right_swing.covers(Point(0.2, -0.1)) and not right_swing.covers(Point(0.2, 0.0))
+    left_swing = no_cross_over_region(np.array([0.0, -0.1]), math.pi / 2, Side.LEFT, 0.15, 1.0)
+    assert left_swing.covers(Point(-0.2, -0.1)) and not left_swing.covers(Point(0.2, -0.1))
