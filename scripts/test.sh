@@ -1,4 +1,5 @@
 #!/usr/bin/env bash
-# Sets up (if needed) and runs the whole test suite; extra arguments go to pytest.
+# Sets up (if needed), lints, and runs the whole test suite; extra arguments go to pytest.
 source "$(dirname "$0")/env.sh"
+"$PY" -m ruff check --quiet .
 exec "$PY" -m pytest "$@"
