@@ -1,5 +1,6 @@
 """Command line: `m2v2 simulate SCENARIO.yaml [--set YAML]... [--out DIR] [--meshcat-html]`,
-`m2v2 diagram SCENARIO.yaml [--set YAML]... [--out FILE.svg]`.
+`m2v2 diagram SCENARIO.yaml [--set YAML]... [--out FILE.svg]`,
+`m2v2 plot LOGS.npz [--signals a,b,...] [--out DIR]` (re-plot a saved run).
 
 Exit status: 0 the robot stayed up (recovered from every push), 3 it fell, 4 the simulation
 diverged, 5 the estimator failed, 1 bad input (scenario, model or output folder), 2 a usage
@@ -56,6 +57,37 @@ def _diagram(args) -> int:
     return 0
 
 
+def _plot(args) -> int:
+    from m2v2.analysis.plotting import plot_scenario, plot_signals
+    from m2v2.analysis.signal_logs import SignalLogs
+    from m2v2.experiments.runner import prepare_out_dir
+    logs_path = pathlib.Path(args.logs)
+    try:
+        logs = SignalLogs.load(logs_path)
+    except ValueError as e:
+        raise ScenarioError(str(e)) from None
+    name = logs_path.parent.name
+    saved = logs_path.parent / "scenario.yaml"
+    if saved.is_file():   # the scenario the run stored beside its logs names it
+        try:
+            name = load_scenario(saved).name
+        except ScenarioError:
+            pass
+    out = prepare_out_dir(args.out if args.out else logs_path.parent)
+    if args.signals:
+        names = [n.strip() for n in args.signals.split(",") if n.strip()]
+        missing = [n for n in names if n not in logs.data]
+        if missing:
+            raise ScenarioError(f"{logs_path}: no signal {', '.join(repr(n) for n in missing)}; "
+                                f"logged: {', '.join(sorted(logs.data))}")
+        files = [plot_signals(logs, names, out / "signals.png", name)]
+    else:
+        files = plot_scenario(logs, name, out)
+    for f in files:
+        print(f"wrote {f}")
+    return 0
+
+
 def main(argv=None) -> int:
     """Entry point; returns the process exit code (see the module docstring)."""
     parser = argparse.ArgumentParser(prog="m2v2", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -75,6 +107,12 @@ def main(argv=None) -> int:
     dia.add_argument("--set", **overrides)
     dia.add_argument("--out", help="output .svg path (default: out/<name>_diagram.svg)")
     dia.set_defaults(run=_diagram)
+    plot = sub.add_parser("plot", help="re-plot a saved run's logs.npz without simulating")
+    plot.add_argument("logs", help="a run's logs.npz, e.g. out/balance_push/logs.npz")
+    plot.add_argument("--signals", help="comma-separated signal names to plot against time "
+                                        "(default: the standard figures)")
+    plot.add_argument("--out", help="output folder (default: beside the logs)")
+    plot.set_defaults(run=_plot)
     args = parser.parse_args(argv)
     try:
         return args.run(args)

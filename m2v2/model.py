@@ -222,6 +222,14 @@ def standing_state(plant: MultibodyPlant, instance: ModelInstanceIndex, posture:
     return np.concatenate([plant.GetPositions(context), np.zeros(plant.num_velocities())])
 
 
+def standing_pelvis_height(plant: MultibodyPlant, instance: ModelInstanceIndex, posture: Posture) -> float:
+    """The pelvis origin's height [m] standing in `posture` with the soles on the ground (the
+    stance controller's desired height)."""
+    q = standing_state(plant, instance, posture, ground_clearance=0.0)
+    pelvis = plant.GetBodyByName(PELVIS, instance)
+    return float(q[pelvis.floating_positions_start() + 6])   # after the quaternion: x, y, z
+
+
 def foot_reference_positions(plant: MultibodyPlant, instance: ModelInstanceIndex,
                              state: np.ndarray) -> np.ndarray:
     """World positions (2, 3) of the left and right contact reference points for `state`."""

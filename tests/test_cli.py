@@ -24,7 +24,7 @@ def test_simulate_writes_logs_plots_replay_and_the_scenario(tmp_path, capsys):
     for name in ("scenario.yaml", "logs.npz", "overview.png", "torques.png", "replay.html"):
         assert (out / name).is_file() and (out / name).stat().st_size > 0, name
         assert name in text
-    logs = SignalLogs.load_npz(out / "logs.npz")
+    logs = SignalLogs.load(out / "logs.npz")
     assert logs.t("com_true")[-1] > 0.29
     assert logs["applied_torque"].shape[1] == 12
     assert "<html" in (out / "replay.html").read_text()[:2000].lower()
@@ -36,7 +36,7 @@ def test_the_stored_scenario_reproduces_the_run(tmp_path):
     first, second = tmp_path / "a", tmp_path / "b"
     assert main(["simulate", str(DIAGRAMS / "stand.yaml"), "--set", "duration: 0.2", "--out", str(first)]) == 0
     assert main(["simulate", str(first / "scenario.yaml"), "--out", str(second)]) == 0
-    a, b = SignalLogs.load_npz(first / "logs.npz"), SignalLogs.load_npz(second / "logs.npz")
+    a, b = SignalLogs.load(first / "logs.npz"), SignalLogs.load(second / "logs.npz")
     assert sorted(a.data) == sorted(b.data)
     for name in a.data:
         assert np.array_equal(a[name], b[name], equal_nan=True), name
@@ -116,3 +116,19 @@ def test_diagram_writes_graphviz_inside_the_output_folder(tmp_path, monkeypatch,
     out = capsys.readouterr().out
     assert "dot" in out
 
+
+
+def test_plot_redraws_a_saved_run_without_simulating(tmp_path, capsys):
+    run = tmp_path / "run"
+    assert main(["simulate", str(DIAGRAMS / "stand.yaml"), "--set", "duration: 0.2", "--out", str(run)]) == 0
+    (run / "overview.png").unlink()
+    assert main(["plot", str(run / "logs.npz")]) == 0
+    assert (run / "overview.png").stat().st_size > 0 and (run / "balance.png").is_file()
+    assert main(["plot", str(run / "logs.npz"), "--signals", "icp,fz", "--out", str(tmp_path / "p")]) == 0
+    assert (tmp_path / "p" / "signals.png").stat().st_size > 0
+    capsys.readouterr()
+    assert main(["plot", str(run / "logs.npz"), "--signals", "icp,nonsense"]) == 1
+    err = capsys.readouterr().err
+    assert "nonsense" in err and err.count("\n") == 1
+    (tmp_path / "junk.npz").write_text("not numpy")
+    assert main(["plot", str(tmp_path / "junk.npz")]) == 1

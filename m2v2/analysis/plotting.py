@@ -96,6 +96,28 @@ def plot_scenario(logs: SignalLogs, name: str, out_dir: pathlib.Path) -> list[pa
     return files
 
 
+def plot_signals(logs: SignalLogs, names: list[str], path: pathlib.Path, title: str = "") -> pathlib.Path:
+    """One panel per signal against time, every component of it; writes `path`. Raises
+    KeyError naming a signal that was not logged."""
+    for name in names:
+        logs[name]
+    fig, axes = plt.subplots(len(names), 1, figsize=(9, 2.2 * len(names) + 1), sharex=True, squeeze=False)
+    for ax, name in zip(axes[:, 0], names, strict=True):
+        data = logs[name]
+        for k in range(data.shape[1]):
+            ax.plot(logs.t(name), data[:, k], lw=0.9, label=f"[{k}]" if data.shape[1] > 1 else None)
+        ax.set_ylabel(name, fontsize=8)
+        ax.grid(True, alpha=0.3)
+        if 1 < data.shape[1] <= 12:
+            ax.legend(fontsize=6, ncol=min(data.shape[1], 6))
+    axes[-1, 0].set_xlabel("time [s]")
+    fig.suptitle(title)
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+    return path
+
+
 def _fill(ax, geom, **kw):
     from m2v2.capturability.geometry import polygons_of
     for i, poly in enumerate(polygons_of(geom)):

@@ -39,12 +39,25 @@ class SignalLogs:
         return path
 
     @staticmethod
-    def load_npz(path: str | pathlib.Path) -> "SignalLogs":
-        """Reads a file written by save_npz."""
+    def load(path: str | pathlib.Path) -> "SignalLogs":
+        """Reads a file written by save_npz (a run's logs.npz). Raises ValueError naming the
+        file if it is missing or is not such a file."""
+        path = pathlib.Path(path)
+        if not path.is_file():
+            raise ValueError(f"no logs file '{path}'")
         logs = SignalLogs()
-        with np.load(path) as f:
+        try:
+            f = np.load(path, allow_pickle=False)
+        except (OSError, ValueError, EOFError) as e:
+            raise ValueError(f"'{path}' is not a logs file written by m2v2 ({e})") from None
+        if not isinstance(f, np.lib.npyio.NpzFile):
+            raise ValueError(f"'{path}' is not a logs file written by m2v2 (a single array)")
+        with f:
             for key in f.files:
                 if not key.endswith("__t"):
+                    if f"{key}__t" not in f.files:
+                        raise ValueError(f"'{path}': signal '{key}' has no sample times: not a logs file "
+                                         f"written by m2v2")
                     logs.data[key] = f[key]
                     logs.time[key] = f[f"{key}__t"]
         return logs

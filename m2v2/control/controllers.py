@@ -25,6 +25,7 @@ from pydrake.systems.framework import System
 
 from m2v2.control.balance.controller import BalanceController, build_balance_controller
 from m2v2.control.joint_pd import JointPd, JointPdController
+from m2v2.control.walking.controller import WalkingController, build_walking_controller
 from m2v2.model import Posture
 
 
@@ -45,6 +46,7 @@ Builder = Callable[[typing.Any, ControllerSetup], System]
 CONTROLLERS: dict[type, Builder] = {
     JointPd: lambda p, s: JointPdController(s.posture.joint_positions(), s.period, p),
     BalanceController: lambda p, s: build_balance_controller(s.plant, s.period, s.posture, p),
+    WalkingController: lambda p, s: build_walking_controller(s.plant, s.period, s.posture, p),
 }
 
 #: The scenario's `controller` field: one of the registered types, chosen by YAML tag.

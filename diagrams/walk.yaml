@@ -1,0 +1,22 @@
+# Walking on flat ground (Sec. 4.1, 4.3.2, 4.5, 5.2; Fig. 16): start from a stop, walk at the
+# paper's gait (0.35 m steps, 0.20 m wide), stop in double support. SEA model, sensor noise and
+# the estimator in the loop.
+name: walk
+description: >
+  Stand, start walking at 1 s, 0.35 m/s (0.35 m steps of about 1 s, 0.20 m wide), stop at 25 s.
+duration: 30.0
+control_period: 0.001
+robot:
+  plant:
+    time_step: 0.001
+    contact_model: point
+    discrete_contact_approximation: lagged
+  foot_contact: points
+controller: !WalkingController
+  commands:
+    keyframes:
+      - {time: 0.0, speed: 0.0, heading: 0.0}
+      - {time: 1.0, speed: 0.0, heading: 0.0}
+      - {time: 1.01, speed: 0.35, heading: 0.0}
+      - {time: 25.0, speed: 0.35, heading: 0.0}
+      - {time: 25.01, speed: 0.0, heading: 0.0}

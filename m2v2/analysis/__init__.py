@@ -1,0 +1,1 @@
+"""Logs, figures of merit and plots of runs."""

@@ -1,0 +1,376 @@
+"""The gait state machine with the walking task's transitions (Sec. 4.1, Fig. 3, Fig. 4).
+
+stop in double support -> transfer to the first stance leg -> the walking cycle, one state
+per pair of gait phases:
+
+    X loading / Y pre-swing   double support; the ICP is driven toward the toes of the front
+                              foot X. Once it is in X's forward half, Y's pre-swing begins: a
+                              constant hip torque only, for a short fixed time (X alone
+                              supports, Y's foot still down).
+    X mid stance / Y mid swing the swing trajectory tracks the planned step; the desired ICP
+                              moves outside X toward the upcoming step.
+    X terminal stance / Y terminal swing  the trajectory is done: soft swing ankle, the CoP
+                              on X's front edge (the heel may rise), waiting for touchdown.
+    -> touchdown of Y (the robot's own sensing: Y's estimated sole height) -> Y loading / X
+       pre-swing, and so on.
+
+A commanded stop (speed 0) makes the next step a closing step beside the stance foot; its
+touchdown ends in stop in double support. Numerics first (walking_transition), the LeafSystem
+last.
+"""
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from pydrake.common.containers import namedview
+from pydrake.common.value import AbstractValue
+from pydrake.systems.framework import LeafSystem
+from shapely.geometry import Point, Polygon
+
+from m2v2 import params as check
+from m2v2.capturability.geometry import unbounded_ground
+from m2v2.control.footsteps import no_cross_over_region
+from m2v2.control.gait import ControllerState, SwingMode, single_support_state, terminal_state, transfer_state
+from m2v2.control.support_geometry import FeetState, support_polygon
+from m2v2.control.walking.footstep_calculator import wrap_angle
+from m2v2.model import Side
+
+
+@dataclass
+class WalkingTaskParams:
+    """The walking task's transitions and control actions (Sec. 4.1, 4.5.2, 4.5.3).
+
+    first_stance: 'left' or 'right', the leg the weight goes to first from a stop;
+    start_speed [m/s]: a command above this starts walking (below it, the next step closes);
+    min_stop_time [s]: the shortest stop; pre_swing_time [s]: the fixed duration of pre-swing;
+    min_swing_time [s]: t_s,min for the capture region (the shortest swing);
+    touchdown_height [m], touchdown_min_time [s], touchdown_timeout [s]: touchdown is the swing
+    sole's estimated height below touchdown_height, at least touchdown_min_time into the
+    swing, and at the latest touchdown_timeout into terminal swing;
+    icp_toe_offset [m]: the double-support desired ICP, this far ahead of the front foot's
+    contact reference point (near its toes), icp_inside_offset [m] toward the other foot;
+    loading_fraction [-]: pre-swing begins once the ICP is this far along the front foot
+    (0.5: its forward half, the paper's);
+    swing_icp_fraction [-]: in single support the desired ICP is this far from the stance
+    foot's reference point toward the planned step's guide point (outside the foot);
+    toe_off_depth [m]: in terminal stance the CoP is kept within this of the stance foot's
+    front edge; min_step_width [m]: the allowable CoP region keeps the step's reference point
+    at least this far to the swing side of the stance foot's (no cross-over, no overlap);
+    body_yaw_lead [-]: in single support the body's desired yaw is this fraction of the way
+    from the stance foot's yaw to the step's; body_roll [rad]: its desired roll toward the
+    stance leg in single support (a longer reach for the swing leg, Sec. 4.5.2).
+    """
+
+    first_stance: str = "left"
+    start_speed: float = 0.02
+    min_stop_time: float = 0.5
+    pre_swing_time: float = 0.05
+    min_swing_time: float = 0.4
+    touchdown_height: float = 0.008
+    touchdown_min_time: float = 0.2
+    touchdown_timeout: float = 0.4
+    icp_toe_offset: float = 0.06
+    icp_inside_offset: float = 0.02
+    loading_fraction: float = 0.5
+    swing_icp_fraction: float = 0.5
+    toe_off_depth: float = 0.04
+    min_step_width: float = 0.15
+    body_yaw_lead: float = 0.5
+    body_roll: float = 0.0
+
+    def validate(self, where: str = "walking") -> None:
+        """Raises ValueError naming the bad field by its YAML path."""
+        check.choice(where, "first_stance", self.first_stance, ("left", "right"))
+        for name in ("start_speed", "min_stop_time", "pre_swing_time", "min_swing_time",
+                     "touchdown_height", "touchdown_min_time", "touchdown_timeout", "icp_inside_offset",
+                     "toe_off_depth", "min_step_width"):
+            check.nonnegative(where, name, getattr(self, name))
+        check.number(where, "icp_toe_offset", self.icp_toe_offset)
+        check.number(where, "loading_fraction", self.loading_fraction, lo=0.0, hi=1.0)
+        check.number(where, "swing_icp_fraction", self.swing_icp_fraction, lo=0.0, hi=2.0)
+        check.number(where, "body_yaw_lead", self.body_yaw_lead, lo=0.0, hi=1.0)
+        check.number(where, "body_roll", self.body_roll, lo=-0.3, hi=0.3)
+
+
+def _loading_state(side: Side) -> ControllerState:
+    return (ControllerState.LEFT_LOADING_RIGHT_PRE_SWING if side == Side.LEFT
+            else ControllerState.RIGHT_LOADING_LEFT_PRE_SWING)
+
+
+def is_loading(state: ControllerState) -> bool:
+    """Whether `state` is a loading / pre-swing state."""
+    return state in (ControllerState.LEFT_LOADING_RIGHT_PRE_SWING, ControllerState.RIGHT_LOADING_LEFT_PRE_SWING)
+
+
+def is_terminal(state: ControllerState) -> bool:
+    """Whether `state` is a terminal stance / terminal swing state."""
+    return state in (ControllerState.LEFT_TERMINAL_STANCE_RIGHT_TERMINAL_SWING,
+                     ControllerState.RIGHT_TERMINAL_STANCE_LEFT_TERMINAL_SWING)
+
+
+def foot_frame_x(feet: FeetState, side: Side, point: np.ndarray) -> float:
+    """How far `point` (2,) [m] is ahead of `side`'s contact reference point, along the foot."""
+    R = feet.rotation[side]
+    return float(np.dot(np.asarray(point) - feet.reference[side, :2], R[:2, 0]))
+
+
+def toe_point(feet: FeetState, side: Side, ahead: float, inside: float) -> np.ndarray:
+    """The point `ahead` [m] along and `inside` [m] toward the other foot of `side`'s contact
+    reference point (2,) [m]."""
+    R = feet.rotation[side]
+    return feet.reference[side, :2] + ahead * R[:2, 0] - side.sign * inside * R[:2, 1]
+
+
+@dataclass
+class WalkingMemory:
+    """What the walking transitions remember besides the state: when pre-swing began (NaN:
+    still loading), when the swing began, whether the step under way closes (ends in a
+    stop), and how many steps have been taken."""
+
+    pre_swing_since: float = math.nan
+    swing_since: float = math.nan
+    closing: bool = False
+    steps_taken: int = 0
+
+
+def legs_in_stance(state: ControllerState, memory: WalkingMemory) -> np.ndarray:
+    """(2,) 1.0 for each leg that supports: both while loading, the front leg alone once the
+    other's pre-swing has begun (its torques are the pre-swing hip torque only)."""
+    if is_loading(state) and not math.isnan(memory.pre_swing_since):
+        out = np.zeros(2)
+        out[state.support_side] = 1.0
+        return out
+    return state.legs_in_stance()
+
+
+def swing_mode(state: ControllerState, memory: WalkingMemory) -> SwingMode:
+    """What the swing leg does: pre-swing, mid swing (STEP), terminal swing, or nothing."""
+    if is_loading(state):
+        return SwingMode.NONE if math.isnan(memory.pre_swing_since) else SwingMode.PRE_SWING
+    if is_terminal(state):
+        return SwingMode.TERMINAL
+    return SwingMode.STEP if state.single_support else SwingMode.NONE
+
+
+def walking_transition(state: ControllerState, time_in_state: float, t: float, icp: np.ndarray,
+                       feet: FeetState, memory: WalkingMemory, params: WalkingTaskParams,
+                       speed: float, swing_sole_height: float, trajectory_done: bool
+                       ) -> tuple[ControllerState, WalkingMemory]:
+    """The walking task's next state (Fig. 3 with the walking transitions). Returns (next
+    state, updated memory)."""
+    p = params
+    m = WalkingMemory(memory.pre_swing_since, memory.swing_since, memory.closing, memory.steps_taken)
+    if state == ControllerState.STOP_IN_DOUBLE_SUPPORT:
+        if speed > p.start_speed and time_in_state >= p.min_stop_time:
+            return transfer_state(Side.from_name(p.first_stance)), m
+        return state, m
+    side = state.support_side
+    if state in (ControllerState.TRANSFER_TO_LEFT, ControllerState.TRANSFER_TO_RIGHT):
+        # From a stop the transfer is the first loading phase.
+        if speed <= p.start_speed:
+            return ControllerState.STOP_IN_DOUBLE_SUPPORT, m
+        return _loading_state(side), m
+    if is_loading(state):
+        if math.isnan(m.pre_swing_since):
+            if m.closing:
+                m.closing = False
+                return ControllerState.STOP_IN_DOUBLE_SUPPORT, m
+            ahead = foot_frame_x(feet, side, icp)
+            length = _foot_length_ahead(feet, side)
+            # The ICP past the forward half line lifts the other foot, inside the front foot or
+            # already beyond its toes (then the step is all the more urgent).
+            if ahead >= (p.loading_fraction - 0.5) * length and _within_width(feet, side, icp):
+                m.pre_swing_since = t
+            return state, m
+        if t - m.pre_swing_since >= p.pre_swing_time:
+            m.pre_swing_since, m.swing_since = math.nan, t
+            m.closing = speed <= p.start_speed
+            return single_support_state(side), m
+        return state, m
+    swing_time = t - m.swing_since
+    landed = swing_sole_height <= p.touchdown_height and swing_time >= p.touchdown_min_time
+    if state == single_support_state(side):
+        if landed:
+            return _touchdown(side, m)
+        if trajectory_done:
+            return terminal_state(side), m
+        return state, m
+    # terminal stance / terminal swing
+    if landed or time_in_state >= p.touchdown_timeout:
+        return _touchdown(side, m)
+    return state, m
+
+
+def _foot_length_ahead(feet: FeetState, side: Side) -> float:
+    # The sole's length along the foot: the forward half begins at its middle, i.e. at the
+    # contact reference point (the sole centroid).
+    xs = [foot_frame_x(feet, side, np.array(c)) for c in feet.polygons[side].exterior.coords[:-1]]
+    return max(xs) - min(xs)
+
+
+def _within_width(feet: FeetState, side: Side, point: np.ndarray) -> bool:
+    # Laterally inside the front foot's sole (its half width about the reference point).
+    R = feet.rotation[side]
+    lateral = float(np.dot(np.asarray(point) - feet.reference[side, :2], R[:2, 1]))
+    ys = [float(np.dot(np.array(c) - feet.reference[side, :2], R[:2, 1]))
+          for c in feet.polygons[side].exterior.coords[:-1]]
+    return min(ys) <= lateral <= max(ys)
+
+
+def _touchdown(stance: Side, m: WalkingMemory) -> tuple[ControllerState, WalkingMemory]:
+    m.steps_taken += 1
+    m.swing_since = math.nan
+    return _loading_state(stance.other), m
+
+
+def desired_icp_for_walking(state: ControllerState, feet: FeetState, memory: WalkingMemory,
+                            guide: np.ndarray, params: WalkingTaskParams) -> np.ndarray:
+    """Sec. 4.5.3, walking: in double support near the toes of the leading foot (the centroid
+    of the support polygon when stopped); in single support outside the stance foot toward
+    the upcoming step (the guide point)."""
+    side = state.support_side
+    if side is None:
+        return np.array(support_polygon(feet.polygons, np.ones(2, dtype=bool)).centroid.coords[0])
+    if state.single_support or (is_loading(state) and not math.isnan(memory.pre_swing_since)):
+        ref = feet.reference[side, :2]
+        if np.all(np.isfinite(guide)):
+            return ref + params.swing_icp_fraction * (guide - ref)
+        return toe_point(feet, side, params.icp_toe_offset, params.icp_inside_offset)
+    return toe_point(feet, side, params.icp_toe_offset, params.icp_inside_offset)
+
+
+#: The walking state machine's discrete state: the controller state, when it was entered
+#: [s], and the WalkingMemory.
+WalkingMachineState = namedview("WalkingMachineState",
+                                ["state", "entered", "pre_swing_since", "swing_since", "closing", "steps_taken"])
+
+
+class WalkingStateMachine(LeafSystem):
+    """Controller state s (Sec. 4.1) for the walking task, kept in discrete state
+    (WalkingMachineState).
+
+    Inputs: `feet` (abstract FeetState), `icp` (2) [m], `trajectory_done` (1, the swing
+      controller's), `walking_command` (2: speed [m/s], heading [rad]), `guide_point` (2) and
+      `step_target` (3: ankle x, y [m], yaw [rad]) of the footstep calculator (NaN when none).
+    Outputs, from the state: `controller_state` (1, ControllerState value), `time_in_state`
+      (1) [s], `legs_in_stance` (2), `support_side` (1: Side value, -1 none), `swing_mode`
+      (1, SwingMode), `stepping` (1: 1 in mid and terminal swing), `steps_taken` (1),
+      `time_to_step` (1) [s]: t_s,min - t for the capture region, `toe_off` (1: 1 in terminal
+      stance: the CoP on the stance foot's front edge);
+    and reading `feet`: `desired_icp` (2) [m], `support_polygon` (abstract Polygon),
+      `allowable_cop_regions` (abstract list of Polygons), `stance_reference_point` (2) [m],
+      `desired_pelvis_rpy` (3) [rad] (world yaw in single support; relative to the feet's mean
+      heading in double support, as the stance controller takes it).
+    """
+
+    def __init__(self, period: float, params: WalkingTaskParams = WalkingTaskParams(),
+                 allowable_size: float = 1.0):
+        super().__init__()
+        params.validate()
+        self._params = params
+        self._size = allowable_size
+        self._feet = self.DeclareAbstractInputPort("feet", AbstractValue.Make(None))
+        self._icp = self.DeclareVectorInputPort("icp", 2)
+        self._done = self.DeclareVectorInputPort("trajectory_done", 1)
+        self._command = self.DeclareVectorInputPort("walking_command", 2)
+        self._guide = self.DeclareVectorInputPort("guide_point", 2)
+        self._target = self.DeclareVectorInputPort("step_target", 3)
+        x0 = WalkingMachineState(np.zeros(len(WalkingMachineState._fields)))
+        x0.state = float(ControllerState.STOP_IN_DOUBLE_SUPPORT)
+        x0.pre_swing_since = x0.swing_since = math.nan
+        self._xd = self.DeclareDiscreteState(x0[:])
+        self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._update)
+        state_only = {self.xd_ticket()}
+        timed = {self.xd_ticket(), self.time_ticket()}
+        feet_and_state = {self.xd_ticket(), self._feet.ticket()}
+        vec = lambda name, n, f, pre=state_only: self.DeclareVectorOutputPort(  # noqa: E731
+            name, n, lambda c, o: o.SetFromVector(np.atleast_1d(f(c))), prerequisites_of_calc=pre)
+        vec("controller_state", 1, lambda c: self._x(c).state)
+        vec("time_in_state", 1, lambda c: c.get_time() - self._x(c).entered, timed)
+        vec("legs_in_stance", 2, lambda c: legs_in_stance(self._state(c), self._memory(c)))
+        vec("support_side", 1, lambda c: -1.0 if self._state(c).support_side is None
+            else float(self._state(c).support_side))
+        vec("swing_mode", 1, lambda c: float(swing_mode(self._state(c), self._memory(c))))
+        vec("stepping", 1, lambda c: float(self._state(c).single_support))
+        vec("steps_taken", 1, lambda c: self._x(c).steps_taken)
+        vec("time_to_step", 1, self._time_to_step, timed)
+        vec("toe_off", 1, lambda c: float(is_terminal(self._state(c))))
+        vec("desired_icp", 2, lambda c: desired_icp_for_walking(
+            self._state(c), self._feet.Eval(c), self._memory(c), self._guide.Eval(c), self._params),
+            {self.xd_ticket(), self._feet.ticket(), self._guide.ticket()})
+        vec("stance_reference_point", 2, self._stance_reference, feet_and_state)
+        vec("desired_pelvis_rpy", 3, self._pelvis_rpy,
+            {self.xd_ticket(), self._feet.ticket(), self._target.ticket()})
+        self.DeclareAbstractOutputPort("support_polygon", lambda: AbstractValue.Make(Polygon()),
+                                       lambda c, o: o.set_value(support_polygon(
+                                           self._feet.Eval(c).polygons,
+                                           legs_in_stance(self._state(c), self._memory(c)) > 0.5)),
+                                       prerequisites_of_calc=feet_and_state)
+        self.DeclareAbstractOutputPort("allowable_cop_regions", lambda: AbstractValue.Make([Polygon()]),
+                                       lambda c, o: o.set_value(self._allowable(c)),
+                                       prerequisites_of_calc=feet_and_state)
+
+    def _x(self, context) -> WalkingMachineState:
+        return WalkingMachineState(context.get_discrete_state(self._xd).value())
+
+    def _state(self, context) -> ControllerState:
+        return ControllerState(int(round(self._x(context).state)))
+
+    def _memory(self, context) -> WalkingMemory:
+        x = self._x(context)
+        return WalkingMemory(x.pre_swing_since, x.swing_since, bool(x.closing), int(x.steps_taken))
+
+    def _time_to_step(self, context) -> float:
+        x = self._x(context)
+        if math.isnan(x.swing_since):
+            return self._params.min_swing_time
+        return max(0.0, x.swing_since + self._params.min_swing_time - context.get_time())
+
+    def _support(self, context) -> tuple[ControllerState, Side | None, bool]:
+        state = self._state(context)
+        single = bool(legs_in_stance(state, self._memory(context)).sum() == 1)
+        return state, state.support_side, single
+
+    def _allowable(self, context) -> list[Polygon]:
+        state, side, single = self._support(context)
+        feet = self._feet.Eval(context)
+        centre = feet.reference[:, :2].mean(axis=0) if side is None else feet.reference[side, :2]
+        if not single:
+            return unbounded_ground(centre, self._size)
+        R = feet.rotation[side]
+        yaw = math.atan2(R[1, 0], R[0, 0])
+        return [no_cross_over_region(centre, yaw, side.other, self._params.min_step_width, self._size)]
+
+    def _stance_reference(self, context) -> np.ndarray:
+        feet = self._feet.Eval(context)
+        state, side, single = self._support(context)
+        return feet.reference[:, :2].mean(axis=0) if not single else feet.reference[side, :2]
+
+    def _pelvis_rpy(self, context) -> np.ndarray:
+        state, side, single = self._support(context)
+        if not single:
+            return np.zeros(3)      # relative to the feet's mean heading
+        R = self._feet.Eval(context).rotation[side]
+        stance_yaw = math.atan2(R[1, 0], R[0, 0])
+        step_yaw = self._target.Eval(context)[2]
+        turn = wrap_angle(step_yaw - stance_yaw) if math.isfinite(step_yaw) else 0.0
+        yaw = stance_yaw + self._params.body_yaw_lead * turn
+        # Roll toward the stance leg: positive roll lowers the left side.
+        roll = -side.sign * self._params.body_roll
+        return np.array([roll, 0.0, yaw])
+
+    def _update(self, context, discrete_state):
+        x = self._x(context)
+        state, t = self._state(context), context.get_time()
+        feet = self._feet.Eval(context)
+        swing_height = math.inf
+        if state.single_support:
+            swing_height = float(feet.reference[state.support_side.other, 2])
+        speed, _ = self._command.Eval(context)
+        nxt, m = walking_transition(state, t - x.entered, t, self._icp.Eval(context), feet,
+                                    self._memory(context), self._params, float(speed), swing_height,
+                                    self._done.Eval(context)[0] > 0.5)
+        out = WalkingMachineState(np.array([float(nxt), t if nxt != state else x.entered, m.pre_swing_since,
+                                            m.swing_since, float(m.closing), float(m.steps_taken)]))
+        discrete_state.set_value(self._xd, out[:])

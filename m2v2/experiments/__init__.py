@@ -1,0 +1,1 @@
+"""Scenarios and runs: the scenario file format, the runner that builds and simulates it."""
