@@ -31,3 +31,88 @@ def estimator_errors(logs: SignalLogs, t_start: float = 0.01, t_end: float = np.
     return EstimatorErrors(tilt_max=float(np.max(tilt)),
                            com_xy_max=float(np.max(np.linalg.norm(com_err, axis=1))),
                            com_velocity_rms=float(np.sqrt(np.mean(np.sum(vel_err ** 2, axis=1)))))
+
+
+@dataclass
+class Touchdown:
+    """One landing: when [s], which foot (Side value), where its ankle truly was (x, y) [m] and
+    the step target it was aimed at (x, y) [m]; error [m] is their distance."""
+
+    time: float
+    side: int
+    ankle: np.ndarray
+    target: np.ndarray
+
+    @property
+    def error(self) -> float:
+        """Distance [m] from the step target to where the ankle landed."""
+        return float(np.linalg.norm(self.ankle - self.target))
+
+
+@dataclass
+class WalkingMetrics:
+    """Figures of merit of a walking run, on ground truth (Sec. 5.2).
+
+    steps: touchdowns counted; walking_time [s]: from the first lift-off to the last touchdown;
+    distance [m]: of the CoM over that time; average_speed [m/s] = distance / walking_time;
+    heading_change [rad]: of the pelvis from start to end; lateral_drift [m]: the CoM's final
+    offset from the start's walking line (for a straight walk); touchdowns: every landing with
+    its error; icp_error_rms [m]: estimated vs true ICP, RMS while walking."""
+
+    steps: int
+    walking_time: float
+    distance: float
+    average_speed: float
+    heading_change: float
+    lateral_drift: float
+    touchdowns: list[Touchdown]
+    icp_error_rms: float
+
+    @property
+    def touchdown_error_max(self) -> float:
+        """The largest touchdown error [m] (0 without steps)."""
+        return max((d.error for d in self.touchdowns), default=0.0)
+
+
+def walking_metrics(logs: SignalLogs, plant, omega0: float) -> WalkingMetrics:
+    """Walking figures of merit from a run's logs; `plant` is a MultibodyPlant of M2V2 (for
+    the true ankle positions from `plant_state`), omega0 [1/s] the LIPM's."""
+    from m2v2.control.gait import ControllerState
+    from m2v2.model import FOOT_BODIES, PELVIS
+
+    t = logs.t("controller_state")
+    states = [ControllerState(int(s)) for s in logs["controller_state"][:, 0]]
+    steps_taken = logs["steps_taken"][:, 0]
+    landed = np.where(np.diff(steps_taken) > 0)[0] + 1
+    moving = np.where([s != ControllerState.STOP_IN_DOUBLE_SUPPORT for s in states])[0]
+    ctx = plant.CreateDefaultContext()
+    feet = [plant.GetBodyByName(name).body_frame() for name in FOOT_BODIES]
+    pelvis = plant.GetBodyByName(PELVIS)
+    touchdowns = []
+    x = logs["plant_state"]
+    for k in landed:
+        side = int(states[k - 1].support_side.other)   # the leg that was swinging
+        plant.SetPositionsAndVelocities(ctx, x[k])
+        ankle = plant.CalcRelativeTransform(ctx, plant.world_frame(), feet[side]).translation()[:2]
+        touchdowns.append(Touchdown(float(t[k]), side, ankle, logs["step_target"][k - 1, :2].copy()))
+    if len(moving) == 0 or len(landed) == 0:
+        return WalkingMetrics(0, 0.0, 0.0, 0.0, 0.0, 0.0, touchdowns, float("nan"))
+    k0, k1 = moving[0], landed[-1]
+    com = logs["com_true"]
+    distance = float(np.linalg.norm(com[k1, :2] - com[k0, :2]))
+    walking_time = float(t[k1] - t[k0])
+
+    def pelvis_yaw(k):
+        plant.SetPositionsAndVelocities(ctx, x[k])
+        R = plant.EvalBodyPoseInWorld(ctx, pelvis).rotation().matrix()
+        return float(np.arctan2(R[1, 0], R[0, 0]))
+
+    yaw0 = pelvis_yaw(0)
+    heading = float(np.arctan2(np.sin(pelvis_yaw(len(t) - 1) - yaw0), np.cos(pelvis_yaw(len(t) - 1) - yaw0)))
+    line = np.array([-np.sin(yaw0), np.cos(yaw0)])
+    lateral = float((com[-1, :2] - com[0, :2]) @ line)
+    icp_true = com[:, :2] + logs["com_velocity_true"][:, :2] / omega0
+    window = slice(k0, k1 + 1)
+    err = np.linalg.norm(logs["icp"][window] - icp_true[window], axis=1)
+    return WalkingMetrics(len(landed), walking_time, distance, distance / walking_time if walking_time > 0 else 0.0,
+                          heading, lateral, touchdowns, float(np.sqrt(np.mean(err ** 2))))

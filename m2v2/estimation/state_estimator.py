@@ -24,22 +24,34 @@ from m2v2.model import (FOOT_BODIES, NUM_JOINTS, PELVIS, Side, contact_reference
 class StateEstimatorParams:
     """velocity_cutoff [Hz]: first-order low-pass on the pelvis linear velocity (0: off). At
     25 Hz it takes the encoder-velocity noise in the ICP from ~5 to ~1.5 mm for a 6 ms lag,
-    small beside the 0.31 s falling time constant."""
+    small beside the 0.31 s falling time constant.
+
+    touchdown_settle_time [s], touchdown_blend_time [s]: a foot that has just touched down is
+    still moving (it lands at a few dm/s and rolls flat): for the settle time it is re-anchored
+    to wherever the other stance foot's estimate puts it and counts for nothing, then its
+    weight ramps to that of the other feet over the blend time. Averaged in at once, a
+    walking robot's landing foot put 0.3 m/s spikes into the CoM velocity and 10 cm into
+    the ICP at every touchdown (BUILD_NOTES.md)."""
 
     velocity_cutoff: float = 25.0
+    touchdown_settle_time: float = 0.03
+    touchdown_blend_time: float = 0.05
 
     def validate(self, where: str = "estimator.state") -> None:
         """Raises ValueError naming the bad field by its YAML path."""
         check.nonnegative(where, "velocity_cutoff", self.velocity_cutoff)
+        check.nonnegative(where, "touchdown_settle_time", self.touchdown_settle_time)
+        check.nonnegative(where, "touchdown_blend_time", self.touchdown_blend_time)
 
 
 def _layout(plant: MultibodyPlant) -> dict[str, slice]:
     """Slices of the estimator's discrete state: [q; v], CoM, CoM velocity, foot anchors,
-    contact flags (the first three are its outputs)."""
+    contact flags, contact start times [s] (the first three are its outputs)."""
     nq, nv = plant.num_positions(), plant.num_velocities()
     n = nq + nv
     return {"state": slice(0, n), "com": slice(n, n + 3), "com_velocity": slice(n + 3, n + 6),
-            "anchors": slice(n + 6, n + 12), "contact": slice(n + 12, n + 14)}
+            "anchors": slice(n + 6, n + 12), "contact": slice(n + 12, n + 14),
+            "since": slice(n + 14, n + 16)}
 
 
 class StateEstimator(LeafSystem):
@@ -76,7 +88,7 @@ class StateEstimator(LeafSystem):
         self.DeclareVectorInputPort("pelvis_angular_velocity", 3)
         self.DeclareVectorInputPort("joint_state", 2 * NUM_JOINTS)
         self.DeclareVectorInputPort("feet_in_contact", 2)
-        x0 = np.zeros(self._slices["contact"].stop)
+        x0 = np.zeros(self._slices["since"].stop)
         initial_state = np.asarray(initial_state, dtype=float)
         plant.SetPositionsAndVelocities(self._context, initial_state)
         x0[self._slices["state"]] = initial_state
@@ -86,6 +98,8 @@ class StateEstimator(LeafSystem):
             plant.CalcPointsPositions(self._context, f, self._point, plant.world_frame())[:, 0]
             for f in self._feet]).reshape(6)
         x0[self._slices["contact"]] = 1.0
+        x0[self._slices["since"]] = -np.inf       # standing since forever: both feet settled
+        self._settle, self._blend = params.touchdown_settle_time, params.touchdown_blend_time
         self._state = self.DeclareDiscreteState(x0)
         self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._update)
         for name, key in (("estimated_state", "state"), ("com", "com"),
@@ -125,12 +139,24 @@ class StateEstimator(LeafSystem):
                                                         plant.world_frame(), plant.world_frame())
             rel_v.append(J @ v)
         previous_pelvis = previous_q[4:7]
+        t = context.get_time()
+        since = x[s["since"]].copy()
         for i in range(2):
             if contact[i] and not previous_contact[i]:
                 anchors[i] = previous_pelvis + rel_p[i]   # touchdown: the foot is here now
+                since[i] = t
+        # Each contact foot's weight: 0 while it settles, then ramping to 1.
+        age = t - since - self._settle
+        weight = np.where(contact, np.clip(age / max(self._blend, 1e-9), 0.0, 1.0), 0.0)
+        if contact.any() and weight.sum() == 0:
+            weight = contact.astype(float)                # every foot is new (after a flight)
         if contact.any():
-            pelvis_p = np.mean([anchors[i] - rel_p[i] for i in range(2) if contact[i]], axis=0)
-            pelvis_v_raw = np.mean([-rel_v[i] for i in range(2) if contact[i]], axis=0)
+            weight = weight / weight.sum()
+            pelvis_p = sum(weight[i] * (anchors[i] - rel_p[i]) for i in range(2) if contact[i])
+            pelvis_v_raw = sum(weight[i] * -rel_v[i] for i in range(2) if contact[i])
+            for i in range(2):
+                if contact[i] and age[i] < 0 and weight[i] == 0:
+                    anchors[i] = pelvis_p + rel_p[i]      # settling: it goes where the pelvis says
         else:  # flight: coast on the last velocity
             pelvis_v_raw = previous_v[3:6]
             pelvis_p = previous_pelvis + pelvis_v_raw * self._dt
@@ -145,4 +171,5 @@ class StateEstimator(LeafSystem):
         out[s["com_velocity"]] = plant.CalcCenterOfMassTranslationalVelocityInWorld(ctx)
         out[s["anchors"]] = anchors.reshape(6)
         out[s["contact"]] = contact
+        out[s["since"]] = since
         discrete_state.set_value(self._state, out)

@@ -1,0 +1,180 @@
+"""The walking task's numerics and LeafSystems through their ports: the command schedule,
+the walking footstep calculator (Sec. 4.3.2, Eq. 3) and the walking state machine (Fig. 3)."""
+
+import math
+
+import numpy as np
+import pytest
+from pydrake.common.value import AbstractValue
+from pydrake.systems.analysis import Simulator
+from shapely.geometry import Point, box
+
+from m2v2.control.gait import ControllerState, SwingMode
+from m2v2.control.support_geometry import controller_plant, feet_state
+from m2v2.control.walking.commands import WalkCommand, WalkSchedule
+from m2v2.control.walking.footstep_calculator import (WalkingFootstepCalculator, WalkingStepParams,
+                                                      guide_point, walking_step)
+from m2v2.control.walking.state_machine import (WalkingMemory, WalkingStateMachine, WalkingTaskParams,
+                                                legs_in_stance, swing_mode, walking_transition)
+from m2v2.model import Posture, Side, standing_state
+
+
+@pytest.fixture(scope="module")
+def feet():
+    plant = controller_plant()
+    x0 = standing_state(plant, plant.GetModelInstanceByName("m2v2"), Posture(), ground_clearance=0.0)
+    ctx = plant.CreateDefaultContext()
+    plant.SetPositionsAndVelocities(ctx, x0)
+    return feet_state(plant, ctx)
+
+
+def test_schedule_interpolates_and_holds():
+    s = WalkSchedule([WalkCommand(0.0, 0.0, 0.0), WalkCommand(2.0, 0.4, 1.0)])
+    assert s.at(1.0) == pytest.approx((0.2, 0.5))
+    assert s.at(5.0) == pytest.approx((0.4, 1.0))
+    assert WalkSchedule().at(3.0) == (0.0, 0.0)
+    with pytest.raises(ValueError, match=r"commands.keyframes\[1\].time"):
+        WalkSchedule([WalkCommand(1.0), WalkCommand(1.0)]).validate("commands")
+
+
+def test_step_length_is_gain_times_speed_and_width_is_constant():
+    p = WalkingStepParams(step_time_gain=1.0, step_width=0.2, max_step_length=0.4)
+    ref, yaw = walking_step(np.array([0.0, 0.1]), 0.0, Side.RIGHT, 0.35, 0.0, p)
+    assert ref == pytest.approx([0.35, -0.1]) and yaw == 0.0
+    ref, _ = walking_step(np.array([0.0, -0.1]), 0.0, Side.LEFT, 0.35, 0.0, p)
+    assert ref == pytest.approx([0.35, 0.1])
+    ref, _ = walking_step(np.zeros(2), 0.0, Side.LEFT, 2.0, 0.0, p)       # clamped
+    assert ref[0] == pytest.approx(0.4)
+    ref, _ = walking_step(np.zeros(2), 0.0, Side.LEFT, 0.0, 0.0, p)       # closing step
+    assert ref == pytest.approx([0.0, 0.2])
+
+
+def test_step_yaw_turns_toward_the_heading_at_most_max_turn():
+    p = WalkingStepParams(max_turn=0.3)
+    _, yaw = walking_step(np.zeros(2), 0.0, Side.LEFT, 0.3, math.pi / 2, p)
+    assert yaw == pytest.approx(0.3)
+    _, yaw = walking_step(np.zeros(2), 0.1, Side.LEFT, 0.3, 0.2, p)
+    assert yaw == pytest.approx(0.2)
+    # The lateral offset is in the frame halfway between the feet's yaws.
+    ref, yaw = walking_step(np.zeros(2), 0.0, Side.LEFT, 0.0, 1.0, WalkingStepParams(step_width=0.2))
+    assert ref == pytest.approx(0.2 * np.array([-math.sin(0.15), math.cos(0.15)]))
+
+
+def test_guide_point_is_ahead_and_inside_of_the_planned_step():
+    # A left step at yaw 0: 'inside' is toward the right (stance) foot, -y.
+    g = guide_point(np.array([0.3, 0.1]), 0.0, Side.LEFT, 0.4, kxx=0.1, kxy=0.05)
+    assert g == pytest.approx([0.34, 0.08])
+    g = guide_point(np.array([0.3, -0.1]), math.pi / 2, Side.RIGHT, 0.4, kxx=0.1, kxy=0.05)
+    assert g == pytest.approx([0.3 - 0.02, -0.1 + 0.04])
+
+
+def _t(state, feet, memory, icp, t=1.0, time_in_state=1.0, speed=0.35, height=math.inf, done=False,
+       params=WalkingTaskParams()):
+    return walking_transition(state, time_in_state, t, np.asarray(icp, dtype=float), feet, memory, params,
+                              speed, height, done)
+
+
+def test_the_walking_cycle(feet):
+    S = ControllerState
+    left_ref = feet.reference[Side.LEFT, :2]
+    # A stop starts walking once commanded and at least min_stop_time has passed.
+    assert _t(S.STOP_IN_DOUBLE_SUPPORT, feet, WalkingMemory(), left_ref, speed=0.0)[0] == S.STOP_IN_DOUBLE_SUPPORT
+    assert _t(S.STOP_IN_DOUBLE_SUPPORT, feet, WalkingMemory(), left_ref, time_in_state=0.1)[0] == \
+        S.STOP_IN_DOUBLE_SUPPORT
+    state, m = _t(S.STOP_IN_DOUBLE_SUPPORT, feet, WalkingMemory(), left_ref)
+    assert state == S.TRANSFER_TO_LEFT
+    state, m = _t(state, feet, m, left_ref)
+    assert state == S.LEFT_LOADING_RIGHT_PRE_SWING
+    # Loading: nothing happens while the ICP is behind the front foot's middle ...
+    behind = left_ref - [0.03, 0.0]
+    state, m = _t(state, feet, m, behind, t=2.0)
+    assert math.isnan(m.pre_swing_since) and swing_mode(state, m) == SwingMode.NONE
+    assert list(legs_in_stance(state, m)) == [1.0, 1.0]
+    # ... then pre-swing: the right leg stops supporting, for pre_swing_time.
+    state, m = _t(state, feet, m, left_ref + [0.03, 0.0], t=2.0)
+    assert m.pre_swing_since == 2.0 and swing_mode(state, m) == SwingMode.PRE_SWING
+    assert list(legs_in_stance(state, m)) == [1.0, 0.0]
+    state, m = _t(state, feet, m, left_ref + [0.03, 0.0], t=2.02)
+    assert state == S.LEFT_LOADING_RIGHT_PRE_SWING
+    state, m = _t(state, feet, m, left_ref + [0.03, 0.0], t=2.06)
+    assert state == S.LEFT_MID_STANCE_RIGHT_MID_SWING and m.swing_since == 2.06 and not m.closing
+    assert swing_mode(state, m) == SwingMode.STEP
+    # Mid swing -> terminal swing when the trajectory is done; an early low foot is not a
+    # touchdown before touchdown_min_time.
+    assert _t(state, feet, m, left_ref, t=2.1, height=0.0)[0] == state
+    state, m = _t(state, feet, m, left_ref, t=2.5, done=True)
+    assert state == S.LEFT_TERMINAL_STANCE_RIGHT_TERMINAL_SWING and swing_mode(state, m) == SwingMode.TERMINAL
+    # Touchdown of the right foot: the right leg loads, one step taken.
+    state, m = _t(state, feet, m, left_ref, t=2.6, time_in_state=0.1, height=0.005)
+    assert state == S.RIGHT_LOADING_LEFT_PRE_SWING and m.steps_taken == 1
+
+
+def test_a_stop_command_closes_with_one_step_then_stops(feet):
+    S = ControllerState
+    m = WalkingMemory(pre_swing_since=1.0)
+    state, m = _t(S.RIGHT_LOADING_LEFT_PRE_SWING, feet, m, feet.reference[Side.RIGHT, :2], t=1.1, speed=0.0)
+    assert state == S.RIGHT_MID_STANCE_LEFT_MID_SWING and m.closing
+    state, m = _t(state, feet, m, feet.reference[Side.RIGHT, :2], t=1.6, height=0.0, speed=0.0)
+    assert state == S.LEFT_LOADING_RIGHT_PRE_SWING
+    state, m = _t(state, feet, m, feet.reference[Side.LEFT, :2], t=1.7, speed=0.0)
+    assert state == S.STOP_IN_DOUBLE_SUPPORT
+
+
+def test_terminal_swing_times_out(feet):
+    p = WalkingTaskParams(touchdown_timeout=0.4)
+    state, m = _t(ControllerState.LEFT_TERMINAL_STANCE_RIGHT_TERMINAL_SWING, feet,
+                  WalkingMemory(swing_since=0.0), feet.reference[0, :2], t=1.0, time_in_state=0.41, params=p)
+    assert state == ControllerState.RIGHT_LOADING_LEFT_PRE_SWING
+
+
+def test_footstep_calculator_plans_at_swing_start_and_moves_only_when_it_must(feet):
+    calc = WalkingFootstepCalculator(0.001, WalkingStepParams(step_time_gain=1.0, step_width=0.2,
+                                                              region_margin=0.02))
+    ctx = calc.CreateDefaultContext()
+    calc.GetInputPort("feet").FixValue(ctx, AbstractValue.Make(feet))
+    calc.GetInputPort("support_side").FixValue(ctx, [float(Side.LEFT)])
+    calc.GetInputPort("stepping").FixValue(ctx, [1.0])
+    calc.GetInputPort("walking_command").FixValue(ctx, [0.3, 0.0])
+    calc.GetInputPort("capture_region").FixValue(ctx, AbstractValue.Make(box(-1, -1, 1, 1)))
+    sim = Simulator(calc, ctx)
+    sim.AdvanceTo(0.01)
+    out = lambda name: calc.GetOutputPort(name).Eval(sim.get_context())  # noqa: E731
+    ref = feet.reference[Side.LEFT, :2] + [0.3, -0.2]
+    assert out("planned_step") == pytest.approx([*ref, 0.0])
+    assert out("step_target") == pytest.approx([ref[0] - 0.04, ref[1], 0.0])       # the ankle
+    assert out("guide_point") == pytest.approx(ref + [0.1 * 0.3, 0.1 * 0.3])      # inside: +y
+    # The command changing mid swing does not re-plan; a capture region that excludes the
+    # step moves it inside by the margin (Fig. 20).
+    calc.GetInputPort("walking_command").FixValue(sim.get_context(), [0.0, 1.0])
+    calc.GetInputPort("capture_region").FixValue(sim.get_context(), AbstractValue.Make(
+        box(ref[0] - 0.5, ref[1] + 0.1, ref[0] + 0.5, ref[1] + 0.5)))
+    sim.AdvanceTo(0.02)
+    assert out("planned_step") == pytest.approx([*ref, 0.0])
+    assert out("step_target")[1] == pytest.approx(ref[1] + 0.12)
+    # Out of the swing, no step.
+    calc.GetInputPort("stepping").FixValue(sim.get_context(), [0.0])
+    sim.AdvanceTo(0.03)
+    assert np.isnan(out("step_target")[:2]).all() and np.isnan(out("guide_point")).all()
+
+
+def test_state_machine_ports_from_a_stop(feet):
+    machine = WalkingStateMachine(0.001, WalkingTaskParams(min_stop_time=0.1))
+    ctx = machine.CreateDefaultContext()
+    machine.GetInputPort("feet").FixValue(ctx, AbstractValue.Make(feet))
+    machine.GetInputPort("icp").FixValue(ctx, feet.reference[:, :2].mean(axis=0))
+    machine.GetInputPort("trajectory_done").FixValue(ctx, [0.0])
+    machine.GetInputPort("walking_command").FixValue(ctx, [0.3, 0.0])
+    machine.GetInputPort("guide_point").FixValue(ctx, [math.nan, math.nan])
+    machine.GetInputPort("step_target").FixValue(ctx, [math.nan, math.nan, math.nan])
+    sim = Simulator(machine, ctx)
+    out = lambda name: machine.GetOutputPort(name).Eval(sim.get_context())  # noqa: E731
+    assert out("controller_state")[0] == ControllerState.STOP_IN_DOUBLE_SUPPORT
+    assert out("desired_icp") == pytest.approx(feet.reference[:, :2].mean(axis=0))
+    sim.AdvanceTo(0.2)
+    assert out("controller_state")[0] == ControllerState.LEFT_LOADING_RIGHT_PRE_SWING
+    # Loading: the desired ICP is near the toes of the front (left) foot, inside it.
+    d = out("desired_icp")
+    assert feet.polygons[Side.LEFT].contains(Point(d))
+    assert d[0] > feet.reference[Side.LEFT, 0] and d[1] < feet.reference[Side.LEFT, 1]
+    assert out("legs_in_stance") == pytest.approx([1.0, 1.0]) and out("toe_off")[0] == 0.0
+    assert out("desired_pelvis_rpy") == pytest.approx([0.0, 0.0, 0.0])
