@@ -3,9 +3,15 @@
 Conventions: points are length-2 numpy arrays [x, y] in metres in the world ground plane;
 polygons are shapely Polygons. "Right of the directed line r0 -> r1" is the side the
 clockwise normal (d_y, -d_x) of the direction d = r1 - r0 points to.
+
+Tolerances are relative to the polygon's own size (its bounding-box extent), so that the
+same foot gives the same answers wherever it stands; the only absolute term is the rounding
+floor of the coordinates themselves (a few ulps of the largest |coordinate|).
 """
 
 import functools
+import math
+import numbers
 from collections.abc import Iterable, Sequence
 
 import numpy as np
@@ -16,41 +22,227 @@ from shapely.geometry.base import BaseGeometry
 #: Half-size [m] of the square that stands in for "unbounded ground".
 UNBOUNDED = 1.0e3
 
+#: Relative tolerance of the geometric predicates, as a fraction of the polygon's extent.
+REL_TOL = 1e-9
+
+Point2 = tuple[float, float]
+
 
 class PolygonError(ValueError):
     """A polygon given to m2v2 is unusable; the message names it and says why."""
 
 
+# ----------------------------------------------------------------------------------------
+# Argument checks: plain float tests, cheap enough for every control tick.
+
+def finite_float(value, name: str) -> float:
+    """float(value), or ValueError naming `name` unless it is a finite real number."""
+    if type(value) is not float:
+        if isinstance(value, bool) or not isinstance(value, numbers.Real):
+            raise ValueError(f"{name}: expected a finite real number, got {value!r}")
+        value = float(value)
+    if not math.isfinite(value):
+        raise ValueError(f"{name}: expected a finite real number, got {value!r}")
+    return value
+
+
+def positive_float(value, name: str) -> float:
+    """finite_float that must also be > 0."""
+    v = finite_float(value, name)
+    if not v > 0:
+        raise ValueError(f"{name}: expected a finite number > 0, got {value!r}")
+    return v
+
+
+def nonnegative_float(value, name: str) -> float:
+    """finite_float that must also be >= 0."""
+    v = finite_float(value, name)
+    if not v >= 0:
+        raise ValueError(f"{name}: expected a finite number >= 0, got {value!r}")
+    return v
+
+
+def int_at_least(value, name: str, low: int) -> int:
+    """int(value), or ValueError naming `name` unless it is an integer (not a bool) >= low."""
+    if isinstance(value, bool) or not isinstance(value, numbers.Integral) or value < low:
+        raise ValueError(f"{name}: expected an integer >= {low}, got {value!r}")
+    return int(value)
+
+
+def finite_point(value, name: str, sizes: tuple[int, ...] = (2,)) -> Point2:
+    """The first two coordinates (x, y) of a finite vector whose length is one of `sizes`."""
+    if isinstance(value, (str, bytes, BaseGeometry)) or value is None:
+        raise ValueError(f"{name}: expected a vector of {' or '.join(map(str, sizes))} finite "
+                         f"numbers, got {value!r}")
+    try:
+        n = len(value)
+        if isinstance(value, np.ndarray) and value.ndim != 1:
+            raise TypeError
+        coords = [finite_float(value[i], name) for i in range(n)] if n in sizes else None
+    except (TypeError, ValueError, IndexError):
+        coords = None
+    if coords is None:
+        raise ValueError(f"{name}: expected a vector of {' or '.join(map(str, sizes))} finite "
+                         f"numbers, got {value!r}")
+    return coords[0], coords[1]
+
+
+def extent_and_floor(V: Sequence[Point2]) -> tuple[float, float]:
+    """(the bounding-box extent of V, the rounding floor 8 ulp of its largest |coordinate|)."""
+    xs = [x for x, _ in V]
+    ys = [y for _, y in V]
+    hi = max(max(xs), max(ys), -min(xs), -min(ys))
+    return max(max(xs) - min(xs), max(ys) - min(ys)), 8.0 * math.ulp(hi)
+
+
+def length_tolerance(V: Sequence[Point2]) -> float:
+    """The distance [m] below which two features of polygon V count as the same: REL_TOL of
+    its extent (translation-invariant), but never below the coordinates' rounding floor."""
+    ext, floor = extent_and_floor(V)
+    return max(REL_TOL * ext, floor)
+
+
+def _ring_tuples(poly: Polygon) -> list[Point2]:
+    return [tuple(v) for v in shapely.get_coordinates(poly.exterior).tolist()[:-1]]
+
+
+def convex_clockwise(V: list[Point2], tol: float | None = None) -> list[Point2] | None:
+    """V (a ring without the closing repeat) as a clockwise strictly convex vertex list with
+    near-duplicate and collinear vertices removed, or None if V is not convex, winds more
+    than once, or has no area. tol [m]: distance tolerance (default length_tolerance(V))."""
+    if len(V) < 3:
+        return None
+    if tol is None:
+        tol = length_tolerance(V)
+    x0, y0 = V[0]
+    twice_area = 0.0
+    for (xa, ya), (xb, yb) in zip(V, V[1:] + V[:1]):
+        twice_area += (xa - x0) * (yb - y0) - (xb - x0) * (ya - y0)
+    W = V[::-1] if twice_area > 0 else list(V)
+    # Drop vertices within tol of their predecessor (twins left by cuts and repeats).
+    U = [W[0]]
+    for p in W[1:]:
+        if abs(p[0] - U[-1][0]) > tol or abs(p[1] - U[-1][1]) > tol:
+            U.append(p)
+    while len(U) > 1 and abs(U[0][0] - U[-1][0]) <= tol and abs(U[0][1] - U[-1][1]) <= tol:
+        U.pop()
+    while len(U) >= 3:
+        n = len(U)
+        # Clockwise and convex: every vertex is a right turn, farther than tol from the
+        # line through its neighbours (else it is dropped as collinear and we look again).
+        flat = None
+        for i in range(n):
+            (xa, ya), (xb, yb), (xc, yc) = U[i - 1], U[i], U[i + 1 - n]
+            ex, ey = xc - xa, yc - ya
+            turn = ex * (yb - ya) - ey * (xb - xa)  # > 0: b left of a -> c, a right turn
+            if abs(turn) <= tol * math.hypot(ex, ey):
+                flat = i
+                break
+            if turn < 0:
+                return None
+        if flat is None:
+            break
+        (xa, ya), (xc, yc) = U[flat - 1], U[flat + 1 - n]
+        if abs(xa - xc) <= tol and abs(ya - yc) <= tol and (abs(U[flat][0] - xa) > tol
+                                                             or abs(U[flat][1] - ya) > tol):
+            return None  # a spike: a -> b -> back to a
+        del U[flat]
+    if len(U) < 3:
+        return None
+    # Right turns only can still wind twice (a pentagram): the edge directions then turn
+    # through 4 pi, and the sign of their y component changes four times instead of two.
+    changes, last = 0, 0.0
+    n = len(U)
+    for i in range(n):
+        dy = U[i + 1 - n][1] - U[i][1]
+        if dy != 0.0:
+            if last != 0.0 and (dy > 0) != (last > 0):
+                changes += 1
+            last = dy
+    first = next((U[i + 1 - n][1] - U[i][1] for i in range(n) if U[i + 1 - n][1] != U[i][1]), 0.0)
+    if (first > 0) != (last > 0):
+        changes += 1
+    if changes != 2:
+        return None
+    return U
+
+
 def as_polygon(value, name: str = "polygon") -> Polygon:
     """A valid shapely Polygon of positive area from a Polygon or an (n, 2) vertex array.
 
-    Raises PolygonError naming `name` for fewer than 3 vertices, non-finite coordinates,
-    zero area or self-intersection. The vertex order and start do not matter.
+    Raises PolygonError naming `name` for another type or geometry (MultiPolygon,
+    LineString...), fewer than 3 vertices, non-finite coordinates, zero area or
+    self-intersection. The vertex order and start do not matter.
     """
+    return checked_polygon(value, name)[0]
+
+
+def checked_polygon(value, name: str = "polygon") -> tuple[Polygon, list[Point2] | None]:
+    """as_polygon plus its clockwise convex vertices (convex_clockwise), or None if it is not
+    convex or has holes. A convex polygon is simple by construction, so the (costly) GEOS
+    validity test runs only for non-convex ones."""
     if isinstance(value, Polygon):
         poly = value
+    elif isinstance(value, BaseGeometry):
+        raise PolygonError(f"{name}: expected a Polygon, got a {value.geom_type}")
     else:
-        pts = np.asarray(value, dtype=float)
+        try:
+            pts = np.asarray(value, dtype=float)
+        except (TypeError, ValueError) as e:
+            raise PolygonError(f"{name}: need an (n >= 3, 2) array of vertices, got {value!r}") from e
         if pts.ndim != 2 or pts.shape[1] != 2 or pts.shape[0] < 3:
             raise PolygonError(f"{name}: need an (n >= 3, 2) array of vertices, got shape {pts.shape}")
         if not np.all(np.isfinite(pts)):
             raise PolygonError(f"{name}: vertices must be finite, got {pts.tolist()}")
         poly = Polygon(pts)
-    if poly.is_empty or not np.all(np.isfinite(np.asarray(poly.exterior.coords))):
-        raise PolygonError(f"{name}: empty or non-finite polygon")
-    if poly.convex_hull.area <= 1e-12:  # collinear or coincident vertices
+    if poly.is_empty:
+        raise PolygonError(f"{name}: empty polygon")
+    V = _ring_tuples(poly)
+    if not all(math.isfinite(x) and math.isfinite(y) for x, y in V):
+        raise PolygonError(f"{name}: vertices must be finite, got {V}")
+    if len(V) < 3:
+        raise PolygonError(f"{name} has zero area (fewer than 3 vertices)")
+    ext, floor = extent_and_floor(V)
+    tol = max(REL_TOL * ext, floor)
+    convex = None if poly.interiors else convex_clockwise(V, tol)
+    if convex is not None:
+        return poly, convex
+    # Zero area relative to the polygon's own size (collinear or coincident vertices).
+    if not poly.convex_hull.area > tol * ext:
         raise PolygonError(f"{name} has zero area")
     if not poly.is_valid:
         raise PolygonError(f"{name} is not a valid polygon ({shapely.is_valid_reason(poly)}), "
                            f"e.g. it intersects itself")
-    if poly.area <= 1e-12:
+    if not poly.area > tol * ext:
         raise PolygonError(f"{name} has zero area")
-    return poly
+    return poly, None
+
+
+def as_convex_polygon(value, name: str = "polygon") -> tuple[Polygon, list[Point2]]:
+    """checked_polygon that must be convex (without holes): (polygon, clockwise vertices)."""
+    poly, V = checked_polygon(value, name)
+    if V is None:
+        raise PolygonError(f"{name} must be convex (and without holes)")
+    return poly, V
 
 
 def as_polygons(values: Iterable, name: str = "polygons") -> list[Polygon]:
     """as_polygon for each element, named `name[i]`."""
-    return [as_polygon(v, f"{name}[{i}]") for i, v in enumerate(values)]
+    return [as_polygon(v, f"{name}[{i}]") for i, v in enumerate(_iterable(values, name))]
+
+
+def checked_polygons(values: Iterable, name: str = "polygons") -> list[tuple[Polygon, list[Point2] | None]]:
+    """checked_polygon for each element, named `name[i]`."""
+    return [checked_polygon(v, f"{name}[{i}]") for i, v in enumerate(_iterable(values, name))]
+
+
+def _iterable(values, name: str):
+    if isinstance(values, (BaseGeometry, str, bytes, np.ndarray)) or values is None:
+        raise ValueError(f"{name}: expected a list of Polygons, got {values!r}")
+    try:
+        return list(values)
+    except TypeError as e:
+        raise ValueError(f"{name}: expected a list of Polygons, got {values!r}") from e
 
 
 def clockwise_vertices(poly: Polygon) -> np.ndarray:
@@ -66,17 +258,26 @@ def unbounded_ground(center: Sequence[float] = (0.0, 0.0), half_size: float = UN
     return [shapely.box(cx - h, cy - h, cx + h, cy + h)]
 
 
+def square_tuples(center: Point2, half_size: float) -> list[Point2]:
+    """unbounded_ground's square as clockwise vertex tuples (no shapely object)."""
+    cx, cy = center
+    h = half_size
+    return [(cx - h, cy - h), (cx - h, cy + h), (cx + h, cy + h), (cx + h, cy - h)]
+
+
 def clockwise_tuples(poly: Polygon) -> list[tuple[float, float]]:
     """clockwise_vertices as a list of (x, y) float tuples (the fast path for small loops)."""
-    V = [tuple(v) for v in shapely.get_coordinates(poly.exterior).tolist()[:-1]]
+    V = _ring_tuples(poly)
     n = len(V)
     twice_area = sum(V[i][0] * V[(i + 1) % n][1] - V[(i + 1) % n][0] * V[i][1] for i in range(n))
     return V[::-1] if twice_area > 0 else V
 
 
 def is_convex_tuples(V: list[tuple[float, float]], tol: float = 1e-12) -> bool:
-    """is_convex on a list of (x, y) tuples."""
+    """is_convex on a list of (x, y) tuples; tol is relative to the squared extent of V."""
     n = len(V)
+    ext, _ = extent_and_floor(V)
+    tol = tol * ext * ext
     pos = neg = False
     for i in range(n):
         (x0, y0), (x1, y1), (x2, y2) = V[i], V[(i + 1) % n], V[(i + 2) % n]
