@@ -2,31 +2,43 @@
 
 Numerics first, as plain functions on numpy points and shapely polygons; the
 CaptureRegionCalculator at the bottom only reads ports, calls them and writes ports.
+
+Every public function checks its arguments and raises ValueError naming the bad one (never
+a silent wrong answer, never a GEOS or IndexError from deep inside). Internally the hot path
+(every control tick) works on lists of (x, y) float tuples: a foot has four vertices and a
+stone a handful, where numpy's and shapely's per-call overheads cost more than the maths;
+the one shapely object built per tick is the output region.
 """
 
+import functools
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 from typing import Optional
 
 import numpy as np
+import shapely
 from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import LeafSystem, ValueProducer
-from shapely.geometry import Polygon
+from shapely.geometry import MultiPolygon, Polygon
 from shapely.geometry.base import BaseGeometry
 from shapely.ops import unary_union
 
 from m2v2.model import sole_r_max
-from m2v2.geometry import (as_polygon, as_polygons, clip_list_right_of, clockwise_tuples, disk,
-                           half_plane_right_of, is_convex_tuples, polygons_of, unbounded_ground)
+from m2v2.geometry import (PolygonError, as_convex_polygon, checked_polygon, checked_polygons,
+                           clip_list_right_of, convex_clockwise, disk, finite_float, finite_point,
+                           half_plane_right_of, int_at_least, length_tolerance, nonnegative_float,
+                           polygons_of, positive_float, square_tuples, unbounded_ground,
+                           _ring_tuples)
 
 GRAVITY = 9.81
 
+Point2 = tuple[float, float]
+
 
 def omega0_of(z0: float, g: float = GRAVITY) -> float:
-    """omega0 = sqrt(g / z0) [1/s] of the 3D-LIPM at CoM height z0 [m]."""
-    if not (z0 > 0 and math.isfinite(z0)):
-        raise ValueError(f"CoM height z0 must be positive, got {z0}")
-    return math.sqrt(g / z0)
+    """omega0 = sqrt(g / z0) [1/s] of the 3D-LIPM at CoM height z0 [m] (g [m/s^2] > 0)."""
+    z0 = positive_float(z0, "z0")
+    return math.sqrt(positive_float(g, "g") / z0)
 
 
 def instantaneous_capture_point(com: np.ndarray, com_velocity: np.ndarray, omega0: float) -> np.ndarray:
@@ -34,26 +46,49 @@ def instantaneous_capture_point(com: np.ndarray, com_velocity: np.ndarray, omega
 
     com [m] and com_velocity [m/s] are world-frame 3-vectors (or 2-vectors); returns (2,) [m].
     """
-    return np.asarray(com, dtype=float)[:2] + np.asarray(com_velocity, dtype=float)[:2] / omega0
+    cx, cy = finite_point(com, "com", (2, 3))
+    vx, vy = finite_point(com_velocity, "com_velocity", (2, 3))
+    w = positive_float(omega0, "omega0")
+    return np.array([cx + vx / w, cy + vy / w])
 
 
-_EPS = 1e-12
+class _Piece:
+    """One polygon of A or C_P: the shapely Polygon (built only when asked for) and, if it is
+    convex without holes, its clockwise vertex tuples (the fast path's form)."""
 
-# The hot path (every control tick) works on lists of (x, y) float tuples: a foot has four
-# vertices and a stone a handful, where numpy's per-call overhead costs more than the maths.
-Point2 = tuple[float, float]
+    __slots__ = ("_poly", "V")
+
+    def __init__(self, poly: Polygon | None, V: list[Point2] | None):
+        self._poly, self.V = poly, V
+
+    def polygon(self) -> Polygon:
+        if self._poly is None:
+            self._poly = Polygon(self.V)
+        return self._poly
 
 
-def _facing_run(V: list[Point2], p: Point2) -> list[Point2]:
-    """The visible vertices of clockwise convex V from p, rightmost first; [] if p is in V."""
-    # A hair-length edge could read as 'not facing' inside the facing run and split it.
-    V = _drop_near_duplicates(V)
+def _pieces_of(A, name: str) -> list[_Piece]:
+    return [_Piece(poly, V) for poly, V in checked_polygons(A, name)]
+
+
+def _support_tuples(S, name: str = "S") -> tuple[list[Point2], float]:
+    """The clockwise vertices of convex support polygon S and its length tolerance [m]."""
+    _, V = as_convex_polygon(S, name)
+    return V, length_tolerance(V)
+
+
+def _facing_run(V: list[Point2], p: Point2, tol: float) -> list[Point2]:
+    """The visible vertices of clockwise strictly convex V from p, rightmost first; [] if p is
+    in V or within tol [m] of it (V has no near-duplicate vertices: convex_clockwise)."""
     n = len(V)
     px, py = p
-    tol = _EPS * max(1.0, max(max(abs(x), abs(y)) for x, y in V)) ** 2
-    # Clockwise polygon: the outside of edge i is on its left; p sees the edge if p is there.
-    facing = [(V[(i + 1) % n][0] - V[i][0]) * (py - V[i][1])
-              - (V[(i + 1) % n][1] - V[i][1]) * (px - V[i][0]) > tol for i in range(n)]
+    # Clockwise polygon: the outside of edge i is on its left; p sees the edge if p is there
+    # by more than tol (the cross product is |edge| times p's distance from the edge's line).
+    facing = []
+    for i in range(n):
+        (x0, y0), (x1, y1) = V[i], V[i + 1 - n]
+        ex, ey = x1 - x0, y1 - y0
+        facing.append(ex * (py - y0) - ey * (px - x0) > tol * math.hypot(ex, ey))
     if not any(facing):
         return []
     # The facing edges form one cyclic run; it starts where facing switches on.
@@ -67,35 +102,50 @@ def visible_vertices(S: Polygon, p: np.ndarray) -> np.ndarray:
     A vertex is visible if the segment from p to it does not cross S's interior; for a convex
     polygon these are the end points of the edges that face p. Returns them (k >= 2, 2) in
     clockwise order, the rightmost as seen from p (looking at S) first, the leftmost last.
-    Raises ValueError if p is inside or on S.
+    Raises ValueError if p is inside or on S (within 1e-9 of S's extent), or S is not a
+    convex polygon, or p is not a finite 2-vector.
     """
-    Q = _facing_run(clockwise_tuples(S), (float(p[0]), float(p[1])))
+    V, tol = _support_tuples(S)
+    Q = _facing_run(V, finite_point(p, "p"), tol)
     if not Q:
         raise ValueError("p is inside (or on) the support polygon: no vertex is 'visible'")
     return np.array(Q)
 
 
-def _bound_polygon(poly: Polygon, lines: list[tuple[Point2, Point2]]) -> list[Polygon]:
-    """poly cut to the right of every directed line in turn (bound applied repeatedly)."""
-    W = clockwise_tuples(poly)
-    if poly.interiors or not is_convex_tuples(W):
-        pieces = [poly]
+def _bound_piece(piece: _Piece, lines: list[tuple[Point2, Point2]]) -> list[_Piece]:
+    """piece cut to the right of every directed line in turn (bound applied repeatedly)."""
+    W = piece.V
+    if W is None:  # non-convex or with holes: through shapely
+        pieces = [piece.polygon()]
         for r0, r1 in lines:
             h = half_plane_right_of(np.array(r0), np.array(r1), _reach(pieces, r0, r1))
-            pieces = [q for piece in pieces for q in polygons_of(piece.intersection(h))]
-        return [q for q in pieces if q.area > 0]
+            pieces = [q for p in pieces for q in polygons_of(p.intersection(h))]
+        return [_Piece(q, None if q.interiors else convex_clockwise(_ring_tuples(q)))
+                for q in pieces if q.area > 0]
     for r0, r1 in lines:
         W = clip_list_right_of(W, r0, r1)
         if len(W) < 3:
             return []
-    W = _drop_near_duplicates(W)
-    if len(W) < 3:
+    if W is piece.V:
+        return [piece]
+    W = _drop_near_duplicates(W, length_tolerance(W))
+    if len(W) < 3 or not _twice_area(W) < 0:  # clockwise: negative; zero: a sliver
         return []
-    out = Polygon(W)
-    return [out] if out.area > 0 else []
+    return [_Piece(None, W)]
 
 
-def _drop_near_duplicates(W: list[Point2], tol: float = 1e-9) -> list[Point2]:
+def _twice_area(W: list[Point2]) -> float:
+    """Twice the signed area (counter-clockwise positive), about W[0] for translation
+    invariance."""
+    x0, y0 = W[0]
+    s = 0.0
+    for i in range(1, len(W) - 1):
+        (xa, ya), (xb, yb) = W[i], W[i + 1]
+        s += (xa - x0) * (yb - y0) - (xb - x0) * (ya - y0)
+    return s
+
+
+def _drop_near_duplicates(W: list[Point2], tol: float) -> list[Point2]:
     # A cut through a vertex leaves a twin a hair away; the offset would round it as a
     # second corner, so the same region would get a different polygonal outline.
     out = [W[0]]
@@ -109,10 +159,12 @@ def _drop_near_duplicates(W: list[Point2], tol: float = 1e-9) -> list[Point2]:
 
 def bound(P: list[Polygon], r0: np.ndarray, r1: np.ndarray) -> list[Polygon]:
     """Sec. 4.2, bound(P, r0, r1): each polygon of P cut to the half-plane right of the
-    directed line r0 -> r1 (r0, r1: (2,) [m]). Convex polygons are clipped exactly in plain
-    floats, others through shapely. Empty pieces are dropped."""
-    line = [((float(r0[0]), float(r0[1])), (float(r1[0]), float(r1[1])))]
-    return [q for poly in P for q in _bound_polygon(poly, line)]
+    directed line r0 -> r1 (r0, r1: distinct finite (2,) [m]). Convex polygons are clipped
+    exactly in plain floats, others through shapely. Empty pieces are dropped."""
+    a, b = finite_point(r0, "r0"), finite_point(r1, "r1")
+    if a == b:
+        raise ValueError(f"r1: must differ from r0 to define a line, got {r1!r}")
+    return [q.polygon() for piece in _pieces_of(P, "P") for q in _bound_piece(piece, [(a, b)])]
 
 
 def _reach(P: list[Polygon], r0: Point2, r1: Point2) -> float:
@@ -125,20 +177,72 @@ def _reach(P: list[Polygon], r0: Point2, r1: Point2) -> float:
     return 2.0 * far + 1.0
 
 
-@dataclass
 class CapturePolygons:
     """Algorithm 1's output (C_P, r_max, l_max) plus what Fig. 5 draws.
 
-    C_P: polygons of A where the ICP can be when the step can be taken; visible: the visible
-    vertices q_i (empty if the ICP is in S); predicted: the ICPs p_i at t_s,min for a CoP at q_i.
+    C_P: polygons of A where the ICP can be when the step can be taken (list of shapely
+    Polygons, built on first access); visible: the visible vertices q_i (k, 2) (empty if the
+    ICP is in S); predicted: the ICPs p_i (k, 2) at t_s,min for a CoP at q_i; icp (2,) [m].
     """
 
-    C_P: list[Polygon]
-    r_max: float
-    l_max: float
-    icp: np.ndarray
-    visible: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
-    predicted: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
+    def __init__(self, C_P: list[Polygon] | None, r_max: float, l_max: float, icp: np.ndarray,
+                 visible: np.ndarray | None = (), predicted: np.ndarray | None = (), *,
+                 pieces: list[_Piece] | None = None):
+        self._pieces = pieces
+        self._C_P = None if C_P is None else list(C_P)
+        self.r_max, self.l_max = r_max, l_max
+        self._icp, self._visible, self._predicted = icp, visible, predicted
+
+    # Kept as tuples on the hot path and turned into arrays when read (plots, tests).
+    @property
+    def icp(self) -> np.ndarray:
+        if not isinstance(self._icp, np.ndarray):
+            self._icp = np.array(self._icp, dtype=float)
+        return self._icp
+
+    @icp.setter
+    def icp(self, value) -> None:
+        self._icp = value
+
+    @property
+    def visible(self) -> np.ndarray:
+        if not isinstance(self._visible, np.ndarray):
+            self._visible = np.array(self._visible, dtype=float).reshape(-1, 2)
+        return self._visible
+
+    @visible.setter
+    def visible(self, value) -> None:
+        self._visible = value
+
+    @property
+    def predicted(self) -> np.ndarray:
+        if not isinstance(self._predicted, np.ndarray):
+            self._predicted = np.array(self._predicted, dtype=float).reshape(-1, 2)
+        return self._predicted
+
+    @predicted.setter
+    def predicted(self, value) -> None:
+        self._predicted = value
+
+    @property
+    def C_P(self) -> list[Polygon]:
+        if self._C_P is None:
+            self._C_P = [p.polygon() for p in self._pieces]
+        return self._C_P
+
+    @C_P.setter
+    def C_P(self, value: list[Polygon]) -> None:
+        self._C_P, self._pieces = list(value), None
+
+    def pieces(self) -> list[_Piece]:
+        """C_P in the fast path's form (checked afresh if C_P was set from outside)."""
+        if self._pieces is None:
+            self._pieces = _pieces_of(self._C_P, "cp.C_P")
+        return self._pieces
+
+    def __repr__(self) -> str:
+        return (f"CapturePolygons(C_P={self.C_P!r}, r_max={self.r_max!r}, l_max={self.l_max!r}, "
+                f"icp={self.icp!r}, visible={self.visible!r}, predicted={self.predicted!r})")
 
 
 def capture_polygons(S: Polygon, icp: np.ndarray, A: list[Polygon], time_to_step: float,
@@ -146,91 +250,405 @@ def capture_polygons(S: Polygon, icp: np.ndarray, A: list[Polygon], time_to_step
                      keep_within: tuple[np.ndarray, float] | None = None) -> CapturePolygons:
     """Algorithm 1 (Sec. 4.2) from line 2 on, given the ICP of line 1.
 
-    S: convex support polygon; icp (2,) [m]; A: allowable CoP regions; time_to_step [s]:
-    t_s,min - t, clamped at 0 once a step can already be taken (the erratum: the exponent is
-    omega0 (t_s,min - t)); omega0 [1/s]; r_max, l_max [m] are passed through.
+    S: convex support polygon; icp (2,) [m]; A: allowable CoP regions (list of valid
+    Polygons, possibly empty); time_to_step [s]: t_s,min - t, clamped at 0 once a step can
+    already be taken (the erratum: the exponent is omega0 (t_s,min - t)); omega0 [1/s] > 0;
+    r_max, l_max [m] >= 0 are passed through.
     keep_within (center, radius): drop the parts of A farther than radius from center first
     (they cannot matter to a region bounded by that disk; it keeps the polygons small).
+    Raises ValueError naming the argument if any of them is unusable (non-finite, wrong type,
+    S not convex, a region of A self-intersecting...).
     """
-    icp = np.asarray(icp, dtype=float)
-    A = list(A)
+    V, tol = _support_tuples(S)
+    p = finite_point(icp, "icp")
+    pieces = _pieces_of(A, "A")
+    t = finite_float(time_to_step, "time_to_step")
+    w = positive_float(omega0, "omega0")
+    r_max = nonnegative_float(r_max, "r_max")
+    l_max = nonnegative_float(l_max, "l_max")
+    window = None
     if keep_within is not None:
-        A = _near(A, *keep_within)
-    if not A:
-        return CapturePolygons([], r_max, l_max, icp)
-    px, py = float(icp[0]), float(icp[1])
-    Q = _facing_run(clockwise_tuples(S), (px, py))
+        try:
+            center, radius = keep_within
+        except (TypeError, ValueError) as e:
+            raise ValueError(f"keep_within: expected (center, radius), got {keep_within!r}") from e
+        window = (finite_point(center, "keep_within[0]"), nonnegative_float(radius, "keep_within[1]"))
+    return _capture_polygons(V, tol, p, pieces, t, w, r_max, l_max, window)
+
+
+def _capture_polygons(V: list[Point2], tol: float, p: Point2, pieces: list[_Piece], t: float,
+                      omega0: float, r_max: float, l_max: float,
+                      window: tuple[Point2, float] | None) -> CapturePolygons:
+    """capture_polygons on checked arguments (V: clockwise strictly convex S, tol its length
+    tolerance; window: keep_within)."""
+    px, py = p
+    icp = p
+    if window is not None:
+        pieces = _near(pieces, *window)
+    if not pieces:
+        return CapturePolygons(None, r_max, l_max, icp, pieces=[])
+    Q = _facing_run(V, p, tol)
     if not Q:  # line 3: the ICP is in S (or on its boundary)
-        return CapturePolygons(A, r_max, l_max, icp)
+        return CapturePolygons(None, r_max, l_max, icp, pieces=pieces)
     # e^50 already puts the p_i beyond any region of interest; capping avoids overflow.
-    growth = math.exp(min(50.0, omega0 * max(0.0, time_to_step)))
+    growth = math.exp(min(50.0, omega0 * max(0.0, t)))
     Pts = [((px - qx) * growth + qx, (py - qy) * growth + qy) for qx, qy in Q]
     # Lines 8 and 9 pass through q_0 (q_n) and r_ic; giving them by direction keeps them
     # defined when the step is due now and p_0 = p_n = r_ic.
     lines = [((2 * px - Q[0][0], 2 * py - Q[0][1]), (px, py)),
              ((px, py), (2 * px - Q[-1][0], 2 * py - Q[-1][1]))]
-    lines += [(Pts[i - 1], Pts[i]) for i in range(1, len(Q))
-              if math.hypot(Pts[i][0] - Pts[i - 1][0], Pts[i][1] - Pts[i - 1][1]) > _EPS]
-    C = [q for a in A for q in _bound_polygon(a, lines)]
-    return CapturePolygons(C, r_max, l_max, icp, np.array(Q), np.array(Pts))
+    # p_i - p_{i-1} = (1 - growth)(q_i - q_{i-1}): a line only once the step is in the future
+    # (the q_i themselves are distinct by more than tol).
+    if growth > 1.0:
+        lines += [(Pts[i - 1], Pts[i]) for i in range(1, len(Q))]
+    C = [q for a in pieces for q in _bound_piece(a, lines)]
+    return CapturePolygons(None, r_max, l_max, icp, Q, Pts, pieces=C)
 
 
-def _near(A: list[Polygon], center: np.ndarray, radius: float) -> list[Polygon]:
+def _near(pieces: list[_Piece], center: Point2, radius: float) -> list[_Piece]:
     cx, cy = center
-    window = Polygon([(cx - radius, cy - radius), (cx + radius, cy - radius),
-                      (cx + radius, cy + radius), (cx - radius, cy + radius)])
+    lo_x, hi_x, lo_y, hi_y = cx - radius, cx + radius, cy - radius, cy + radius
     out = []
-    for a in A:
-        x0, y0, x1, y1 = a.bounds
-        if x1 < cx - radius or x0 > cx + radius or y1 < cy - radius or y0 > cy + radius:
+    for a in pieces:
+        if a.V is not None:
+            xs = [x for x, _ in a.V]
+            ys = [y for _, y in a.V]
+            x0, x1, y0, y1 = min(xs), max(xs), min(ys), max(ys)
+        else:
+            x0, y0, x1, y1 = a.polygon().bounds
+        if x1 < lo_x or x0 > hi_x or y1 < lo_y or y0 > hi_y:
             continue
         tol = 1e-9 * (1.0 + radius)
-        if (x0 >= cx - radius - tol and x1 <= cx + radius + tol and y0 >= cy - radius - tol
-                and y1 <= cy + radius + tol):
+        if x0 >= lo_x - tol and x1 <= hi_x + tol and y0 >= lo_y - tol and y1 <= hi_y + tol:
             out.append(a)
+        elif a.V is not None:  # clip to the window's four sides, clockwise (keep the right)
+            W = a.V
+            for r0, r1 in (((lo_x, lo_y), (lo_x, hi_y)), ((lo_x, hi_y), (hi_x, hi_y)),
+                           ((hi_x, hi_y), (hi_x, lo_y)), ((hi_x, lo_y), (lo_x, lo_y))):
+                W = clip_list_right_of(W, r0, r1)
+                if len(W) < 3:
+                    break
+            else:
+                W = _drop_near_duplicates(W, length_tolerance(W))
+                if len(W) >= 3 and _twice_area(W) < 0:
+                    out.append(_Piece(None, W))
         else:
-            out += polygons_of(a.intersection(window))
+            box = Polygon([(lo_x, lo_y), (hi_x, lo_y), (hi_x, hi_y), (lo_x, hi_y)])
+            out += [_Piece(q, None if q.interiors else convex_clockwise(_ring_tuples(q)))
+                    for q in polygons_of(a.polygon().intersection(box))]
     return out
+
+
+# ----------------------------------------------------------------------------------------
+# The offset by r_max and the cut by the l_max disk, in closed form on convex tuple lists.
+# They reproduce shapely's buffer (round joins, GEOS's fillet subdivision) and the
+# intersection with geometry.disk's polygon, without building either.
+
+@functools.lru_cache(maxsize=16)
+def _disk_tables(sides: int) -> tuple[list[Point2], list[Point2], float]:
+    """Unit vertices (as geometry.disk: vertex k at angle 2 pi k / sides), unit outward
+    normals of edge k (vertex k -> k+1) and the apothem factor cos(pi / sides)."""
+    verts = [(math.cos(2 * math.pi * k / sides), math.sin(2 * math.pi * k / sides)) for k in range(sides)]
+    normals = [(math.cos(2 * math.pi * (k + 0.5) / sides), math.sin(2 * math.pi * (k + 0.5) / sides))
+               for k in range(sides)]
+    return verts, normals, math.cos(math.pi / sides)
+
+
+def _offset(V: list[Point2], r: float, quad_segs: int, c: Point2, l: float) -> list[Point2]:
+    """The Minkowski sum of clockwise convex V with the disk of radius r [m], as shapely's
+    buffer(r, quad_segs) draws it: each corner's arc is cut into round(angle / (pi/2 /
+    quad_segs)) (at least 1) equal pieces. Corners whose whole arc lies outside the circle of
+    radius l about c keep only the arc's end points: the l_max cut removes the rest anyway."""
+    n = len(V)
+    if r <= 0.0:
+        return V
+    quantum = 0.5 * math.pi / quad_segs
+    cx, cy = c
+    far2 = (l + r) * (l + r)
+    # Outward unit normals of the edges (clockwise polygon: outside is on the left).
+    normals = []
+    for i in range(n):
+        (x0, y0), (x1, y1) = V[i], V[i + 1 - n]
+        ex, ey = x1 - x0, y1 - y0
+        e = math.hypot(ex, ey)
+        normals.append((-ey / e, ex / e) if e > 0 else None)
+    out = []
+    prev = normals[-1]
+    for i in range(n):
+        nrm = normals[i]
+        if nrm is None:
+            continue
+        if prev is None:
+            prev = nrm
+        x, y = V[i]
+        ax, ay = prev
+        bx, by = nrm
+        # Clockwise turn from the previous normal to this one, in [0, pi); a reflex or
+        # straight corner (rounding) contributes a single point, never a full circle.
+        theta = math.atan2(ax * by - ay * bx, ax * bx + ay * by)
+        theta = -theta if theta < 0 else 0.0
+        out.append((x + r * ax, y + r * ay))
+        dx, dy = x - cx, y - cy
+        # GEOS joins offsets closer than 1e-3 r with a single point.
+        if theta > 1e-3:
+            if dx * dx + dy * dy <= far2:
+                segs = max(1, int(theta / quantum + 0.5))
+                if segs > 1:
+                    # Equal steps clockwise from the previous normal: rotate by -theta/segs.
+                    cs, sn = math.cos(theta / segs), math.sin(theta / segs)
+                    ux, uy = r * ax, r * ay
+                    for _ in range(segs - 1):
+                        ux, uy = ux * cs + uy * sn, uy * cs - ux * sn
+                        out.append((x + ux, y + uy))
+            out.append((x + r * bx, y + r * by))
+        prev = nrm
+    return out
+
+
+def _clip_to_disk(P: list[Point2], c: Point2, l: float, sides: int) -> list[Point2]:
+    """Clockwise convex P intersected with geometry.disk(c, l, quad_segs=sides / 4), i.e. the
+    regular polygon with vertices on the circle: P's boundary inside it, joined by the
+    polygon's own vertices where P runs outside (for convex operands the parts alternate).
+
+    A point is in the disk polygon iff it is inside the edge of its own angular sector, and
+    an edge of P can only cross the edges of the sectors it passes through, so each edge is
+    tested against those few half-planes only (Liang-Barsky), not all 8 quad_segs.
+    """
+    verts, normals, ca = _disk_tables(sides)
+    cx, cy = c
+    h = l * ca
+    l2 = l * l
+    step = 2 * math.pi / sides
+    n = len(P)
+    h2 = h * h
+    rel = [(x - cx, y - cy) for x, y in P]
+    ins = []
+    for x, y in rel:
+        rho2 = x * x + y * y
+        if rho2 <= h2:  # within the inscribed circle
+            ins.append(True)
+        elif rho2 > l2:  # beyond the circumscribed one
+            ins.append(False)
+        else:  # in between: the edge of its own sector decides
+            nx, ny = normals[int(math.floor(math.atan2(y, x) / step)) % sides]
+            ins.append(nx * x + ny * y <= h)
+    if all(ins):
+        return P
+    out: list[Point2] = []
+    pending = None          # (edge, point) of the last exit from the disk
+    first_entry = None      # (edge, point) if the first event met was an entry
+    inconsistent = False
+    for i in range(n):
+        j = i + 1 - n
+        if ins[i] and ins[j]:
+            out.append(P[i])
+            continue
+        (ax, ay), (bx, by) = rel[i], rel[j]
+        dx, dy = bx - ax, by - ay
+        if not ins[i] and not ins[j]:
+            # Both outside: nothing to do if the segment misses the circle through the
+            # polygon's vertices.
+            dd = dx * dx + dy * dy
+            t = 0.0 if dd == 0.0 else min(1.0, max(0.0, -(ax * dx + ay * dy) / dd))
+            mx, my = ax + t * dx, ay + t * dy
+            if mx * mx + my * my >= l2:
+                continue
+        sa = int(math.floor(math.atan2(ay, ax) / step)) % sides
+        sb = int(math.floor(math.atan2(by, bx) / step)) % sides
+        turn = ax * by - ay * bx
+        if turn > 0.0:
+            K = [(sa + m) % sides for m in range((sb - sa) % sides + 1)]
+        elif turn < 0.0:
+            K = [(sa - m) % sides for m in range((sa - sb) % sides + 1)]
+        else:  # along a line through the centre: any sector
+            K = range(sides)
+        t0, t1, kin, kout = 0.0, 1.0, -1, -1
+        empty = False
+        for k in K:
+            nx, ny = normals[k]
+            fa = nx * ax + ny * ay - h
+            fb = nx * bx + ny * by - h
+            if fa > 0.0:
+                if fb > 0.0:
+                    empty = True
+                    break
+                t = fa / (fa - fb)
+                if t > t0:
+                    t0, kin = t, k
+            elif fb > 0.0:
+                t = fa / (fa - fb)
+                if t < t1:
+                    t1, kout = t, k
+        if empty or (kin >= 0 and t0 >= t1):
+            continue
+        if kin >= 0:
+            entry = (ax + t0 * dx + cx, ay + t0 * dy + cy)
+            if pending is not None:
+                out += _disk_arc(pending, (kin, entry), verts, c, l, sides)
+            elif first_entry is None and not out:
+                first_entry = (kin, entry)
+            else:
+                inconsistent = True
+            pending = None
+            out.append(entry)
+        else:
+            out.append(P[i])
+        if kout >= 0:
+            point = (ax + t1 * dx + cx, ay + t1 * dy + cy)
+            out.append(point)
+            pending = (kout, point)
+    if pending is not None and first_entry is not None:
+        out += _disk_arc(pending, first_entry, verts, c, l, sides)
+    elif pending is not None or first_entry is not None or inconsistent:
+        # Exits and entries do not pair up (rounding at a tangency): clip by every edge
+        # instead, slower but plainly correct.
+        return _clip_by_edges(P, range(sides), verts, c, l)
+    if not out:
+        # No part of P's boundary is in the disk: the disk is inside P, or they are apart.
+        vx, vy = verts[0]
+        x, y = cx + l * vx, cy + l * vy
+        inside = all((P[i + 1 - n][0] - P[i][0]) * (y - P[i][1])
+                     - (P[i + 1 - n][1] - P[i][1]) * (x - P[i][0]) <= 0.0 for i in range(n))
+        return [(cx + l * vx, cy + l * vy) for vx, vy in verts[::-1]] if inside else []
+    return out
+
+
+def _clip_by_edges(P: list[Point2], edges: list[int], verts, c: Point2, l: float) -> list[Point2]:
+    cx, cy = c
+    n = len(verts)
+    W = P
+    for k in edges:
+        (ux, uy), (vx, vy) = verts[(k + 1) % n], verts[k]
+        W = clip_list_right_of(W, (cx + l * ux, cy + l * uy), (cx + l * vx, cy + l * vy))
+        if len(W) < 3:
+            return []
+    return W
+
+
+def _disk_arc(exit_, entry, verts, c, l, sides) -> list[Point2]:
+    """The disk polygon's vertices met going clockwise from the exit point on edge kout to
+    the entry point on edge kin (edge k runs from vertex k to vertex k + 1)."""
+    (kout, (xo, yo)), (kin, (xi, yi)) = exit_, entry
+    count = (kout - kin) % sides
+    if count == 0:
+        # Same edge: no vertex if the entry comes after the exit going clockwise (towards
+        # vertex k), else the whole way round.
+        vx, vy = verts[kout]
+        wx, wy = verts[(kout + 1) % sides]
+        ex, ey = vx - wx, vy - wy
+        if (xi - xo) * ex + (yi - yo) * ey < 0.0:
+            count = sides
+    cx, cy = c
+    return [(cx + l * verts[(kout - m) % sides][0], cy + l * verts[(kout - m) % sides][1])
+            for m in range(count)]
+
+
+def _as_region(parts: list[Polygon]) -> BaseGeometry:
+    parts = [q for q in parts if not q.is_empty and q.area > 0]
+    if not parts:
+        return Polygon()
+    if len(parts) == 1:
+        return parts[0]
+    merged = shapely.union_all(parts)
+    polys = polygons_of(merged)
+    return polys[0] if len(polys) == 1 else (MultiPolygon(polys) if polys else Polygon())
+
+
+class _Region:
+    """The capture region as the fast path leaves it: its convex parts as clockwise vertex
+    lists (overlapping when there are several), the shapely geometry built on first use.
+    The area of a single part comes from its vertices, so a margin alone costs no shapely."""
+
+    __slots__ = ("parts", "_geometry", "_area")
+
+    def __init__(self, parts: list[list[Point2]] | None, geometry: BaseGeometry | None = None,
+                 area: float | None = None):
+        self.parts, self._geometry, self._area = parts, geometry, area
+
+    def geometry(self) -> BaseGeometry:
+        if self._geometry is None:
+            self._geometry = _as_region([shapely.polygons(np.array(R)) for R in self.parts])
+        return self._geometry
+
+    def area(self) -> float:
+        if self._area is None:
+            self._area = 0.0 if self.parts == [] else float(self.geometry().area)
+        return self._area
 
 
 def capture_region(cp: CapturePolygons, reference_point: np.ndarray, quad_segs: int = 8,
                    offset: float | None = None) -> BaseGeometry:
     """Fig. 6: C = (union of C_P offset by r_max) intersected with the disk of radius l_max
-    about the stance foot's contact reference point (2,) [m]. Empty when nothing is capturable.
+    about the stance foot's contact reference point (2,) [m]: a Polygon or MultiPolygon,
+    empty (Polygon()) when nothing is capturable.
 
-    offset: use this instead of r_max (the N-step construction offsets by d_{N-1}).
+    The offset's arcs have quad_segs (int >= 1) pieces per quarter circle, the disk 8
+    quad_segs sides with vertices on the circle (geometry.disk). offset [m] >= 0: use this
+    instead of r_max (the N-step construction offsets by d_{N-1}).
     """
-    if not cp.C_P:
-        return Polygon()
-    r = cp.r_max if offset is None else offset
-    pieces = [c.buffer(r, quad_segs=quad_segs) for c in cp.C_P]
-    grown = pieces[0] if len(pieces) == 1 else unary_union(pieces)
-    return grown.intersection(disk(reference_point, cp.l_max, quad_segs=2 * quad_segs))
+    if not isinstance(cp, CapturePolygons):
+        raise ValueError(f"cp: expected CapturePolygons, got {type(cp).__name__}")
+    c = finite_point(reference_point, "reference_point")
+    q = int_at_least(quad_segs, "quad_segs", 1)
+    r = nonnegative_float(cp.r_max if offset is None else offset,
+                          "cp.r_max" if offset is None else "offset")
+    l = nonnegative_float(cp.l_max, "cp.l_max")
+    return _capture_region(cp.pieces(), c, q, r, l).geometry()
+
+
+def _capture_region(pieces: list[_Piece], c: Point2, quad_segs: int, r: float, l: float) -> _Region:
+    if not pieces or l <= 0.0:
+        return _Region([])
+    if all(p.V is not None for p in pieces):
+        parts, area = [], 0.0
+        for p in pieces:
+            R = _clip_to_disk(_offset(p.V, r, quad_segs, c, l), c, l, 8 * quad_segs)
+            if len(R) >= 3:
+                a = _twice_area(R)
+                if a < 0.0:  # clockwise, not a sliver
+                    parts.append(R)
+                    area = -0.5 * a
+        return _Region(parts, area=area if len(parts) == 1 else None)
+    grown = [p.polygon().buffer(r, quad_segs=quad_segs) for p in pieces]
+    grown = grown[0] if len(grown) == 1 else unary_union(grown)
+    return _Region(None, _as_region(polygons_of(grown.intersection(disk(c, l, quad_segs=2 * quad_segs)))))
 
 
 def capturability_margin(C: BaseGeometry) -> float:
     """The 1-step capturability margin: the area of the capture region [m^2] (Sec. 5)."""
+    if not isinstance(C, BaseGeometry):
+        raise ValueError(f"C: expected a shapely geometry, got {type(C).__name__}")
     return float(C.area)
 
 
 def support_polygon(foot: Polygon, A: list[Polygon] | None = None) -> Polygon:
     """The support polygon of one foot that may be only partly on the allowable regions A:
-    the convex hull of foot ∩ (union A) (Sec. 4.2's note). Empty if the foot is off A."""
+    the convex hull of foot ∩ (union A) (Sec. 4.2's note). Always a Polygon: empty if the
+    foot is off A or touches it only along a line or at a point."""
+    foot = checked_polygon(foot, "foot")[0]
     if A is None:
         return foot
-    return unary_union([foot.intersection(a) for a in A]).convex_hull
+    regions = [a for a, _ in checked_polygons(A, "A")]
+    hull = unary_union([foot.intersection(a) for a in regions]).convex_hull
+    if not isinstance(hull, Polygon) or hull.is_empty or not hull.area > 0:
+        return Polygon()
+    return hull
 
 
 def vertices_vector(C: BaseGeometry, max_vertices: int) -> np.ndarray:
     """A fixed-size log record of region C: [count, x0, y0, x1, y1, ...] with NaN padding.
 
     Pieces of a MultiPolygon are concatenated, each closed by a NaN pair so plots break
-    between them; vertices beyond max_vertices are dropped (count says how many were kept).
+    between them; vertices beyond max_vertices (int >= 0) are dropped (count says how many
+    were kept).
     """
+    if not isinstance(C, BaseGeometry):
+        raise ValueError(f"C: expected a shapely geometry, got {type(C).__name__}")
+    max_vertices = int_at_least(max_vertices, "max_vertices", 0)
     out = np.full(1 + 2 * max_vertices, np.nan)
     rows = []
     for poly in polygons_of(C):
-        rows.append(np.asarray(poly.exterior.coords))
+        rows.append(shapely.get_coordinates(poly.exterior))
         rows.append(np.full((1, 2), np.nan))
     pts = np.vstack(rows)[:-1] if rows else np.zeros((0, 2))
     pts = pts[:max_vertices]
@@ -246,7 +664,8 @@ class CaptureRegionParams:
     distance from the contact reference point to the foot polygon's edge (default from the
     sole geometry, m2v2.model.sole_r_max: 0.123 for our 0.22 x 0.11 m sole about its
     centroid); l_max [m]: maximum step length between contact reference points;
-    max_vertices: size of the vertex log record."""
+    max_vertices: size of the vertex log record; quad_segs: arc pieces per quarter circle of
+    the r_max offset (the l_max disk gets 8 quad_segs sides)."""
 
     z0: Optional[float] = None
     r_max: float = field(default_factory=sole_r_max)
@@ -254,13 +673,34 @@ class CaptureRegionParams:
     max_vertices: int = 96
     quad_segs: int = 8
 
+    def validate(self, where: str = "capture_region") -> "CaptureRegionParams":
+        """Checks every field; raises ValueError "{where}.{field}: ..." for the first bad one.
+        z0 may be None (derived from the model later). Returns self."""
+        if self.z0 is not None:
+            positive_float(self.z0, f"{where}.z0")
+        nonnegative_float(self.r_max, f"{where}.r_max")
+        nonnegative_float(self.l_max, f"{where}.l_max")
+        int_at_least(self.max_vertices, f"{where}.max_vertices", 1)
+        int_at_least(self.quad_segs, f"{where}.quad_segs", 1)
+        return self
+
 
 @dataclass
 class CaptureRegionResult:
-    """Everything the calculator computed in one evaluation (the cache entry)."""
+    """Everything the calculator computed in one evaluation (the cache entry).
+
+    valid: the estimate was finite and the region computed; otherwise region is empty,
+    margin NaN and polygons None. The shapely geometry is built on the first call of
+    region() (only blocks that read the `capture_region` port pay for it)."""
 
     polygons: CapturePolygons | None = None
-    region: BaseGeometry = field(default_factory=Polygon)
+    parts: _Region = field(default_factory=lambda: _Region([]))
+    valid: bool = False
+    margin: float = math.nan
+
+    def region(self) -> BaseGeometry:
+        """The capture region (shapely Polygon or MultiPolygon, possibly empty)."""
+        return self.parts.geometry()
 
 
 class CaptureRegionCalculator(LeafSystem):
@@ -268,79 +708,117 @@ class CaptureRegionCalculator(LeafSystem):
 
     Inputs:
       `com` (3) [m] and `com_velocity` (3) [m/s], world frame (the estimator's);
-      `support_polygon` (abstract shapely Polygon, world x-y [m]);
+      `support_polygon` (abstract shapely Polygon, convex, world x-y [m]);
       `contact_reference_point` (2) [m]: the stance foot's, centre of the l_max disk;
       `time_to_step` (1) [s]: t_s,min - t (clamped at 0 inside);
       `allowable_cop_regions` (abstract list of shapely Polygons; unconnected = unbounded ground).
     Outputs:
-      `icp` (2) [m]; `capture_region` (abstract shapely geometry, possibly empty);
+      `icp` (2) [m] (NaN if the CoM or its velocity is not finite);
+      `capture_region` (abstract shapely Polygon or MultiPolygon, possibly empty);
       `capture_region_vertices` (1 + 2 max_vertices: see vertices_vector);
-      `capturability_margin` (1) [m^2].
+      `capturability_margin` (1) [m^2] (NaN when the estimate is invalid);
+      `estimate_valid` (1): 1.0 when the inputs were finite and the region was computed, 0.0
+      when the CoM, CoM velocity, contact reference point, time_to_step or the support
+      polygon's vertices were NaN or infinite. Then capture_region is empty and the margin
+      NaN: an estimator failure is reported as such, never as a (wrong) region, and nothing
+      raises inside the simulator's callback. A support polygon or allowable region that is
+      unusable for another reason (not convex, self-intersecting) is a configuration error
+      and raises ValueError naming the port.
     """
 
     def __init__(self, params: CaptureRegionParams = CaptureRegionParams()):
         super().__init__()
+        params.validate()
         if params.z0 is None:
             raise ValueError("CaptureRegionCalculator needs a CoM height: set "
                              "CaptureRegionParams.z0 (build_balance_controller fills in the model's)")
         self._params = params
         self._omega0 = omega0_of(params.z0)
-        self.DeclareVectorInputPort("com", 3)
-        self.DeclareVectorInputPort("com_velocity", 3)
+        self._reach = params.l_max + params.r_max
+        self._com = self.DeclareVectorInputPort("com", 3)
+        self._com_velocity = self.DeclareVectorInputPort("com_velocity", 3)
         self._support = self.DeclareAbstractInputPort("support_polygon", AbstractValue.Make(Polygon()))
-        self.DeclareVectorInputPort("contact_reference_point", 2)
-        self.DeclareVectorInputPort("time_to_step", 1)
+        self._reference = self.DeclareVectorInputPort("contact_reference_point", 2)
+        self._time_to_step = self.DeclareVectorInputPort("time_to_step", 1)
         self._allowable = self.DeclareAbstractInputPort(
             "allowable_cop_regions", AbstractValue.Make(list(unbounded_ground())))
-        # Validating the allowable regions is redone only when that input changes.
+        # Validating the polygons is redone only when those inputs change.
         self._allowed = self.DeclareCacheEntry(
             "allowable_cop_regions_checked",
             ValueProducer(allocate=lambda: AbstractValue.Make([]), calc=self._calc_allowed),
             {self._allowable.ticket()})
+        self._support_checked = self.DeclareCacheEntry(
+            "support_polygon_checked",
+            ValueProducer(allocate=lambda: AbstractValue.Make(None), calc=self._calc_support),
+            {self._support.ticket()})
         self._cache = self.DeclareCacheEntry(
             "capture_region_result",
             ValueProducer(allocate=lambda: AbstractValue.Make(CaptureRegionResult()),
                           calc=self._calc_result),
             {self.all_input_ports_ticket()})
-        self.DeclareVectorOutputPort("icp", 2, self._calc_icp)
+        self.DeclareVectorOutputPort("icp", 2, self._calc_icp,
+                                     {self._com.ticket(), self._com_velocity.ticket()})
         self.DeclareAbstractOutputPort("capture_region", lambda: AbstractValue.Make(Polygon()),
-                                       lambda c, o: o.set_value(self._result(c).region))
+                                       lambda c, o: o.set_value(self._cache.Eval(c).region()),
+                                       {self._cache.ticket()})
         self.DeclareVectorOutputPort("capture_region_vertices", 1 + 2 * params.max_vertices,
                                      lambda c, o: o.SetFromVector(vertices_vector(
-                                         self._result(c).region, params.max_vertices)))
-        self.DeclareVectorOutputPort("capturability_margin", 1, lambda c, o: o.SetFromVector(
-            [capturability_margin(self._result(c).region)]))
+                                         self._cache.Eval(c).region(), params.max_vertices)),
+                                     {self._cache.ticket()})
+        self.DeclareVectorOutputPort("capturability_margin", 1, lambda c, o: o.SetAtIndex(
+            0, self._cache.Eval(c).margin), {self._cache.ticket()})
+        self.DeclareVectorOutputPort("estimate_valid", 1, lambda c, o: o.SetAtIndex(
+            0, 1.0 if self._cache.Eval(c).valid else 0.0), {self._cache.ticket()})
 
     @property
     def omega0(self) -> float:
         """sqrt(g / z0) [1/s]."""
         return self._omega0
 
-    def _icp(self, context) -> np.ndarray:
-        return instantaneous_capture_point(self.GetInputPort("com").Eval(context),
-                                           self.GetInputPort("com_velocity").Eval(context), self._omega0)
+    def _icp(self, context) -> Point2 | None:
+        """The ICP as floats, or None if it is not finite."""
+        r = self._com.Eval(context)
+        v = self._com_velocity.Eval(context)
+        w = self._omega0
+        x, y = float(r[0]) + float(v[0]) / w, float(r[1]) + float(v[1]) / w
+        return (x, y) if math.isfinite(x) and math.isfinite(y) else None
 
     def _calc_icp(self, context, output):
-        output.SetFromVector(self._icp(context))
-
-    def _result(self, context) -> CaptureRegionResult:
-        return self._cache.Eval(context)
+        p = self._icp(context)
+        output.SetFromVector((math.nan, math.nan) if p is None else p)
 
     def _calc_allowed(self, context, value):
         # None stands for unbounded ground (the port is not connected).
-        value.set_value(as_polygons(self._allowable.Eval(context), "allowable_cop_regions")
+        value.set_value(_pieces_of(self._allowable.Eval(context), "allowable_cop_regions")
                         if self._allowable.HasValue(context) else None)
+
+    def _calc_support(self, context, value):
+        # (vertices, tolerance), or None if the polygon has non-finite vertices: that comes
+        # from a failed state estimate, reported through estimate_valid rather than raised.
+        S = self._support.Eval(context)
+        if isinstance(S, Polygon) and not S.is_empty and not np.isfinite(shapely.get_coordinates(S)).all():
+            value.set_value(None)
+            return
+        value.set_value(_support_tuples(S, "support_polygon"))
 
     def _calc_result(self, context, value):
         p = self._params
-        S = as_polygon(self._support.Eval(context), "support_polygon")
-        reference = self.GetInputPort("contact_reference_point").Eval(context)
-        A = self._allowed.Eval(context)
-        if A is None:  # unbounded ground only needs to reach past the l_max disk
-            A = unbounded_ground(reference, p.l_max + p.r_max)
-        cp = capture_polygons(S, self._icp(context), A,
-                              float(self.GetInputPort("time_to_step").Eval(context)[0]),
-                              self._omega0, p.r_max, p.l_max,
-                              keep_within=(reference, p.l_max + p.r_max))
-        region = capture_region(cp, reference, p.quad_segs)
-        value.set_value(CaptureRegionResult(cp, region))
+        support = self._support_checked.Eval(context)
+        icp = self._icp(context)
+        ref = self._reference.Eval(context)
+        c = (float(ref[0]), float(ref[1]))
+        t = float(self._time_to_step.Eval(context)[0])
+        if (support is None or icp is None or not (math.isfinite(c[0]) and math.isfinite(c[1])
+                                                  and math.isfinite(t))):
+            value.set_value(CaptureRegionResult())
+            return
+        pieces = self._allowed.Eval(context)
+        window = None
+        if pieces is None:  # unbounded ground only needs to reach past the l_max disk
+            pieces = [_Piece(None, square_tuples(c, self._reach))]
+        else:
+            window = (c, self._reach)
+        V, tol = support
+        cp = _capture_polygons(V, tol, icp, pieces, t, self._omega0, p.r_max, p.l_max, window)
+        region = _capture_region(cp.pieces(), c, p.quad_segs, p.r_max, p.l_max)
+        value.set_value(CaptureRegionResult(cp, region, True, region.area()))
