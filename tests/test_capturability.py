@@ -61,3 +61,48 @@ def test_n_step_regions_nest_and_one_step_is_algorithm_1():
         assert small.difference(big).area < 1e-9
     with pytest.raises(ValueError):
         n_step_capture_region(0, FOOT, icp, A, 0.3, w, R_MAX, L_MAX, 0.6, REF)
+
+
+def _loop(n, r_max, l_max, omega0, step_time):
+    d = r_max
+    for _ in range(n):
+        d = (d + l_max - r_max) * math.exp(-omega0 * step_time) + r_max
+    return d
+
+
+@pytest.mark.parametrize("omega0,step_time", [(3.2, 0.6), (3.2, 0.0), (3.2, 1e-12), (1e-3, 1e-3), (3.2, 40.0)])
+def test_closed_form_capture_radius_matches_the_recursion(omega0, step_time):
+    for n in range(25):
+        assert capture_radius(n, R_MAX, L_MAX, omega0, step_time) == pytest.approx(
+            _loop(n, R_MAX, L_MAX, omega0, step_time), rel=1e-12, abs=1e-15)
+
+
+def test_capture_radius_for_many_steps_is_instant():
+    import time
+    start = time.perf_counter()
+    d = capture_radius(10 ** 8, R_MAX, L_MAX, omega0_of(1.0), 0.6)
+    assert time.perf_counter() - start < 0.01
+    assert d == pytest.approx(capture_radius_infinite(R_MAX, L_MAX, omega0_of(1.0), 0.6), rel=1e-14)
+    assert capture_radius(10 ** 8, R_MAX, L_MAX, 3.0, 0.0) == pytest.approx(R_MAX + L_MAX * 1e8)
+    assert capture_radius_infinite(R_MAX, L_MAX, 3.0, 0.0) == math.inf
+
+
+@pytest.mark.parametrize("args,name", [
+    ((-1, R_MAX, L_MAX, 3.0, 0.6), "n"), ((1.5, R_MAX, L_MAX, 3.0, 0.6), "n"),
+    ((True, R_MAX, L_MAX, 3.0, 0.6), "n"), ((2, -0.1, L_MAX, 3.0, 0.6), "r_max"),
+    ((2, R_MAX, float("nan"), 3.0, 0.6), "l_max"), ((2, R_MAX, L_MAX, 0.0, 0.6), "omega0"),
+    ((2, R_MAX, L_MAX, 3.0, -0.6), "step_time"), ((2, R_MAX, L_MAX, 3.0, float("inf")), "step_time"),
+])
+def test_capture_radius_names_the_bad_argument(args, name):
+    with pytest.raises(ValueError, match=f"^{name}:"):
+        capture_radius(*args)
+
+
+def test_n_step_region_checks_its_arguments():
+    w = omega0_of(0.97)
+    with pytest.raises(ValueError, match="^n:"):
+        n_step_capture_region(1.0, FOOT, np.array([0.3, 0.1]), [box(-3, -3, 3, 3)], 0.3, w, R_MAX, L_MAX, 0.6, REF)
+    with pytest.raises(ValueError, match="^icp:"):
+        n_step_capture_region(2, FOOT, np.array([np.nan, 0.1]), [box(-3, -3, 3, 3)], 0.3, w, R_MAX, L_MAX, 0.6, REF)
+    with pytest.raises(ValueError, match="^step_time:"):
+        n_step_capture_region(2, FOOT, np.array([0.3, 0.1]), [box(-3, -3, 3, 3)], 0.3, w, R_MAX, L_MAX, -1.0, REF)
