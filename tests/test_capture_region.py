@@ -8,8 +8,9 @@ import numpy as np
 import pytest
 from pydrake.common.value import AbstractValue
 from shapely.geometry import Polygon, box
+from shapely.ops import unary_union
 
-from m2v2.capture_region import (CaptureRegionCalculator, CaptureRegionParams, bound,
+from m2v2.capture_region import (CaptureRegionCalculator, CaptureRegionParams, bound, omega0_of,
                                  capturability_margin, capture_polygons, capture_region,
                                  instantaneous_capture_point, support_polygon, vertices_vector,
                                  visible_vertices)
@@ -206,3 +207,169 @@ def test_calculator_defaults_to_unbounded_ground_and_validates_its_support_polyg
                               Polygon([(0, 0), (1, 1), (1, 0), (0, 1)]), [0.04, 0.0], 0.5)
     with pytest.raises(ValueError, match="support_polygon"):
         calc.GetOutputPort("capturability_margin").Eval(bad)
+
+
+# --- Bad input never gives a silent wrong answer -----------------------------------------
+
+NAN = float("nan")
+FOOT = box(-0.07, -0.055, 0.15, 0.055)
+
+
+@pytest.mark.parametrize("kwargs,name", [
+    (dict(icp=np.array([NAN, 0.0])), "icp"),
+    (dict(icp=np.array([np.inf, 0.0])), "icp"),
+    (dict(icp=np.array([0.3])), "icp"),
+    (dict(icp="ab"), "icp"),
+    (dict(time_to_step=NAN), "time_to_step"),
+    (dict(time_to_step=None), "time_to_step"),
+    (dict(omega0=0.0), "omega0"),
+    (dict(omega0=-1.0), "omega0"),
+    (dict(r_max=-0.1), "r_max"),
+    (dict(l_max=-0.1), "l_max"),
+    (dict(l_max=NAN), "l_max"),
+    (dict(S=Polygon([(0, 0), (0.2, 0), (0.1, 0.02), (0.2, 0.1), (0, 0.1)])), "S"),  # non-convex
+    (dict(S=Polygon()), "S"),
+    (dict(S=box(0, 0, 1, 1).union(box(2, 0, 3, 1))), "S"),  # multi-part
+    (dict(S=Polygon([(0, 0), (NAN, 1), (1, 0)])), "S"),
+    (dict(S=Polygon([(0, 0), (1e300 * 10, 1), (1, 0)])), "S"),
+    (dict(A=[Polygon([(0, 0), (1, 1), (1, 0), (0, 1)])]), r"A\[0\]"),  # bowtie
+    (dict(A=[box(0, 0, 1, 1).union(box(2, 0, 3, 1))]), r"A\[0\]"),
+    (dict(A=box(0, 0, 1, 1)), "A"),
+    (dict(A=[None]), r"A\[0\]"),
+    (dict(keep_within=(np.array([NAN, 0.0]), 1.0)), "keep_within"),
+    (dict(keep_within=(np.zeros(2), -1.0)), "keep_within"),
+])
+def test_capture_polygons_names_the_bad_argument(kwargs, name):
+    args = dict(S=FOOT, icp=np.array([0.3, 0.1]), A=BIG, time_to_step=0.2, omega0=3.2,
+                r_max=0.12, l_max=0.5)
+    args.update(kwargs)
+    with pytest.raises(ValueError, match=f"^{name}"):
+        capture_polygons(**args)
+
+
+def test_icp_and_region_functions_name_the_bad_argument():
+    with pytest.raises(ValueError, match="^com:"):
+        instantaneous_capture_point([NAN, 0, 1], [0, 0, 0], 3.0)
+    with pytest.raises(ValueError, match="^com_velocity:"):
+        instantaneous_capture_point([0, 0, 1], [0, np.inf, 0], 3.0)
+    with pytest.raises(ValueError, match="^omega0:"):
+        instantaneous_capture_point([0, 0, 1], [0, 0, 0], 0.0)
+    cp = capture_polygons(FOOT, np.array([0.3, 0.1]), BIG, 0.2, 3.2, 0.12, 0.5)
+    with pytest.raises(ValueError, match="^reference_point:"):
+        capture_region(cp, np.array([NAN, 0.0]))
+    with pytest.raises(ValueError, match="^quad_segs:"):
+        capture_region(cp, np.zeros(2), quad_segs=0)
+    with pytest.raises(ValueError, match="^quad_segs:"):
+        capture_region(cp, np.zeros(2), quad_segs=2.5)
+    with pytest.raises(ValueError, match="^offset:"):
+        capture_region(cp, np.zeros(2), offset=-1.0)
+    cp.l_max = NAN
+    with pytest.raises(ValueError, match="^cp.l_max:"):
+        capture_region(cp, np.zeros(2))
+    with pytest.raises(ValueError, match="^cp:"):
+        capture_region(None, np.zeros(2))
+    with pytest.raises(ValueError, match="^max_vertices:"):
+        vertices_vector(box(0, 0, 1, 1), -1)
+    with pytest.raises(ValueError, match="^p:"):
+        visible_vertices(UNIT_SQUARE, np.array([NAN, 0.0]))
+    with pytest.raises(ValueError, match="^r1:"):
+        bound([UNIT_SQUARE], np.array([0.0, 0.5]), np.array([0.0, 0.5]))
+    with pytest.raises(ValueError, match="^z0:"):
+        omega0_of(NAN)
+
+
+@pytest.mark.parametrize("shift", [0.0, 1e5, -3e7])
+def test_inside_tolerance_is_relative_to_the_foot_not_to_the_world(shift):
+    """The same foot and ICP give the same answer wherever they are: an ICP 5 cm outside is
+    outside at 1e5 m too; on the edge is inside."""
+    foot = Polygon([(x + shift, y + shift) for x, y in FOOT.exterior.coords])
+    outside = capture_polygons(foot, np.array([0.20 + shift, shift]), BIG, 0.2, 3.2, 0.12, 0.5)
+    assert len(outside.visible) == 2
+    on_edge = capture_polygons(foot, np.array([0.15 + shift, 0.01 + shift]), BIG, 0.2, 3.2, 0.12, 0.5)
+    assert len(on_edge.visible) == 0
+
+
+def test_a_tiny_foot_does_not_contain_everything():
+    s = 1e-7
+    tiny = box(0, 0, s, s)
+    cp = capture_polygons(tiny, np.array([2 * s, 0.5 * s]), [box(-1, -1, 1, 1)], 0.2, 3.2, 0.0, 1.0)
+    assert len(cp.visible) == 2
+    assert capture_polygons(tiny, np.array([0.5 * s, 0.5 * s]), [box(-1, -1, 1, 1)], 0.2, 3.2,
+                            0.0, 1.0).C_P == [box(-1, -1, 1, 1)]
+
+
+def test_support_polygon_is_always_a_polygon():
+    foot = box(0, 0, 0.2, 0.1)
+    assert isinstance(support_polygon(foot, [box(0.2, -1, 1, 1)]), Polygon)   # touches along a line
+    assert support_polygon(foot, [box(0.2, -1, 1, 1)]).is_empty
+    assert support_polygon(foot, [box(0.2, 0.1, 1, 1)]).is_empty              # at a point
+    assert support_polygon(foot, [box(5, 5, 6, 6)]).is_empty                  # off A
+    assert support_polygon(foot, []).is_empty
+    with pytest.raises(ValueError, match="foot"):
+        support_polygon(Polygon([(0, 0), (1, 1), (1, 0), (0, 1)]), None)
+    with pytest.raises(ValueError, match=r"A\[0\]"):
+        support_polygon(foot, [Polygon([(0, 0), (1, 1), (1, 0), (0, 1)])])
+
+
+def test_params_validate_names_the_field():
+    CaptureRegionParams().validate()  # z0 = None is allowed (derived from the model)
+    for field_name, value in [("z0", -1.0), ("z0", NAN), ("r_max", -0.1), ("l_max", np.inf),
+                              ("max_vertices", -1), ("max_vertices", 2.0), ("quad_segs", 0)]:
+        params = CaptureRegionParams(**{"z0": 0.9, field_name: value})
+        with pytest.raises(ValueError, match=rf"^capture_region\.{field_name}: "):
+            params.validate()
+        with pytest.raises(ValueError, match=rf"^scenario\.c\.{field_name}: "):
+            params.validate("scenario.c")
+        with pytest.raises(ValueError, match=rf"^capture_region\.{field_name}: "):
+            CaptureRegionCalculator(params)
+    with pytest.raises(ValueError, match=r"^capture_region\.max_vertices: expected an integer >= 1, got -1$"):
+        CaptureRegionParams(max_vertices=-1).validate()
+
+
+@pytest.mark.parametrize("port,value", [
+    ("com", [NAN, 0.0, 0.97]), ("com", [0.0, np.inf, 0.97]), ("com_velocity", [NAN, 0.0, 0.0]),
+    ("contact_reference_point", [0.04, NAN]), ("time_to_step", [NAN]), ("time_to_step", [np.inf]),
+    ("support_polygon", Polygon([(0, 0), (0, 0.1), (NAN, 0.1), (0.2, 0)])),
+])
+def test_calculator_reports_a_non_finite_estimate_instead_of_a_region(port, value):
+    """A NaN or infinite estimate gives estimate_valid = 0, an empty region, a NaN margin and
+    (when the ICP itself is not finite) a NaN ICP, without raising in the callback."""
+    calc = CaptureRegionCalculator(CaptureRegionParams(z0=0.94, max_vertices=16))
+    context = _calculator_context(calc, [0.0, 0.0, 0.97], [0.3, 0.0, 0.0], FOOT, [0.04, 0.0], 0.2)
+    assert calc.GetOutputPort("estimate_valid").Eval(context)[0] == 1.0
+    assert calc.GetOutputPort("capturability_margin").Eval(context)[0] > 0
+    if port == "support_polygon":
+        calc.GetInputPort(port).FixValue(context, AbstractValue.Make(value))
+    else:
+        calc.GetInputPort(port).FixValue(context, value)
+    assert calc.GetOutputPort("estimate_valid").Eval(context)[0] == 0.0
+    assert calc.GetOutputPort("capture_region").Eval(context).is_empty
+    assert math.isnan(calc.GetOutputPort("capturability_margin").Eval(context)[0])
+    verts = calc.GetOutputPort("capture_region_vertices").Eval(context)
+    assert verts[0] == 0 and np.isnan(verts[1:]).all()
+    icp = calc.GetOutputPort("icp").Eval(context)
+    assert np.isnan(icp).all() == (port in ("com", "com_velocity"))
+    # Recovers when the estimate is finite again.
+    fresh = _calculator_context(calc, [0.0, 0.0, 0.97], [0.3, 0.0, 0.0], FOOT, [0.04, 0.0], 0.2)
+    assert calc.GetOutputPort("estimate_valid").Eval(fresh)[0] == 1.0
+
+
+def test_calculator_keeps_raising_for_a_non_convex_support_polygon():
+    calc = CaptureRegionCalculator(CaptureRegionParams(z0=0.94))
+    concave = Polygon([(0, 0), (0.2, 0), (0.1, 0.02), (0.2, 0.1), (0, 0.1)])
+    context = _calculator_context(calc, [0.0, 0.0, 0.97], [0.3, 0.0, 0.0], concave, [0.04, 0.0], 0.2)
+    with pytest.raises(ValueError, match="support_polygon.*convex"):
+        calc.GetOutputPort("capturability_margin").Eval(context)
+
+
+def test_fast_path_matches_shapely_buffer_and_disk():
+    """The closed-form offset and disk cut against shapely's buffer and intersection."""
+    from m2v2.geometry import disk
+    icp, ref = np.array([0.30, 0.12]), np.array([0.04, 0.0])
+    for A in (BIG, [box(x, y, x + 0.12, y + 0.12) for x in (-0.4, 0.1, 0.35) for y in (-0.35, 0.05, 0.3)]):
+        cp = capture_polygons(FOOT, icp, A, 0.25, 3.23, 0.123, 0.45)
+        fast = capture_region(cp, ref)
+        slow = unary_union([c.buffer(0.123, quad_segs=8) for c in cp.C_P]).intersection(
+            disk(ref, 0.45, quad_segs=16))
+        assert fast.symmetric_difference(slow).area < 1e-12 * max(1.0, slow.area)
+        assert fast.area == pytest.approx(slow.area, rel=1e-12)
