@@ -12,7 +12,7 @@ the one shapely object built per tick is the output region.
 
 import functools
 import math
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, field
 from typing import Optional
 
 import numpy as np
@@ -23,14 +23,19 @@ from shapely.geometry import MultiPolygon, Polygon
 from shapely.geometry.base import BaseGeometry
 from shapely.ops import unary_union
 
+from m2v2.geometry import (MAX_LENGTH, REL_TOL, _ring_tuples, as_convex_polygon, checked_polygon,
+                           checked_polygons, clip_list_right_of, convex_clockwise, disk,
+                           finite_float, finite_point, half_plane_right_of, int_at_least, length,
+                           length_tolerance, polygons_of, positive_float, square_tuples,
+                           unbounded_ground)
 from m2v2.model import sole_r_max
-from m2v2.geometry import (PolygonError, as_convex_polygon, checked_polygon, checked_polygons,
-                           clip_list_right_of, convex_clockwise, disk, finite_float, finite_point,
-                           half_plane_right_of, int_at_least, length_tolerance, nonnegative_float,
-                           polygons_of, positive_float, square_tuples, unbounded_ground,
-                           _ring_tuples)
 
 GRAVITY = 9.81
+
+#: Upper bounds on the resolution arguments: beyond them a region would have millions of
+#: vertices (and max_vertices sizes a vector port).
+MAX_QUAD_SEGS = 1024
+MAX_VERTICES = 1_000_000
 
 Point2 = tuple[float, float]
 
@@ -49,7 +54,11 @@ def instantaneous_capture_point(com: np.ndarray, com_velocity: np.ndarray, omega
     cx, cy = finite_point(com, "com", (2, 3))
     vx, vy = finite_point(com_velocity, "com_velocity", (2, 3))
     w = positive_float(omega0, "omega0")
-    return np.array([cx + vx / w, cy + vy / w])
+    x, y = cx + vx / w, cy + vy / w
+    if not (abs(x) <= MAX_LENGTH and abs(y) <= MAX_LENGTH):
+        raise ValueError(f"com_velocity: the ICP com + com_velocity / omega0 = ({x}, {y}) is "
+                         f"beyond {MAX_LENGTH:g} m")
+    return np.array([x, y])
 
 
 class _Piece:
@@ -65,6 +74,14 @@ class _Piece:
         if self._poly is None:
             self._poly = Polygon(self.V)
         return self._poly
+
+
+def _piece_of(q: Polygon) -> _Piece:
+    """A piece shapely cut out: convex ones go on in the fast path's form, their polygon
+    rebuilt from those vertices (twins a tolerance apart merged), so that C_P shows exactly
+    what the offset grows; the others stay shapely polygons."""
+    V = None if q.interiors else convex_clockwise(_ring_tuples(q))
+    return _Piece(None if V is not None else q, V)
 
 
 def _pieces_of(A, name: str) -> list[_Piece]:
@@ -120,8 +137,7 @@ def _bound_piece(piece: _Piece, lines: list[tuple[Point2, Point2]]) -> list[_Pie
         for r0, r1 in lines:
             h = half_plane_right_of(np.array(r0), np.array(r1), _reach(pieces, r0, r1))
             pieces = [q for p in pieces for q in polygons_of(p.intersection(h))]
-        return [_Piece(q, None if q.interiors else convex_clockwise(_ring_tuples(q)))
-                for q in pieces if q.area > 0]
+        return [_piece_of(q) for q in pieces if q.area > 0]
     for r0, r1 in lines:
         W = clip_list_right_of(W, r0, r1)
         if len(W) < 3:
@@ -264,15 +280,15 @@ def capture_polygons(S: Polygon, icp: np.ndarray, A: list[Polygon], time_to_step
     pieces = _pieces_of(A, "A")
     t = finite_float(time_to_step, "time_to_step")
     w = positive_float(omega0, "omega0")
-    r_max = nonnegative_float(r_max, "r_max")
-    l_max = nonnegative_float(l_max, "l_max")
+    r_max = length(r_max, "r_max")
+    l_max = length(l_max, "l_max")
     window = None
     if keep_within is not None:
         try:
             center, radius = keep_within
         except (TypeError, ValueError) as e:
             raise ValueError(f"keep_within: expected (center, radius), got {keep_within!r}") from e
-        window = (finite_point(center, "keep_within[0]"), nonnegative_float(radius, "keep_within[1]"))
+        window = (finite_point(center, "keep_within[0]"), length(radius, "keep_within[1]"))
     return _capture_polygons(V, tol, p, pieces, t, w, r_max, l_max, window)
 
 
@@ -334,8 +350,7 @@ def _near(pieces: list[_Piece], center: Point2, radius: float) -> list[_Piece]:
                     out.append(_Piece(None, W))
         else:
             box = Polygon([(lo_x, lo_y), (hi_x, lo_y), (hi_x, hi_y), (lo_x, hi_y)])
-            out += [_Piece(q, None if q.interiors else convex_clockwise(_ring_tuples(q)))
-                    for q in polygons_of(a.polygon().intersection(box))]
+            out += [_piece_of(q) for q in polygons_of(a.polygon().intersection(box))]
     return out
 
 
@@ -437,6 +452,7 @@ def _clip_to_disk(P: list[Point2], c: Point2, l: float, sides: int) -> list[Poin
     out: list[Point2] = []
     pending = None          # (edge, point) of the last exit from the disk
     first_entry = None      # (edge, point) if the first event met was an entry
+    crossed = False         # P's boundary enters or leaves the disk somewhere
     inconsistent = False
     for i in range(n):
         j = i + 1 - n
@@ -481,6 +497,7 @@ def _clip_to_disk(P: list[Point2], c: Point2, l: float, sides: int) -> list[Poin
                     t1, kout = t, k
         if empty or (kin >= 0 and t0 >= t1):
             continue
+        crossed |= kin >= 0 or kout >= 0
         if kin >= 0:
             entry = (ax + t0 * dx + cx, ay + t0 * dy + cy)
             if pending is not None:
@@ -503,12 +520,15 @@ def _clip_to_disk(P: list[Point2], c: Point2, l: float, sides: int) -> list[Poin
         # Exits and entries do not pair up (rounding at a tangency): clip by every edge
         # instead, slower but plainly correct.
         return _clip_by_edges(P, range(sides), verts, c, l)
+    if out and crossed:
+        # A crossing at (a rounding away from) a disk vertex puts that vertex next to the
+        # crossing point, possibly a hair outside P: a spike GEOS calls self-intersection.
+        out = _drop_near_duplicates(out, REL_TOL * l + 8 * math.ulp(abs(cx) + abs(cy) + l))
     if not out:
-        # No part of P's boundary is in the disk: the disk is inside P, or they are apart.
-        vx, vy = verts[0]
-        x, y = cx + l * vx, cy + l * vy
-        inside = all((P[i + 1 - n][0] - P[i][0]) * (y - P[i][1])
-                     - (P[i + 1 - n][1] - P[i][1]) * (x - P[i][0]) <= 0.0 for i in range(n))
+        # No part of P's boundary is in the disk: the disk is inside P, or they are apart,
+        # as its centre is (the centre is far from P's boundary, unlike a tangent vertex).
+        inside = all((P[i + 1 - n][0] - P[i][0]) * (cy - P[i][1])
+                     - (P[i + 1 - n][1] - P[i][1]) * (cx - P[i][0]) <= 0.0 for i in range(n))
         return [(cx + l * vx, cy + l * vy) for vx, vy in verts[::-1]] if inside else []
     return out
 
@@ -589,10 +609,9 @@ def capture_region(cp: CapturePolygons, reference_point: np.ndarray, quad_segs: 
     if not isinstance(cp, CapturePolygons):
         raise ValueError(f"cp: expected CapturePolygons, got {type(cp).__name__}")
     c = finite_point(reference_point, "reference_point")
-    q = int_at_least(quad_segs, "quad_segs", 1)
-    r = nonnegative_float(cp.r_max if offset is None else offset,
-                          "cp.r_max" if offset is None else "offset")
-    l = nonnegative_float(cp.l_max, "cp.l_max")
+    q = int_at_least(quad_segs, "quad_segs", 1, MAX_QUAD_SEGS)
+    r = length(cp.r_max if offset is None else offset, "cp.r_max" if offset is None else "offset")
+    l = length(cp.l_max, "cp.l_max")
     return _capture_region(cp.pieces(), c, q, r, l).geometry()
 
 
@@ -644,7 +663,7 @@ def vertices_vector(C: BaseGeometry, max_vertices: int) -> np.ndarray:
     """
     if not isinstance(C, BaseGeometry):
         raise ValueError(f"C: expected a shapely geometry, got {type(C).__name__}")
-    max_vertices = int_at_least(max_vertices, "max_vertices", 0)
+    max_vertices = int_at_least(max_vertices, "max_vertices", 0, MAX_VERTICES)
     out = np.full(1 + 2 * max_vertices, np.nan)
     rows = []
     for poly in polygons_of(C):
@@ -678,10 +697,10 @@ class CaptureRegionParams:
         z0 may be None (derived from the model later). Returns self."""
         if self.z0 is not None:
             positive_float(self.z0, f"{where}.z0")
-        nonnegative_float(self.r_max, f"{where}.r_max")
-        nonnegative_float(self.l_max, f"{where}.l_max")
-        int_at_least(self.max_vertices, f"{where}.max_vertices", 1)
-        int_at_least(self.quad_segs, f"{where}.quad_segs", 1)
+        length(self.r_max, f"{where}.r_max")
+        length(self.l_max, f"{where}.l_max")
+        int_at_least(self.max_vertices, f"{where}.max_vertices", 1, MAX_VERTICES)
+        int_at_least(self.quad_segs, f"{where}.quad_segs", 1, MAX_QUAD_SEGS)
         return self
 
 
@@ -781,7 +800,7 @@ class CaptureRegionCalculator(LeafSystem):
         v = self._com_velocity.Eval(context)
         w = self._omega0
         x, y = float(r[0]) + float(v[0]) / w, float(r[1]) + float(v[1]) / w
-        return (x, y) if math.isfinite(x) and math.isfinite(y) else None
+        return (x, y) if abs(x) <= MAX_LENGTH and abs(y) <= MAX_LENGTH else None  # NaN fails too
 
     def _calc_icp(self, context, output):
         p = self._icp(context)
@@ -796,7 +815,8 @@ class CaptureRegionCalculator(LeafSystem):
         # (vertices, tolerance), or None if the polygon has non-finite vertices: that comes
         # from a failed state estimate, reported through estimate_valid rather than raised.
         S = self._support.Eval(context)
-        if isinstance(S, Polygon) and not S.is_empty and not np.isfinite(shapely.get_coordinates(S)).all():
+        if isinstance(S, Polygon) and not S.is_empty and not (
+                np.abs(shapely.get_coordinates(S)) <= MAX_LENGTH).all():  # NaN fails too
             value.set_value(None)
             return
         value.set_value(_support_tuples(S, "support_polygon"))
@@ -808,7 +828,7 @@ class CaptureRegionCalculator(LeafSystem):
         ref = self._reference.Eval(context)
         c = (float(ref[0]), float(ref[1]))
         t = float(self._time_to_step.Eval(context)[0])
-        if (support is None or icp is None or not (math.isfinite(c[0]) and math.isfinite(c[1])
+        if (support is None or icp is None or not (abs(c[0]) <= MAX_LENGTH and abs(c[1]) <= MAX_LENGTH
                                                   and math.isfinite(t))):
             value.set_value(CaptureRegionResult())
             return

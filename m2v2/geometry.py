@@ -25,6 +25,14 @@ UNBOUNDED = 1.0e3
 #: Relative tolerance of the geometric predicates, as a fraction of the polygon's extent.
 REL_TOL = 1e-9
 
+#: Largest |coordinate| or length [m] accepted: squares and products of lengths (areas,
+#: cross products, the ICP's e^50 growth) must stay far from float overflow.
+MAX_LENGTH = 1e100
+
+#: A polygon must be larger than this many rounding floors of its coordinates, or its shape
+#: is lost to rounding (a 1e-7 m foot at 1e9 m from the origin).
+MIN_RESOLUTION = 1e6
+
 Point2 = tuple[float, float]
 
 
@@ -62,10 +70,21 @@ def nonnegative_float(value, name: str) -> float:
     return v
 
 
-def int_at_least(value, name: str, low: int) -> int:
-    """int(value), or ValueError naming `name` unless it is an integer (not a bool) >= low."""
+def length(value, name: str) -> float:
+    """A length [m]: finite_float in [0, MAX_LENGTH]."""
+    v = nonnegative_float(value, name)
+    if v > MAX_LENGTH:
+        raise ValueError(f"{name}: expected a length <= {MAX_LENGTH:g} m, got {value!r}")
+    return v
+
+
+def int_at_least(value, name: str, low: int, high: int | None = None) -> int:
+    """int(value), or ValueError naming `name` unless it is an integer (not a bool) >= low
+    (and <= high if given)."""
     if isinstance(value, bool) or not isinstance(value, numbers.Integral) or value < low:
         raise ValueError(f"{name}: expected an integer >= {low}, got {value!r}")
+    if high is not None and value > high:
+        raise ValueError(f"{name}: expected an integer <= {high}, got {value!r}")
     return int(value)
 
 
@@ -84,6 +103,8 @@ def finite_point(value, name: str, sizes: tuple[int, ...] = (2,)) -> Point2:
     if coords is None:
         raise ValueError(f"{name}: expected a vector of {' or '.join(map(str, sizes))} finite "
                          f"numbers, got {value!r}")
+    if abs(coords[0]) > MAX_LENGTH or abs(coords[1]) > MAX_LENGTH:
+        raise ValueError(f"{name}: coordinates beyond {MAX_LENGTH:g} m, got {value!r}")
     return coords[0], coords[1]
 
 
@@ -167,6 +188,15 @@ def convex_clockwise(V: list[Point2], tol: float | None = None) -> list[Point2] 
     return U
 
 
+_TINY = 2.2250738585072014e-308  # the smallest normal float
+
+
+def _flush_subnormals(poly: Polygon) -> Polygon:
+    def flush(coords):
+        return [(0.0 if abs(x) < _TINY else x, 0.0 if abs(y) < _TINY else y) for x, y in coords]
+    return Polygon(flush(poly.exterior.coords), [flush(r.coords) for r in poly.interiors])
+
+
 def as_polygon(value, name: str = "polygon") -> Polygon:
     """A valid shapely Polygon of positive area from a Polygon or an (n, 2) vertex array.
 
@@ -200,9 +230,18 @@ def checked_polygon(value, name: str = "polygon") -> tuple[Polygon, list[Point2]
     V = _ring_tuples(poly)
     if not all(math.isfinite(x) and math.isfinite(y) for x, y in V):
         raise PolygonError(f"{name}: vertices must be finite, got {V}")
+    if any(0.0 < abs(x) < _TINY or 0.0 < abs(y) < _TINY for x, y in V):
+        # GEOS's overlay goes wrong by ~1e-6 m on subnormal coordinates; they are zeros.
+        poly = _flush_subnormals(poly)
+        V = _ring_tuples(poly)
     if len(V) < 3:
         raise PolygonError(f"{name} has zero area (fewer than 3 vertices)")
     ext, floor = extent_and_floor(V)
+    if floor > 8.0 * math.ulp(MAX_LENGTH):
+        raise PolygonError(f"{name}: coordinates beyond {MAX_LENGTH:g} m")
+    if ext <= MIN_RESOLUTION * floor:
+        raise PolygonError(f"{name} is too small (extent {ext:g} m) to be resolved at its "
+                           f"coordinates' magnitude (rounding {floor:g} m)")
     tol = max(REL_TOL * ext, floor)
     convex = None if poly.interiors else convex_clockwise(V, tol)
     if convex is not None:

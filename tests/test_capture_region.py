@@ -14,7 +14,7 @@ from m2v2.capture_region import (CaptureRegionCalculator, CaptureRegionParams, b
                                  capturability_margin, capture_polygons, capture_region,
                                  instantaneous_capture_point, support_polygon, vertices_vector,
                                  visible_vertices)
-from m2v2.geometry import PolygonError, as_polygon, max_distance_to_boundary
+from m2v2.geometry import PolygonError, as_polygon, disk, max_distance_to_boundary
 
 UNIT_SQUARE = Polygon([(0, 0), (0, 1), (1, 1), (1, 0)])  # clockwise
 BIG = [box(-10, -10, 10, 10)]
@@ -373,3 +373,12 @@ def test_fast_path_matches_shapely_buffer_and_disk():
             disk(ref, 0.45, quad_segs=16))
         assert fast.symmetric_difference(slow).area < 1e-12 * max(1.0, slow.area)
         assert fast.area == pytest.approx(slow.area, rel=1e-12)
+
+
+def test_subnormal_coordinates_are_zeros():
+    """GEOS's overlay errs by ~1e-6 m on subnormal coordinates; they are flushed to zero."""
+    stone = Polygon([(0.5, 2.225e-311), (0.5, 0.5), (0, 0.5), (0, 2.225e-311)])
+    cp = capture_polygons(box(-0.3, -0.2, 0.4, 0.25), np.array([0.0, 0.0]), [stone], 0.0, 1.0, 0.0, 0.45)
+    assert cp.C_P[0].equals(box(0, 0, 0.5, 0.5))
+    C = capture_region(cp, np.array([0.0, 0.25]))
+    assert C.area == pytest.approx(box(0, 0, 0.5, 0.5).intersection(disk((0, 0.25), 0.45, 16)).area, rel=1e-12)

@@ -47,7 +47,9 @@ def test_icp_inside_the_foot_leaves_A_whole(pts, weights, spec, t):
     w = np.asarray(weights[:len(V)]) + 1e-3
     icp = (w / w.sum()) @ V  # a convex combination of the vertices: inside S
     A = _stones(spec)
-    assert capture_polygons(S, np.array(icp), A, t, OMEGA0, R_MAX, L_MAX).C_P == A
+    C_P = capture_polygons(S, np.array(icp), A, t, OMEGA0, R_MAX, L_MAX).C_P
+    # The same polygons; subnormal coordinates come back as the zeros they stand for.
+    assert len(C_P) == len(A) and all(c.equals_exact(a, tolerance=1e-300) for c, a in zip(C_P, A))
 
 
 @settings(max_examples=150, deadline=None)
