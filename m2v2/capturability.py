@@ -11,7 +11,7 @@ from shapely.geometry import Polygon
 from shapely.geometry.base import BaseGeometry
 
 from m2v2.capture_region import capture_polygons, capture_region
-from m2v2.geometry import int_at_least, nonnegative_float, positive_float
+from m2v2.geometry import int_at_least, length, nonnegative_float, positive_float
 
 
 def step_ratio(omega0: float, step_time: float) -> float:
@@ -31,8 +31,8 @@ def capture_radius(n: int, r_max: float, l_max: float, omega0: float, step_time:
     n: int >= 0; r_max, l_max [m] >= 0; omega0 [1/s] > 0; step_time [s] >= 0.
     """
     n = int_at_least(n, "n", 0)
-    r_max = nonnegative_float(r_max, "r_max")
-    l_max = nonnegative_float(l_max, "l_max")
+    r_max = length(r_max, "r_max")
+    l_max = length(l_max, "l_max")
     x = positive_float(omega0, "omega0") * nonnegative_float(step_time, "step_time")
     if n == 0:
         return r_max
@@ -45,8 +45,8 @@ def capture_radius_infinite(r_max: float, l_max: float, omega0: float, step_time
     """d_infinity [m] = r_max + l_max e / (1 - e), e = exp(-omega0 dt_s): the limit of d_N
     (d_N = r_max + l_max (e + ... + e^N)), the edge of the viable-capture basin; inf when
     dt_s = 0."""
-    r_max = nonnegative_float(r_max, "r_max")
-    l_max = nonnegative_float(l_max, "l_max")
+    r_max = length(r_max, "r_max")
+    l_max = length(l_max, "l_max")
     x = positive_float(omega0, "omega0") * nonnegative_float(step_time, "step_time")
     if x == 0.0:
         return math.inf if l_max > 0 else r_max
