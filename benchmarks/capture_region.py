@@ -1,24 +1,36 @@
-"""Cost of one capture-region evaluation (issue: capture region, item 6).
+"""Cost of one capture-region evaluation (issue: capture region, item 6; issue: real time).
 
 Median over --repeats batches of the time per call of the full 1-step computation
 (Algorithm 1 + offset + l_max disk) for one foot on flat ground and for twelve stepping
-stones, as plain functions and through the CaptureRegionCalculator's output port (with the
-cache defeated, so each call recomputes).
+stones, as plain functions (arguments checked on every call) and through the
+CaptureRegionCalculator's output port (with the cache defeated, so each call recomputes).
+
+The first four rows are the ones tracked since the issue was opened (the port read is
+`capturability_margin`). The last two are what a running diagram can cost more: reading
+the `capture_region` port as well (the shapely geometry is built only then), and a support
+polygon that changes every tick (as when the estimated foot moves), which is validated
+again.
 
     python benchmarks/capture_region.py [--calls 2000] [--repeats 7]
+
+Runnable from any working directory: the repository root is put on sys.path.
 """
 
 import argparse
+import pathlib
 import statistics
+import sys
 import time
 
-import numpy as np
-from pydrake.common.value import AbstractValue
-from shapely.geometry import box
+sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent.parent))
 
-from m2v2.capture_region import (CaptureRegionCalculator, CaptureRegionParams, capture_polygons,
-                                 capture_region, omega0_of)
-from m2v2.geometry import unbounded_ground
+import numpy as np  # noqa: E402
+from pydrake.common.value import AbstractValue  # noqa: E402
+from shapely.geometry import Polygon, box  # noqa: E402
+
+from m2v2.capture_region import (CaptureRegionCalculator, CaptureRegionParams,  # noqa: E402
+                                 capture_polygons, capture_region, omega0_of)
+from m2v2.geometry import unbounded_ground  # noqa: E402
 
 FOOT = box(-0.07, -0.055, 0.15, 0.055)
 REFERENCE = np.array([0.04, 0.0])
@@ -58,25 +70,46 @@ def main() -> None:
     calc.GetInputPort("support_polygon").FixValue(context, AbstractValue.Make(FOOT))
     calc.GetInputPort("contact_reference_point").FixValue(context, REFERENCE)
     port = calc.GetOutputPort("capturability_margin")
+    region_port = calc.GetOutputPort("capture_region")
+    support_port = calc.GetInputPort("support_polygon")
+    # Two copies of the foot a hair apart: alternating them is a new support polygon each tick.
+    feet = [AbstractValue.Make(FOOT), AbstractValue.Make(Polygon(np.asarray(FOOT.exterior.coords) + 1e-12))]
     counter = [0]
 
-    def system(stones):
+    def system(stones, read_region=False, move_foot=False):
         if stones:
             calc.GetInputPort("allowable_cop_regions").FixValue(context, AbstractValue.Make(STONES))
 
         def call():
             counter[0] += 1  # a new input value invalidates the cache: every call recomputes
             calc.GetInputPort("time_to_step").FixValue(context, [0.25 + 1e-12 * (counter[0] % 2)])
+            if move_foot:
+                support_port.FixValue(context, feet[counter[0] % 2])
             port.Eval(context)
+            if read_region:
+                region_port.Eval(context)
         return call
 
-    rows = [("one foot, flat ground: functions", per_call(plain(ground), args.calls, args.repeats)),
-            ("one foot, flat ground: LeafSystem port", per_call(system(False), args.calls, args.repeats)),
-            ("twelve stepping stones: functions", per_call(plain(STONES), args.calls, args.repeats)),
-            ("twelve stepping stones: LeafSystem port", per_call(system(True), args.calls, args.repeats))]
+    rows = [("one foot, flat ground: functions", plain(ground)),
+            ("one foot, flat ground: LeafSystem port", system(False)),
+            ("twelve stepping stones: functions", plain(STONES)),
+            ("twelve stepping stones: LeafSystem port", system(True)),
+            ("one foot: port + capture_region geometry", None),
+            ("one foot: port, support polygon moving", None)]
     print(f"capture region, median of {args.repeats} x {args.calls} calls")
-    for label, us in rows:
-        print(f"  {label:<42} {us:7.1f} us/call")
+    for i, (label, fn) in enumerate(rows):
+        if i == 4:  # the stepping stones stay connected otherwise
+            calc = CaptureRegionCalculator(p)
+            context = calc.CreateDefaultContext()
+            for name, value in (("com", [0.2, 0.08, p.z0]), ("com_velocity", [0.1 * w, 0.04 * w, 0.0]),
+                                ("contact_reference_point", REFERENCE)):
+                calc.GetInputPort(name).FixValue(context, value)
+            calc.GetInputPort("support_polygon").FixValue(context, AbstractValue.Make(FOOT))
+            port, region_port = calc.GetOutputPort("capturability_margin"), calc.GetOutputPort("capture_region")
+            support_port = calc.GetInputPort("support_polygon")
+        if fn is None:
+            fn = system(False, read_region=(i == 4), move_foot=(i == 5))
+        print(f"  {label:<42} {per_call(fn, args.calls, args.repeats):7.1f} us/call", flush=True)
 
 
 if __name__ == "__main__":
