@@ -24,13 +24,18 @@ import time
 
 sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent.parent))
 
-import numpy as np  # noqa: E402
-from pydrake.common.value import AbstractValue  # noqa: E402
-from shapely.geometry import Polygon, box  # noqa: E402
+import numpy as np
+from pydrake.common.value import AbstractValue
+from shapely.geometry import Polygon, box
 
-from m2v2.capture_region import (CaptureRegionCalculator, CaptureRegionParams,  # noqa: E402
-                                 capture_polygons, capture_region, omega0_of)
-from m2v2.geometry import unbounded_ground  # noqa: E402
+from m2v2.capture_region import (
+    CaptureRegionCalculator,
+    CaptureRegionParams,
+    capture_polygons,
+    capture_region,
+    omega0_of,
+)
+from m2v2.geometry import unbounded_ground
 
 FOOT = box(-0.07, -0.055, 0.15, 0.055)
 REFERENCE = np.array([0.04, 0.0])

@@ -22,10 +22,9 @@ ROOT = pathlib.Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "tests"))
 
-from hypothesis import HealthCheck, given, seed, settings  # noqa: E402
-from hypothesis import strategies as st  # noqa: E402
-
-import test_capture_region_fuzz as fuzz  # noqa: E402
+import test_capture_region_fuzz as fuzz
+from hypothesis import HealthCheck, given, seed, settings
+from hypothesis import strategies as st
 
 
 def run(name: str, prop, examples: int, rng_seed: int) -> collections.Counter:

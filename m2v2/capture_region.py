@@ -23,11 +23,27 @@ from shapely.geometry import MultiPolygon, Polygon
 from shapely.geometry.base import BaseGeometry
 from shapely.ops import unary_union
 
-from m2v2.geometry import (MAX_LENGTH, REL_TOL, _ring_tuples, as_convex_polygon, checked_polygon,
-                           checked_polygons, clip_list_right_of, convex_clockwise, disk,
-                           finite_float, finite_point, half_plane_right_of, int_at_least, length,
-                           length_tolerance, polygons_of, positive_float, square_tuples,
-                           unbounded_ground)
+from m2v2.geometry import (
+    MAX_LENGTH,
+    REL_TOL,
+    _ring_tuples,
+    as_convex_polygon,
+    checked_polygon,
+    checked_polygons,
+    clip_list_right_of,
+    convex_clockwise,
+    disk,
+    finite_float,
+    finite_point,
+    half_plane_right_of,
+    int_at_least,
+    length,
+    length_tolerance,
+    polygons_of,
+    positive_float,
+    square_tuples,
+    unbounded_ground,
+)
 from m2v2.model import sole_r_max
 
 GRAVITY = 9.81
@@ -65,7 +81,7 @@ class _Piece:
     """One polygon of A or C_P: the shapely Polygon (built only when asked for) and, if it is
     convex without holes, its clockwise vertex tuples (the fast path's form)."""
 
-    __slots__ = ("_poly", "V")
+    __slots__ = ("V", "_poly")
 
     def __init__(self, poly: Polygon | None, V: list[Point2] | None):
         self._poly, self.V = poly, V
@@ -445,14 +461,13 @@ def _clip_to_disk(P: list[Point2], c: Point2, l: float, sides: int) -> list[Poin
         elif rho2 > l2:  # beyond the circumscribed one
             ins.append(False)
         else:  # in between: the edge of its own sector decides
-            nx, ny = normals[int(math.floor(math.atan2(y, x) / step)) % sides]
+            nx, ny = normals[math.floor(math.atan2(y, x) / step) % sides]
             ins.append(nx * x + ny * y <= h)
     if all(ins):
         return P
     out: list[Point2] = []
     pending = None          # (edge, point) of the last exit from the disk
     first_entry = None      # (edge, point) if the first event met was an entry
-    crossed = False         # P's boundary enters or leaves the disk somewhere
     inconsistent = False
     for i in range(n):
         j = i + 1 - n
@@ -469,8 +484,8 @@ def _clip_to_disk(P: list[Point2], c: Point2, l: float, sides: int) -> list[Poin
             mx, my = ax + t * dx, ay + t * dy
             if mx * mx + my * my >= l2:
                 continue
-        sa = int(math.floor(math.atan2(ay, ax) / step)) % sides
-        sb = int(math.floor(math.atan2(by, bx) / step)) % sides
+        sa = math.floor(math.atan2(ay, ax) / step) % sides
+        sb = math.floor(math.atan2(by, bx) / step) % sides
         turn = ax * by - ay * bx
         if turn > 0.0:
             K = [(sa + m) % sides for m in range((sb - sa) % sides + 1)]
@@ -497,7 +512,6 @@ def _clip_to_disk(P: list[Point2], c: Point2, l: float, sides: int) -> list[Poin
                     t1, kout = t, k
         if empty or (kin >= 0 and t0 >= t1):
             continue
-        crossed |= kin >= 0 or kout >= 0
         if kin >= 0:
             entry = (ax + t0 * dx + cx, ay + t0 * dy + cy)
             if pending is not None:
@@ -520,10 +534,6 @@ def _clip_to_disk(P: list[Point2], c: Point2, l: float, sides: int) -> list[Poin
         # Exits and entries do not pair up (rounding at a tangency): clip by every edge
         # instead, slower but plainly correct.
         return _clip_by_edges(P, range(sides), verts, c, l)
-    if out and crossed:
-        # A crossing at (a rounding away from) a disk vertex puts that vertex next to the
-        # crossing point, possibly a hair outside P: a spike GEOS calls self-intersection.
-        out = _drop_near_duplicates(out, REL_TOL * l + 8 * math.ulp(abs(cx) + abs(cy) + l))
     if not out:
         # No part of P's boundary is in the disk: the disk is inside P, or they are apart,
         # as its centre is (the centre is far from P's boundary, unlike a tangent vertex).
@@ -559,8 +569,16 @@ def _disk_arc(exit_, entry, verts, c, l, sides) -> list[Point2]:
         if (xi - xo) * ex + (yi - yo) * ey < 0.0:
             count = sides
     cx, cy = c
-    return [(cx + l * verts[(kout - m) % sides][0], cy + l * verts[(kout - m) % sides][1])
-            for m in range(count)]
+    out = [(cx + l * verts[(kout - m) % sides][0], cy + l * verts[(kout - m) % sides][1])
+           for m in range(count)]
+    # A crossing at (a rounding away from) a disk vertex puts that vertex next to the
+    # crossing point, possibly a hair outside P: a spike GEOS calls self-intersection.
+    tol = REL_TOL * l + 8 * math.ulp(abs(cx) + abs(cy) + l)
+    if out and abs(out[0][0] - xo) <= tol and abs(out[0][1] - yo) <= tol:
+        del out[0]
+    if out and abs(out[-1][0] - xi) <= tol and abs(out[-1][1] - yi) <= tol:
+        del out[-1]
+    return out
 
 
 def _as_region(parts: list[Polygon]) -> BaseGeometry:
@@ -579,7 +597,7 @@ class _Region:
     lists (overlapping when there are several), the shapely geometry built on first use.
     The area of a single part comes from its vertices, so a margin alone costs no shapely."""
 
-    __slots__ = ("parts", "_geometry", "_area")
+    __slots__ = ("_area", "_geometry", "parts")
 
     def __init__(self, parts: list[list[Point2]] | None, geometry: BaseGeometry | None = None,
                  area: float | None = None):
@@ -607,7 +625,7 @@ def capture_region(cp: CapturePolygons, reference_point: np.ndarray, quad_segs: 
     instead of r_max (the N-step construction offsets by d_{N-1}).
     """
     if not isinstance(cp, CapturePolygons):
-        raise ValueError(f"cp: expected CapturePolygons, got {type(cp).__name__}")
+        raise ValueError(f"cp: expected CapturePolygons, got {type(cp).__name__}")  # noqa: TRY004 (the issue: every bad argument is a ValueError)
     c = finite_point(reference_point, "reference_point")
     q = int_at_least(quad_segs, "quad_segs", 1, MAX_QUAD_SEGS)
     r = length(cp.r_max if offset is None else offset, "cp.r_max" if offset is None else "offset")
@@ -636,7 +654,7 @@ def _capture_region(pieces: list[_Piece], c: Point2, quad_segs: int, r: float, l
 def capturability_margin(C: BaseGeometry) -> float:
     """The 1-step capturability margin: the area of the capture region [m^2] (Sec. 5)."""
     if not isinstance(C, BaseGeometry):
-        raise ValueError(f"C: expected a shapely geometry, got {type(C).__name__}")
+        raise ValueError(f"C: expected a shapely geometry, got {type(C).__name__}")  # noqa: TRY004
     return float(C.area)
 
 
@@ -662,7 +680,7 @@ def vertices_vector(C: BaseGeometry, max_vertices: int) -> np.ndarray:
     were kept).
     """
     if not isinstance(C, BaseGeometry):
-        raise ValueError(f"C: expected a shapely geometry, got {type(C).__name__}")
+        raise ValueError(f"C: expected a shapely geometry, got {type(C).__name__}")  # noqa: TRY004
     max_vertices = int_at_least(max_vertices, "max_vertices", 0, MAX_VERTICES)
     out = np.full(1 + 2 * max_vertices, np.nan)
     rows = []

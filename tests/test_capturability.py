@@ -6,8 +6,12 @@ import numpy as np
 import pytest
 from shapely.geometry import box
 
-from m2v2.capturability import (capture_radius, capture_radius_infinite, n_step_capture_region,
-                                step_ratio)
+from m2v2.capturability import (
+    capture_radius,
+    capture_radius_infinite,
+    n_step_capture_region,
+    step_ratio,
+)
 from m2v2.capture_region import capture_polygons, capture_region, omega0_of
 
 FOOT = box(-0.07, -0.055, 0.15, 0.055)

@@ -10,10 +10,19 @@ from pydrake.common.value import AbstractValue
 from shapely.geometry import Polygon, box
 from shapely.ops import unary_union
 
-from m2v2.capture_region import (CaptureRegionCalculator, CaptureRegionParams, bound, omega0_of,
-                                 capturability_margin, capture_polygons, capture_region,
-                                 instantaneous_capture_point, support_polygon, vertices_vector,
-                                 visible_vertices)
+from m2v2.capture_region import (
+    CaptureRegionCalculator,
+    CaptureRegionParams,
+    bound,
+    capturability_margin,
+    capture_polygons,
+    capture_region,
+    instantaneous_capture_point,
+    omega0_of,
+    support_polygon,
+    vertices_vector,
+    visible_vertices,
+)
 from m2v2.geometry import PolygonError, as_polygon, disk, max_distance_to_boundary
 
 UNIT_SQUARE = Polygon([(0, 0), (0, 1), (1, 1), (1, 0)])  # clockwise
@@ -216,32 +225,32 @@ FOOT = box(-0.07, -0.055, 0.15, 0.055)
 
 
 @pytest.mark.parametrize("kwargs,name", [
-    (dict(icp=np.array([NAN, 0.0])), "icp"),
-    (dict(icp=np.array([np.inf, 0.0])), "icp"),
-    (dict(icp=np.array([0.3])), "icp"),
-    (dict(icp="ab"), "icp"),
-    (dict(time_to_step=NAN), "time_to_step"),
-    (dict(time_to_step=None), "time_to_step"),
-    (dict(omega0=0.0), "omega0"),
-    (dict(omega0=-1.0), "omega0"),
-    (dict(r_max=-0.1), "r_max"),
-    (dict(l_max=-0.1), "l_max"),
-    (dict(l_max=NAN), "l_max"),
-    (dict(S=Polygon([(0, 0), (0.2, 0), (0.1, 0.02), (0.2, 0.1), (0, 0.1)])), "S"),  # non-convex
-    (dict(S=Polygon()), "S"),
-    (dict(S=box(0, 0, 1, 1).union(box(2, 0, 3, 1))), "S"),  # multi-part
-    (dict(S=Polygon([(0, 0), (NAN, 1), (1, 0)])), "S"),
-    (dict(S=Polygon([(0, 0), (1e300 * 10, 1), (1, 0)])), "S"),
-    (dict(A=[Polygon([(0, 0), (1, 1), (1, 0), (0, 1)])]), r"A\[0\]"),  # bowtie
-    (dict(A=[box(0, 0, 1, 1).union(box(2, 0, 3, 1))]), r"A\[0\]"),
-    (dict(A=box(0, 0, 1, 1)), "A"),
-    (dict(A=[None]), r"A\[0\]"),
-    (dict(keep_within=(np.array([NAN, 0.0]), 1.0)), "keep_within"),
-    (dict(keep_within=(np.zeros(2), -1.0)), "keep_within"),
+    ({"icp": np.array([NAN, 0.0])}, "icp"),
+    ({"icp": np.array([np.inf, 0.0])}, "icp"),
+    ({"icp": np.array([0.3])}, "icp"),
+    ({"icp": "ab"}, "icp"),
+    ({"time_to_step": NAN}, "time_to_step"),
+    ({"time_to_step": None}, "time_to_step"),
+    ({"omega0": 0.0}, "omega0"),
+    ({"omega0": -1.0}, "omega0"),
+    ({"r_max": -0.1}, "r_max"),
+    ({"l_max": -0.1}, "l_max"),
+    ({"l_max": NAN}, "l_max"),
+    ({"S": Polygon([(0, 0), (0.2, 0), (0.1, 0.02), (0.2, 0.1), (0, 0.1)])}, "S"),  # non-convex
+    ({"S": Polygon()}, "S"),
+    ({"S": box(0, 0, 1, 1).union(box(2, 0, 3, 1))}, "S"),  # multi-part
+    ({"S": Polygon([(0, 0), (NAN, 1), (1, 0)])}, "S"),
+    ({"S": Polygon([(0, 0), (1e300 * 10, 1), (1, 0)])}, "S"),
+    ({"A": [Polygon([(0, 0), (1, 1), (1, 0), (0, 1)])]}, r"A\[0\]"),  # bowtie
+    ({"A": [box(0, 0, 1, 1).union(box(2, 0, 3, 1))]}, r"A\[0\]"),
+    ({"A": box(0, 0, 1, 1)}, "A"),
+    ({"A": [None]}, r"A\[0\]"),
+    ({"keep_within": (np.array([NAN, 0.0]), 1.0)}, "keep_within"),
+    ({"keep_within": (np.zeros(2), -1.0)}, "keep_within"),
 ])
 def test_capture_polygons_names_the_bad_argument(kwargs, name):
-    args = dict(S=FOOT, icp=np.array([0.3, 0.1]), A=BIG, time_to_step=0.2, omega0=3.2,
-                r_max=0.12, l_max=0.5)
+    args = {"S": FOOT, "icp": np.array([0.3, 0.1]), "A": BIG, "time_to_step": 0.2, "omega0": 3.2,
+                "r_max": 0.12, "l_max": 0.5}
     args.update(kwargs)
     with pytest.raises(ValueError, match=f"^{name}"):
         capture_polygons(**args)
@@ -326,6 +335,7 @@ def test_params_validate_names_the_field():
         CaptureRegionParams(max_vertices=-1).validate()
 
 
+@pytest.mark.filterwarnings("ignore:invalid value encountered:RuntimeWarning")  # NaN polygons
 @pytest.mark.parametrize("port,value", [
     ("com", [NAN, 0.0, 0.97]), ("com", [0.0, np.inf, 0.97]), ("com_velocity", [NAN, 0.0, 0.0]),
     ("contact_reference_point", [0.04, NAN]), ("time_to_step", [NAN]), ("time_to_step", [np.inf]),

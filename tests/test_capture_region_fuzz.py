@@ -13,6 +13,7 @@ benchmarks/fuzz_capture_region.py runs the same properties with many more exampl
 import math
 
 import numpy as np
+import pytest
 import shapely
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
@@ -21,12 +22,21 @@ from shapely.geometry import LineString, MultiPoint, MultiPolygon, Point, Polygo
 from shapely.geometry.base import BaseGeometry
 from shapely.ops import unary_union
 
-from m2v2.capture_region import (CaptureRegionCalculator, CaptureRegionParams,
-                                 capturability_margin, capture_polygons, capture_region,
-                                 support_polygon, vertices_vector)
+from m2v2.capture_region import (
+    CaptureRegionCalculator,
+    CaptureRegionParams,
+    capturability_margin,
+    capture_polygons,
+    capture_region,
+    support_polygon,
+    vertices_vector,
+)
 from m2v2.geometry import MIN_RESOLUTION, disk
 
 NAN, INF = float("nan"), float("inf")
+
+# Building the NaN polygons (and Drake copying them) makes shapely warn; that is the point.
+pytestmark = pytest.mark.filterwarnings("ignore:invalid value encountered:RuntimeWarning")
 
 # Every example lives in unit coordinates first and is then scaled and shifted, so that the
 # same geometry is tried at 1e-7 m and at 1e3 m, at the origin and 1e7 m away.
@@ -157,12 +167,11 @@ def examples(draw):
     else:
         S = Polygon(_map(draw(convex_feet()), scale, shift))
     icp = _map([(draw(st.floats(-0.8, 0.8, allow_subnormal=False)), draw(st.floats(-0.8, 0.8, allow_subnormal=False)))], scale, shift)[0]
-    if draw(one_in(10)):  # ICP exactly on a vertex or an edge midpoint
-        if isinstance(S, Polygon) and clean:
-            V = list(S.exterior.coords)[:-1]
-            i = draw(st.integers(0, len(V) - 1))
-            a, b = V[i], V[(i + 1) % len(V)]
-            icp = a if draw(st.booleans()) else ((a[0] + b[0]) / 2, (a[1] + b[1]) / 2)
+    if draw(one_in(10)) and isinstance(S, Polygon) and clean:  # on a vertex or an edge midpoint
+        V = list(S.exterior.coords)[:-1]
+        i = draw(st.integers(0, len(V) - 1))
+        a, b = V[i], V[(i + 1) % len(V)]
+        icp = a if draw(st.booleans()) else ((a[0] + b[0]) / 2, (a[1] + b[1]) / 2)
     icp = np.array(icp)
     if draw(one_in(12)):
         icp, clean = draw(st.sampled_from([np.array([NAN, 0.0]), np.array([0.0, INF]), np.array([1.0]),
