@@ -113,7 +113,7 @@ def build_balance_controller(plant: MultibodyPlant, period: float, posture: Post
     b.ExportOutput(machine.GetOutputPort("legs_in_stance"), "legs_in_stance")
     b.ExportOutput(machine.GetOutputPort("controller_state"), "controller_state")
     b.ExportOutput(machine.GetOutputPort("desired_icp"), "desired_icp")
-    for name in ("icp", "capturability_margin", "capture_region_vertices"):
+    for name in ("icp", "capturability_margin", "capture_region_vertices", "estimate_valid"):
         b.ExportOutput(capture.GetOutputPort(name), name)
     for name in ("desired_cop", "virtual_toe_points", "leg_support_fractions", "fz", "body_torque"):
         b.ExportOutput(stance.GetOutputPort(name), name)
