@@ -22,9 +22,9 @@ ROOT = pathlib.Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "tests" / "capturability"))
 
-import test_capture_region_fuzz as fuzz
-from hypothesis import HealthCheck, given, seed, settings
-from hypothesis import strategies as st
+import test_capture_region_fuzz as fuzz  # noqa: E402 (found through the path above)
+from hypothesis import HealthCheck, given, seed, settings  # noqa: E402
+from hypothesis import strategies as st  # noqa: E402
 
 
 def run(name: str, prop, examples: int, rng_seed: int) -> collections.Counter:

@@ -46,7 +46,8 @@ def main() -> None:
     print(result.summary())
     print(f"walking figures of merit ({pathlib.Path(args.scenario).name}, overrides: {overrides or 'none'}):")
     print(f"  steps without a fall       {m.steps}{'' if result.stood else ' (then fell)'}")
-    print(f"  average forward speed      {m.average_speed:.3f} m/s over {m.walking_time:.1f} s ({m.distance:.2f} m)")
+    print(f"  average forward speed      {m.average_speed:.3f} m/s over {m.walking_time:.1f} s "
+          f"({m.distance:.2f} m)")
     print(f"  heading change / lateral   {m.heading_change:+.3f} rad ({m.heading_change * 57.3:+.1f} deg) / "
           f"{m.lateral_drift:+.3f} m")
     errors = [d.error for d in m.touchdowns]

@@ -16,7 +16,6 @@ from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import ModelInstanceIndex
 
 
-
 def _models_dir() -> pathlib.Path:
     # Installed from a wheel, models/ ships inside the package as m2v2/models; in a source
     # checkout (and an editable install) it is the top-level models/ beside the package.

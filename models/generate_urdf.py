@@ -17,6 +17,7 @@ from dataclasses import dataclass
 sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent.parent))
 from m2v2.model import LEG_JOINTS, MOMENT_ARMS, SEA_MAX_FORCE, SOLE_DEPTH, SOLE_HALF_WIDTH, SOLE_X  # noqa: E402
 
+
 # --- Table A1, verbatim (left leg). Offsets are from the parent joint with all angles zero;
 # CoM offsets from the joint origin; inertias about the CoM.
 @dataclass(frozen=True)
@@ -148,7 +149,8 @@ def make_urdf() -> str:
                 f'    <parent link="{parent}"/>\n    <child link="{link}"/>\n'
                 f'    <origin xyz="{_v((ox, y_sign * oy, oz))}" rpy="0 0 0"/>\n'
                 f'    <axis xyz="{_v(axis)}"/>\n'
-                f'    <limit lower="{lo:.6g}" upper="{hi:.6g}" effort="{effort:.6g}" velocity="{VELOCITY_LIMIT:.6g}"/>\n'
+                f'    <limit lower="{lo:.6g}" upper="{hi:.6g}" effort="{effort:.6g}" '
+                f'velocity="{VELOCITY_LIMIT:.6g}"/>\n'
                 f'  </joint>\n'
                 f'  <transmission type="SimpleTransmission" name="{side}_{row.joint}_transmission">\n'
                 f'    <actuator name="{side}_{row.joint}_sea"/>\n'

@@ -5,12 +5,11 @@ import os
 
 import numpy as np
 import pytest
+from conftest import DIAGRAMS
 
 from m2v2.analysis.signal_logs import SignalLogs
 from m2v2.cli import main
 from m2v2.experiments.scenario import load_scenario
-
-from conftest import DIAGRAMS
 
 
 def test_simulate_writes_logs_plots_replay_and_the_scenario(tmp_path, capsys):

@@ -4,8 +4,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from m2v2.estimation.imu_estimator import quaternion_to_rotation
 from m2v2.analysis.signal_logs import SignalLogs
+from m2v2.estimation.imu_estimator import quaternion_to_rotation
 
 
 @dataclass

@@ -8,8 +8,8 @@ import pathlib
 import matplotlib.pyplot as plt
 import numpy as np
 
-from m2v2.model import JOINT_NAMES
 from m2v2.analysis.signal_logs import SignalLogs
+from m2v2.model import JOINT_NAMES
 
 
 def plot_state_estimate(logs: SignalLogs, ax_com, ax_vel, ax_height) -> None:
@@ -153,8 +153,9 @@ def plot_capture_polygons(ax, S, cp, A=None, title: str = "Fig. 5: Algorithm 1")
 def plot_capture_region(ax, S, cp, C, reference, title: str = "Fig. 6: capture region") -> None:
     """Fig. 6: C_P, C_P offset by r_max, the l_max disk about the contact reference point,
     and their intersection, the 1-step capture region C."""
-    from m2v2.capturability.geometry import disk
     from shapely.ops import unary_union
+
+    from m2v2.capturability.geometry import disk
     _fill(ax, S, facecolor="0.85", edgecolor="k", label="support polygon")
     if cp.C_P:
         grown = unary_union([c.buffer(cp.r_max) for c in cp.C_P])

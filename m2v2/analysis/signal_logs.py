@@ -39,7 +39,7 @@ class SignalLogs:
         return path
 
     @staticmethod
-    def load(path: str | pathlib.Path) -> "SignalLogs":
+    def load(path: str | pathlib.Path) -> SignalLogs:
         """Reads a file written by save_npz (a run's logs.npz). Raises ValueError naming the
         file if it is missing or is not such a file."""
         path = pathlib.Path(path)

@@ -13,7 +13,6 @@ the one shapely object built per tick is the output region.
 import functools
 import math
 from dataclasses import dataclass, field
-from typing import Optional
 
 import numpy as np
 import shapely
@@ -45,7 +44,6 @@ from m2v2.capturability.geometry import (
     unbounded_ground,
 )
 from m2v2.model import GRAVITY, sole_r_max
-
 
 #: Upper bounds on the resolution arguments: beyond them a region would have millions of
 #: vertices (and max_vertices sizes a vector port).
@@ -703,7 +701,7 @@ class CaptureRegionParams:
     max_vertices: size of the vertex log record; quad_segs: arc pieces per quarter circle of
     the r_max offset (the l_max disk gets 8 quad_segs sides)."""
 
-    z0: Optional[float] = None
+    z0: float | None = None
     r_max: float = field(default_factory=sole_r_max)
     l_max: float = 0.45
     max_vertices: int = 96

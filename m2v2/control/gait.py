@@ -50,17 +50,6 @@ class ControllerState(enum.IntEnum):
         return out
 
 
-def single_support_state(side: int) -> ControllerState:
-    """The mid-stance state with `side` (0 left, 1 right) in stance."""
-    return (ControllerState.LEFT_MID_STANCE_RIGHT_MID_SWING if side == 0
-            else ControllerState.RIGHT_MID_STANCE_LEFT_MID_SWING)
-
-
-def transfer_state(side: int) -> ControllerState:
-    """Transfer-to-`side`."""
-    return ControllerState.TRANSFER_TO_LEFT if side == 0 else ControllerState.TRANSFER_TO_RIGHT
-
-
 class SwingMode(enum.IntEnum):
     """What the swing leg is doing (the state machine's `swing_mode` output)."""
 

@@ -28,7 +28,6 @@ from m2v2.robot.plant import FOOT_CONTACT_CHOICES
 from m2v2.robot.push_disturbance import Push
 from m2v2.robot.station import SimulatedRobot
 
-
 _LOG_PERIOD_MAX = 0.1
 
 

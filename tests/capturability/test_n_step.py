@@ -6,13 +6,13 @@ import numpy as np
 import pytest
 from shapely.geometry import box
 
+from m2v2.capturability.capture_region import capture_polygons, capture_region, omega0_of
 from m2v2.capturability.n_step import (
     capture_radius,
     capture_radius_infinite,
     n_step_capture_region,
     step_ratio,
 )
-from m2v2.capturability.capture_region import capture_polygons, capture_region, omega0_of
 
 FOOT = box(-0.07, -0.055, 0.15, 0.055)
 REF = np.array([0.04, 0.0])

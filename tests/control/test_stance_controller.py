@@ -5,21 +5,27 @@ import math
 
 import numpy as np
 import pytest
+from pydrake.geometry import AddContactMaterial, HalfSpace, ProximityProperties
 from pydrake.math import RigidTransform, RollPitchYaw, RotationMatrix
-from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlantConfig
+from pydrake.multibody.plant import AddMultibodyPlant, CoulombFriction, MultibodyPlantConfig
 from pydrake.multibody.tree import JacobianWrtVariable
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
-from pydrake.geometry import AddContactMaterial, HalfSpace, ProximityProperties
-from pydrake.multibody.plant import CoulombFriction
 from shapely.geometry import Point, box
 
-from m2v2.robot.contact_observer import center_of_pressure
-from m2v2.model import Posture, add_m2v2, joint_velocity_indices, standing_state
-from m2v2.control.stance_controller import (connecting_edges, height_force, icp_control_inside,
-                                    icp_control_outside, leg_wrench, orientation_torque,
-                                    virtual_toe_points, vtp_jacobian)
+from m2v2.control.stance_controller import (
+    connecting_edges,
+    height_force,
+    icp_control_inside,
+    icp_control_outside,
+    leg_wrench,
+    orientation_torque,
+    virtual_toe_points,
+    vtp_jacobian,
+)
 from m2v2.control.support_geometry import controller_plant
+from m2v2.model import Posture, add_m2v2, joint_velocity_indices, standing_state
+from m2v2.robot.contact_observer import center_of_pressure
 
 LEFT = box(-0.07, 0.037, 0.15, 0.147)    # feet side by side, 0.184 m apart
 RIGHT = box(-0.07, -0.147, 0.15, -0.037)

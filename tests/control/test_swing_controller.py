@@ -5,11 +5,18 @@ import pytest
 from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.multibody.tree import MultibodyForces
 
-from m2v2.model import Posture, standing_state
 from m2v2.control.support_geometry import controller_plant
-from m2v2.control.swing_controller import (SwingLegModel, bang_zero_bang_step, damped_least_squares,
-                                   interpolate_orientation, quintic, static_wrench_of,
-                                   swing_height, swing_inverse_dynamics)
+from m2v2.control.swing_controller import (
+    SwingLegModel,
+    bang_zero_bang_step,
+    damped_least_squares,
+    interpolate_orientation,
+    quintic,
+    static_wrench_of,
+    swing_height,
+    swing_inverse_dynamics,
+)
+from m2v2.model import Posture, standing_state
 
 DT = 0.001
 

@@ -1,12 +1,11 @@
 """Closed loop: the joint-PD standing test bed (PD behind the SEAs, noisy sensors, estimator)."""
 
 import pytest
+from conftest import DIAGRAMS, push
 
 from m2v2.analysis.metrics import estimator_errors
-from m2v2.experiments.scenario import load_scenario
 from m2v2.experiments.runner import run_scenario
-
-from conftest import DIAGRAMS, push
+from m2v2.experiments.scenario import load_scenario
 
 
 @pytest.fixture(scope="module")

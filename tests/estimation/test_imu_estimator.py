@@ -7,8 +7,7 @@ import pytest
 from pydrake.math import RollPitchYaw, RotationMatrix
 from pydrake.systems.analysis import Simulator
 
-from m2v2.estimation.imu_estimator import (ImuEstimator, ImuEstimatorParams, integrate_body_rate,
-                                quaternion_to_rotation)
+from m2v2.estimation.imu_estimator import ImuEstimator, ImuEstimatorParams, integrate_body_rate, quaternion_to_rotation
 
 
 def _tilt(q_est: np.ndarray, R_true: np.ndarray) -> float:

@@ -3,14 +3,13 @@ the results that are not a robot standing: an estimator failure, a divergence.""
 
 import numpy as np
 import pytest
+from conftest import DIAGRAMS
 from pydrake.geometry import Meshcat, MeshcatParams
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import EventStatus, PortDataType
 
 from m2v2.experiments.runner import Outcome, _Monitor, build_scenario_diagram, safe_name
 from m2v2.experiments.scenario import load_scenario
-
-from conftest import DIAGRAMS
 
 
 @pytest.fixture(scope="module")

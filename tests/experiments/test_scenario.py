@@ -3,12 +3,11 @@
 import pathlib
 
 import pytest
+from conftest import DIAGRAMS
 
 from m2v2.control.balance.controller import BalanceController
 from m2v2.control.joint_pd import JointPd
 from m2v2.experiments.scenario import Scenario, ScenarioError, dump_scenario, load_scenario
-
-from conftest import DIAGRAMS
 
 
 def _write(tmp_path: pathlib.Path, text: str) -> pathlib.Path:

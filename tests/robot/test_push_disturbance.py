@@ -6,8 +6,7 @@ from pydrake.multibody.plant import MultibodyPlant
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 
-from m2v2.model import (HIP_MIDPOINT_IN_PELVIS, JOINT_NAMES, PELVIS, Posture, add_m2v2,
-                        standing_state)
+from m2v2.model import HIP_MIDPOINT_IN_PELVIS, JOINT_NAMES, PELVIS, Posture, add_m2v2, standing_state
 from m2v2.robot.push_disturbance import Push, PushDisturbance, push_force_at
 
 

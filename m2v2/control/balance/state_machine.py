@@ -20,8 +20,7 @@ from shapely.geometry import Point, Polygon
 from m2v2 import params as check
 from m2v2.capturability.geometry import unbounded_ground
 from m2v2.control.footsteps import no_cross_over_region
-from m2v2.control.gait import (ControllerState, SwingMode, single_support_state, terminal_state,
-                              transfer_state)
+from m2v2.control.gait import ControllerState, SwingMode, single_support_state, terminal_state, transfer_state
 from m2v2.control.support_geometry import support_polygon
 from m2v2.model import Side
 

@@ -26,7 +26,7 @@ import numpy as np
 from pydrake.common.containers import namedview
 from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import LeafSystem
-from shapely.geometry import Point, Polygon
+from shapely.geometry import Polygon
 
 from m2v2 import params as check
 from m2v2.capturability.geometry import unbounded_ground

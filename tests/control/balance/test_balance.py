@@ -3,15 +3,14 @@ step, and one-leg balance on each leg; SEA model and sensor noise on, estimator 
 
 import numpy as np
 import pytest
-
-from m2v2.experiments.scenario import load_scenario
-from m2v2.experiments.runner import run_scenario
-from m2v2.control.gait import ControllerState
-from m2v2.capturability.capture_region import omega0_of
-from m2v2.control.support_geometry import controller_plant
-from m2v2.model import Posture, Side, nominal_com_height
-
 from conftest import DIAGRAMS, push
+
+from m2v2.capturability.capture_region import omega0_of
+from m2v2.control.gait import ControllerState
+from m2v2.control.support_geometry import controller_plant
+from m2v2.experiments.runner import run_scenario
+from m2v2.experiments.scenario import load_scenario
+from m2v2.model import Posture, Side, nominal_com_height
 
 
 def test_stands_ten_seconds():

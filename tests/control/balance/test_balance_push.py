@@ -3,12 +3,11 @@ capture region, then standing in double support. SEA model and sensor noise on."
 
 import numpy as np
 import pytest
-
-from m2v2.experiments.scenario import load_scenario
-from m2v2.experiments.runner import run_scenario
-from m2v2.control.gait import ControllerState
-
 from conftest import DIAGRAMS, push
+
+from m2v2.control.gait import ControllerState
+from m2v2.experiments.runner import run_scenario
+from m2v2.experiments.scenario import load_scenario
 
 
 def _pushed(direction, impulse, duration=0.1, seconds=6.5):

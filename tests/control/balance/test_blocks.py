@@ -8,13 +8,13 @@ from pydrake.systems.analysis import Simulator
 from shapely.geometry import Point, box
 
 from m2v2.control.balance.footstep_calculator import FootstepCalculator, FootstepParams
+from m2v2.control.balance.state_machine import BalanceTaskParams, StateMachine
 from m2v2.control.footsteps import no_cross_over_region
 from m2v2.control.gait import ControllerState, SwingMode
+from m2v2.control.stance_controller import StanceController, StanceParams
+from m2v2.control.support_geometry import SupportGeometry, controller_plant, feet_state
 from m2v2.control.swing_controller import SwingController
 from m2v2.model import Posture, Side, standing_state
-from m2v2.control.stance_controller import StanceController, StanceParams
-from m2v2.control.balance.state_machine import BalanceTaskParams, StateMachine
-from m2v2.control.support_geometry import SupportGeometry, controller_plant, feet_state
 
 
 @pytest.fixture(scope="module")

@@ -12,10 +12,20 @@ from shapely.geometry import Point, box
 from m2v2.control.gait import ControllerState, SwingMode
 from m2v2.control.support_geometry import controller_plant, feet_state
 from m2v2.control.walking.commands import WalkCommand, WalkSchedule
-from m2v2.control.walking.footstep_calculator import (WalkingFootstepCalculator, WalkingStepParams,
-                                                      guide_point, walking_step)
-from m2v2.control.walking.state_machine import (WalkingMemory, WalkingStateMachine, WalkingTaskParams,
-                                                legs_in_stance, swing_mode, walking_transition)
+from m2v2.control.walking.footstep_calculator import (
+    WalkingFootstepCalculator,
+    WalkingStepParams,
+    guide_point,
+    walking_step,
+)
+from m2v2.control.walking.state_machine import (
+    WalkingMemory,
+    WalkingStateMachine,
+    WalkingTaskParams,
+    legs_in_stance,
+    swing_mode,
+    walking_transition,
+)
 from m2v2.model import Posture, Side, standing_state
 
 
