@@ -12,6 +12,7 @@ floor of the coordinates themselves (a few ulps of the largest |coordinate|).
 import functools
 import math
 import numbers
+import weakref
 from collections.abc import Iterable, Sequence
 
 import numpy as np
@@ -45,7 +46,7 @@ class PolygonError(ValueError):
 
 def finite_float(value, name: str) -> float:
     """float(value), or ValueError naming `name` unless it is a finite real number."""
-    if type(value) is not float:
+    if not isinstance(value, float):  # float and numpy's float64 go straight through
         if isinstance(value, bool) or not isinstance(value, numbers.Real):
             raise ValueError(f"{name}: expected a finite real number, got {value!r}")
         value = float(value)
@@ -94,9 +95,12 @@ def finite_point(value, name: str, sizes: tuple[int, ...] = (2,)) -> Point2:
         raise ValueError(f"{name}: expected a vector of {' or '.join(map(str, sizes))} finite "
                          f"numbers, got {value!r}")
     try:
+        if isinstance(value, np.ndarray):
+            # tolist: plain floats at once (indexing makes numpy scalars, slow to check).
+            if value.ndim != 1 or value.dtype.kind not in "fiu":
+                raise TypeError
+            value = value.tolist()
         n = len(value)
-        if isinstance(value, np.ndarray) and value.ndim != 1:
-            raise TypeError
         coords = [finite_float(value[i], name) for i in range(n)] if n in sizes else None
     except (TypeError, ValueError, IndexError):
         coords = None
@@ -207,10 +211,30 @@ def as_polygon(value, name: str = "polygon") -> Polygon:
     return checked_polygon(value, name)[0]
 
 
+# Shapely 2 geometries are immutable, so a polygon checked once stays checked: callers that
+# pass the same stones or foot on every call pay a dictionary look-up. Keyed by id() with a
+# weak reference to tell a live object from a recycled id.
+_CHECKED: dict[int, tuple[weakref.ref, tuple]] = {}
+_CHECKED_SIZE = 512
+
+
 def checked_polygon(value, name: str = "polygon") -> tuple[Polygon, list[Point2] | None]:
     """as_polygon plus its clockwise convex vertices (convex_clockwise), or None if it is not
     convex or has holes. A convex polygon is simple by construction, so the (costly) GEOS
-    validity test runs only for non-convex ones."""
+    validity test runs only for non-convex ones. The vertex list is shared: do not mutate."""
+    if isinstance(value, Polygon):
+        hit = _CHECKED.get(id(value))
+        if hit is not None and hit[0]() is value:
+            return hit[1]
+        result = _checked_polygon(value, name)
+        if len(_CHECKED) >= _CHECKED_SIZE:
+            _CHECKED.clear()
+        _CHECKED[id(value)] = (weakref.ref(value), result)
+        return result
+    return _checked_polygon(value, name)
+
+
+def _checked_polygon(value, name: str) -> tuple[Polygon, list[Point2] | None]:
     if isinstance(value, Polygon):
         poly = value
     elif isinstance(value, BaseGeometry):
