@@ -42,13 +42,14 @@ class PolygonError(ValueError):
 
 
 # ----------------------------------------------------------------------------------------
-# Argument checks: plain float tests, cheap enough for every control tick.
+# Argument checks: plain float tests, cheap enough for every control tick. A bad argument,
+# of a wrong type too, is a ValueError naming it (one exception type for callers to catch).
 
 def finite_float(value, name: str) -> float:
     """float(value), or ValueError naming `name` unless it is a finite real number."""
     if not isinstance(value, float):  # float and numpy's float64 go straight through
         if isinstance(value, bool) or not isinstance(value, numbers.Real):
-            raise ValueError(f"{name}: expected a finite real number, got {value!r}")
+            raise ValueError(f"{name}: expected a finite real number, got {value!r}")  # noqa: TRY004
         value = float(value)
     if not math.isfinite(value):
         raise ValueError(f"{name}: expected a finite real number, got {value!r}")
