@@ -124,6 +124,8 @@ def _facing_run(V: list[Point2], p: Point2, tol: float) -> list[Point2]:
         facing.append(ex * (py - y0) - ey * (px - x0) > tol * math.hypot(ex, ey))
     if not any(facing):
         return []
+    if all(facing):  # impossible for a convex polygon: its edge normals span the plane
+        raise ValueError("S: degenerate support polygon (every edge faces the ICP)")
     # The facing edges form one cyclic run; it starts where facing switches on.
     start = next(i for i in range(n) if facing[i] and not facing[i - 1])
     return [V[(start + k) % n] for k in range(sum(facing) + 1)]

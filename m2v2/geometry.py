@@ -34,6 +34,12 @@ MAX_LENGTH = 1e100
 #: is lost to rounding (a 1e-7 m foot at 1e9 m from the origin).
 MIN_RESOLUTION = 1e6
 
+#: |Coordinates| below this [m] are zeros: products of a 1e-300 coordinate with another
+#: length underflow into subnormals, on which GEOS's overlay errs or throws. A polygon must
+#: be larger than MIN_EXTENT [m] for the same reason (its area is a product of two).
+MIN_LENGTH = 1e-100
+MIN_EXTENT = 1e-50
+
 Point2 = tuple[float, float]
 
 
@@ -108,9 +114,10 @@ def finite_point(value, name: str, sizes: tuple[int, ...] = (2,)) -> Point2:
     if coords is None:
         raise ValueError(f"{name}: expected a vector of {' or '.join(map(str, sizes))} finite "
                          f"numbers, got {value!r}")
-    if abs(coords[0]) > MAX_LENGTH or abs(coords[1]) > MAX_LENGTH:
+    x, y = coords[0], coords[1]
+    if abs(x) > MAX_LENGTH or abs(y) > MAX_LENGTH:
         raise ValueError(f"{name}: coordinates beyond {MAX_LENGTH:g} m, got {value!r}")
-    return coords[0], coords[1]
+    return (x if abs(x) >= MIN_LENGTH else 0.0), (y if abs(y) >= MIN_LENGTH else 0.0)
 
 
 def extent_and_floor(V: Sequence[Point2]) -> tuple[float, float]:
@@ -193,12 +200,9 @@ def convex_clockwise(V: list[Point2], tol: float | None = None) -> list[Point2] 
     return U
 
 
-_TINY = 2.2250738585072014e-308  # the smallest normal float
-
-
-def _flush_subnormals(poly: Polygon) -> Polygon:
+def _flush_tiny(poly: Polygon) -> Polygon:
     def flush(coords):
-        return [(0.0 if abs(x) < _TINY else x, 0.0 if abs(y) < _TINY else y) for x, y in coords]
+        return [(0.0 if abs(x) < MIN_LENGTH else x, 0.0 if abs(y) < MIN_LENGTH else y) for x, y in coords]
     return Polygon(flush(poly.exterior.coords), [flush(r.coords) for r in poly.interiors])
 
 
@@ -255,15 +259,18 @@ def _checked_polygon(value, name: str) -> tuple[Polygon, list[Point2] | None]:
     V = _ring_tuples(poly)
     if not all(math.isfinite(x) and math.isfinite(y) for x, y in V):
         raise PolygonError(f"{name}: vertices must be finite, got {V}")
-    if any(0.0 < abs(x) < _TINY or 0.0 < abs(y) < _TINY for x, y in V):
-        # GEOS's overlay goes wrong by ~1e-6 m on subnormal coordinates; they are zeros.
-        poly = _flush_subnormals(poly)
+    if any(0.0 < abs(x) < MIN_LENGTH or 0.0 < abs(y) < MIN_LENGTH for x, y in V):
+        # GEOS's overlay errs (by ~1e-6 m) or throws on coordinates whose products
+        # underflow; below MIN_LENGTH they are zeros.
+        poly = _flush_tiny(poly)
         V = _ring_tuples(poly)
     if len(V) < 3:
         raise PolygonError(f"{name} has zero area (fewer than 3 vertices)")
     ext, floor = extent_and_floor(V)
     if floor > 8.0 * math.ulp(MAX_LENGTH):
         raise PolygonError(f"{name}: coordinates beyond {MAX_LENGTH:g} m")
+    if ext < MIN_EXTENT:
+        raise PolygonError(f"{name} has zero area (extent {ext:g} m < {MIN_EXTENT:g} m)")
     if ext <= MIN_RESOLUTION * floor:
         raise PolygonError(f"{name} is too small (extent {ext:g} m) to be resolved at its "
                            f"coordinates' magnitude (rounding {floor:g} m)")

@@ -31,7 +31,7 @@ from m2v2.capture_region import (
     support_polygon,
     vertices_vector,
 )
-from m2v2.geometry import MIN_RESOLUTION, disk
+from m2v2.geometry import MIN_LENGTH, MIN_RESOLUTION, disk
 
 NAN, INF = float("nan"), float("inf")
 
@@ -42,8 +42,9 @@ pytestmark = pytest.mark.filterwarnings("ignore:invalid value encountered:Runtim
 # same geometry is tried at 1e-7 m and at 1e3 m, at the origin and 1e7 m away.
 scales = st.sampled_from([1.0, 1.0, 1.0, 1e-7, 1e-3, 10.0, 1e3])
 shifts = st.sampled_from([0.0, 0.0, 0.0, 1e5, -3e4, 1e7, 123.456])
-# No subnormals: GEOS's overlay, which the reference checks use, errs by ~1e-6 on them (m2v2
-# flushes them to zero itself; tests/test_capture_region.py covers that).
+# No subnormals: GEOS's overlay, which the reference checks use, errs by ~1e-6 on them and
+# on coordinates like 1e-300 whose products underflow (m2v2 flushes |x| < 1e-100 m to zero
+# itself, so the checks below compare against the flushed inputs).
 unit = st.floats(-1.0, 1.0, allow_nan=False, allow_subnormal=False)
 bad_numbers = st.sampled_from([NAN, INF, -INF, 1e300, -1e300, None, "0.1", True, [0.1], 1e200])
 
@@ -205,6 +206,12 @@ def examples(draw):
                    quad_segs=quad_segs, keep=keep, scale=scale, shift=shift, clean=clean)
 
 
+def _flushed(g):
+    if isinstance(g, np.ndarray):
+        return np.where(np.abs(g) < MIN_LENGTH, 0.0, g)
+    return shapely.transform(g, lambda c: np.where(np.abs(c) < MIN_LENGTH, 0.0, c))
+
+
 def _shadow_cone(S: Polygon, icp, growth: float, far: float) -> Polygon:
     """Where the ICP can be once the step can be taken, for some CoP in S held till then and
     after: {q + (icp - q) s : q in S, s >= growth}, cut where s reaches `far`. The union over
@@ -230,7 +237,9 @@ def check_region(ex: Example) -> str:
     except ValueError:
         assert not ex.clean, "a clean input was refused"
         return "refused"
-    S, A, ref = ex.S, ex.A, np.asarray(ex.ref, dtype=float)
+    # The inputs as m2v2 read them: |coordinates| < MIN_LENGTH are zeros.
+    S, A, ref = _flushed(ex.S), [_flushed(a) for a in ex.A], _flushed(np.asarray(ex.ref, dtype=float))
+    icp = _flushed(np.asarray(ex.icp, dtype=float))
     size = ex.scale
     # Rounding floor of the world coordinates, plus a size-relative allowance.
     tol = 1e-9 * size + 1e-13 * (abs(ex.shift) + size)
@@ -253,7 +262,7 @@ def check_region(ex: Example) -> str:
 
     # Independent C_P: the ICP inside S leaves A whole, else A cut by the shadow cone.
     growth = math.exp(min(50.0, ex.omega0 * max(0.0, ex.t)))
-    d = S.exterior.distance(Point(ex.icp)) if not S.contains(Point(ex.icp)) else 0.0
+    d = S.exterior.distance(Point(icp)) if not S.contains(Point(icp)) else 0.0
     window = box(ref[0] - ex.l_max - ex.r_max, ref[1] - ex.l_max - ex.r_max,
                  ref[0] + ex.l_max + ex.r_max, ref[1] + ex.l_max + ex.r_max)
     C_P = unary_union(cp.C_P).intersection(window) if cp.C_P else Polygon()
@@ -261,9 +270,9 @@ def check_region(ex: Example) -> str:
         expected = union_A.intersection(window)
         outcome = "inside"
     elif d >= 1e-6 * size:
-        reach = np.hypot(*(np.asarray(ex.icp) - ref)) + 2 * (ex.l_max + ex.r_max) + 4 * size
+        reach = np.hypot(*(np.asarray(icp) - ref)) + 2 * (ex.l_max + ex.r_max) + 4 * size
         far = growth + 4 * reach / d + 1.0
-        expected = union_A.intersection(_shadow_cone(S, ex.icp, growth, far)).intersection(window)
+        expected = union_A.intersection(_shadow_cone(S, icp, growth, far)).intersection(window)
         outcome = "region"
     else:
         expected = None  # within rounding of the boundary: either reading is right
@@ -284,11 +293,14 @@ def check_region(ex: Example) -> str:
             disk(ref, max(0.0, ex.l_max * math.cos(math.pi / (8 * ex.quad_segs)) - tol), quad_segs=64))
         assert C.difference(outer).area <= area_tol
         assert inner.difference(C).area <= area_tol
-    # The region against shapely's own offset and disk of the same C_P (same polygonization).
+    # The region against shapely's own offset and disk of the same C_P: the same
+    # polygonization up to GEOS's own vertex dropping at near-duplicate corners (seen: 2e-5
+    # relative, with quad_segs = 1 and a 6e-5 m edge), so within 1e-4 (the issue's
+    # "polygonization tolerance").
     if cp.C_P and ex.l_max > 0:
         grown = unary_union([c.buffer(ex.r_max, quad_segs=ex.quad_segs) for c in cp.C_P])
         slow = grown.intersection(disk(ref, ex.l_max, quad_segs=2 * ex.quad_segs))
-        assert C.symmetric_difference(slow).area <= 1e-7 * max(slow.area, size * size * 1e-6) + area_tol
+        assert C.symmetric_difference(slow).area <= 1e-4 * max(slow.area, size * size * 1e-6) + area_tol
         assert C.is_empty == (slow.area <= area_tol) or abs(C.area - slow.area) <= area_tol
     else:
         assert C.is_empty

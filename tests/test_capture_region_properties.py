@@ -15,12 +15,15 @@ OMEGA0 = 3.18
 R_MAX, L_MAX = 0.12, 0.55
 TOL = 1e-9
 
-coord = st.floats(-0.2, 0.2, allow_nan=False)
+coord = st.floats(-0.2, 0.2, allow_nan=False, allow_subnormal=False)
 points = st.lists(st.tuples(coord, coord), min_size=3, max_size=8)
 icps = st.tuples(st.floats(-0.8, 0.8, allow_nan=False), st.floats(-0.8, 0.8, allow_nan=False))
 times = st.floats(0.0, 0.8, allow_nan=False)
-stones = st.lists(st.tuples(st.floats(-1, 1), st.floats(-1, 1), st.floats(0.05, 0.4), st.floats(0.05, 0.4)),
-                  min_size=0, max_size=6)
+# No subnormal corners: GEOS's own union of the stones (in the checks below) throws or errs
+# on them (m2v2 reads |coordinates| < 1e-100 m as zeros).
+_f = {"allow_subnormal": False}
+stones = st.lists(st.tuples(st.floats(-1, 1, **_f), st.floats(-1, 1, **_f), st.floats(0.05, 0.4, **_f),
+                            st.floats(0.05, 0.4, **_f)), min_size=0, max_size=6)
 
 
 def _foot(pts) -> Polygon:
@@ -48,8 +51,8 @@ def test_icp_inside_the_foot_leaves_A_whole(pts, weights, spec, t):
     icp = (w / w.sum()) @ V  # a convex combination of the vertices: inside S
     A = _stones(spec)
     C_P = capture_polygons(S, np.array(icp), A, t, OMEGA0, R_MAX, L_MAX).C_P
-    # The same polygons; subnormal coordinates come back as the zeros they stand for.
-    assert len(C_P) == len(A) and all(c.equals_exact(a, tolerance=1e-300) for c, a in zip(C_P, A))
+    # The same polygons; |coordinates| < 1e-100 m come back as the zeros they stand for.
+    assert len(C_P) == len(A) and all(c.equals_exact(a, tolerance=1e-100) for c, a in zip(C_P, A))
 
 
 @settings(max_examples=150, deadline=None)
