@@ -755,12 +755,16 @@ class CaptureRegionCalculator(LeafSystem):
       `icp` (2) [m] (NaN if the CoM or its velocity is not finite);
       `capture_region` (abstract shapely Polygon or MultiPolygon, possibly empty);
       `capture_region_vertices` (1 + 2 max_vertices: see vertices_vector);
-      `capturability_margin` (1) [m^2] (NaN when the estimate is invalid);
+      `capturability_margin` (1) [m^2]: the region's area, summed from its vertices for a
+      single piece (equal to capture_region's .area to rounding; the shapely geometry is
+      built only if `capture_region` or `capture_region_vertices` is read); NaN when the
+      estimate is invalid;
       `estimate_valid` (1): 1.0 when the inputs were finite and the region was computed, 0.0
       when the CoM, CoM velocity, contact reference point, time_to_step or the support
-      polygon's vertices were NaN or infinite. Then capture_region is empty and the margin
-      NaN: an estimator failure is reported as such, never as a (wrong) region, and nothing
-      raises inside the simulator's callback. A support polygon or allowable region that is
+      polygon's vertices were NaN or infinite (or beyond geometry.MAX_LENGTH = 1e100 m, the
+      ICP included). Then capture_region is empty, the vertex record holds 0 vertices and
+      the margin is NaN: an estimator failure is reported as such, never as a (wrong)
+      region, and nothing raises inside the simulator's callback. A support polygon or allowable region that is
       unusable for another reason (not convex, self-intersecting) is a configuration error
       and raises ValueError naming the port.
     """
