@@ -742,6 +742,9 @@ class CaptureRegionResult:
         return self.parts.geometry()
 
 
+_NON_FINITE = "non-finite"  # marker: the allowable regions came from a failed estimate
+
+
 class CaptureRegionCalculator(LeafSystem):
     """Sec. 4.2: ICP, Algorithm 1 and the 1-step capture region, every evaluation.
 
@@ -760,8 +763,8 @@ class CaptureRegionCalculator(LeafSystem):
       built only if `capture_region` or `capture_region_vertices` is read); NaN when the
       estimate is invalid;
       `estimate_valid` (1): 1.0 when the inputs were finite and the region was computed, 0.0
-      when the CoM, CoM velocity, contact reference point, time_to_step or the support
-      polygon's vertices were NaN or infinite (or beyond geometry.MAX_LENGTH = 1e100 m, the
+      when the CoM, CoM velocity, contact reference point, time_to_step or the vertices of
+      the support polygon or of an allowable region were NaN or infinite (or beyond geometry.MAX_LENGTH = 1e100 m, the
       ICP included). Then capture_region is empty, the vertex record holds 0 vertices and
       the margin is NaN: an estimator failure is reported as such, never as a (wrong)
       region, and nothing raises inside the simulator's callback. A support polygon or allowable region that is
@@ -831,9 +834,19 @@ class CaptureRegionCalculator(LeafSystem):
         output.SetFromVector((math.nan, math.nan) if p is None else p)
 
     def _calc_allowed(self, context, value):
-        # None stands for unbounded ground (the port is not connected).
-        value.set_value(_pieces_of(self._allowable.Eval(context), "allowable_cop_regions")
-                        if self._allowable.HasValue(context) else None)
+        # None stands for unbounded ground (the port is not connected); _NON_FINITE for
+        # regions with NaN/inf vertices (or None, shapely's result for NaN input), which in
+        # the balance controller come from the estimated feet: a failed estimate, reported
+        # through estimate_valid, not raised.
+        if not self._allowable.HasValue(context):
+            value.set_value(None)
+            return
+        A = self._allowable.Eval(context)
+        if isinstance(A, list) and any(a is None or (isinstance(a, Polygon) and not a.is_empty and not (
+                np.abs(shapely.get_coordinates(a)) <= MAX_LENGTH).all()) for a in A):
+            value.set_value(_NON_FINITE)
+            return
+        value.set_value(_pieces_of(A, "allowable_cop_regions"))
 
     def _calc_support(self, context, value):
         # (vertices, tolerance), or None if the polygon has non-finite vertices: that comes
@@ -857,6 +870,9 @@ class CaptureRegionCalculator(LeafSystem):
             value.set_value(CaptureRegionResult())
             return
         pieces = self._allowed.Eval(context)
+        if pieces is _NON_FINITE:
+            value.set_value(CaptureRegionResult())
+            return
         window = None
         if pieces is None:  # unbounded ground only needs to reach past the l_max disk
             pieces = [_Piece(None, square_tuples(c, self._reach))]

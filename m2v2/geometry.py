@@ -317,15 +317,17 @@ def _iterable(values, name: str):
 
 
 def clockwise_vertices(poly: Polygon) -> np.ndarray:
-    """The exterior vertices (n, 2) of `poly` in clockwise order, without the closing repeat."""
+    """The exterior vertices (n, 2) of `poly` in clockwise order, without the closing repeat.
+    Only the type is checked: this is also used on polygons that may hold NaN."""
     return np.array(clockwise_tuples(poly))
 
 
 def unbounded_ground(center: Sequence[float] = (0.0, 0.0), half_size: float = UNBOUNDED) -> list[Polygon]:
     """Allowable CoP regions for flat, unlimited ground: one square about `center`, large
-    enough for whatever is asked of it (half_size [m], default 1 km)."""
-    cx, cy = center
-    h = half_size
+    enough for whatever is asked of it (half_size [m] > 0, default 1 km); center: 2 or 3
+    finite coordinates [m]."""
+    cx, cy = finite_point(center, "center", (2, 3))
+    h = positive_float(length(half_size, "half_size"), "half_size")
     return [shapely.box(cx - h, cy - h, cx + h, cy + h)]
 
 
@@ -338,6 +340,8 @@ def square_tuples(center: Point2, half_size: float) -> list[Point2]:
 
 def clockwise_tuples(poly: Polygon) -> list[tuple[float, float]]:
     """clockwise_vertices as a list of (x, y) float tuples (the fast path for small loops)."""
+    if not isinstance(poly, Polygon):
+        raise ValueError(f"poly: expected a Polygon, got {type(poly).__name__}")  # noqa: TRY004
     V = _ring_tuples(poly)
     n = len(V)
     twice_area = sum(V[i][0] * V[(i + 1) % n][1] - V[(i + 1) % n][0] * V[i][1] for i in range(n))
@@ -345,7 +349,8 @@ def clockwise_tuples(poly: Polygon) -> list[tuple[float, float]]:
 
 
 def is_convex_tuples(V: list[tuple[float, float]], tol: float = 1e-12) -> bool:
-    """is_convex on a list of (x, y) tuples; tol is relative to the squared extent of V."""
+    """is_convex on a list of (x, y) tuples; tol is relative to the squared extent of V.
+    Hot-path helper: V is not checked (give it checked, finite vertices)."""
     n = len(V)
     ext, _ = extent_and_floor(V)
     tol = tol * ext * ext
@@ -361,8 +366,11 @@ def is_convex_tuples(V: list[tuple[float, float]], tol: float = 1e-12) -> bool:
 def clip_list_right_of(V: list[tuple[float, float]], r0: tuple[float, float],
                        r1: tuple[float, float]) -> list[tuple[float, float]]:
     """clip_right_of on a list of (x, y) tuples: plain floats, because for the handful of
-    vertices of a foot or a stone numpy's per-call overhead costs more than the arithmetic."""
+    vertices of a foot or a stone numpy's per-call overhead costs more than the arithmetic.
+    Hot-path helper: only r0 != r1 is checked (give it finite vertices and points)."""
     dx, dy = r1[0] - r0[0], r1[1] - r0[1]
+    if dx == 0.0 and dy == 0.0:
+        raise ValueError(f"r1: must differ from r0 to define a line, got {r1!r}")
     x0, y0 = r0
     s = [dx * (y - y0) - dy * (x - x0) for x, y in V]  # < 0: right of the line
     if max(s) <= 0:
@@ -385,11 +393,13 @@ def clip_list_right_of(V: list[tuple[float, float]], r0: tuple[float, float],
 
 def half_plane_right_of(r0: np.ndarray, r1: np.ndarray, reach: float) -> Polygon:
     """The half-plane right of the directed line r0 -> r1, as a square-ish polygon that covers
-    everything within `reach` of r0."""
-    d = np.asarray(r1, dtype=float) - np.asarray(r0, dtype=float)
+    everything within `reach` [m] > 0 of r0 (r0, r1: distinct finite (2,) [m])."""
+    r0 = np.array(finite_point(r0, "r0"))
+    d = np.array(finite_point(r1, "r1")) - r0
+    reach = positive_float(length(reach, "reach"), "reach")
     norm = np.hypot(*d)
     if norm == 0:
-        raise ValueError("a half-plane needs two distinct points")
+        raise ValueError("r1: a half-plane needs two distinct points")
     d = d / norm
     n = np.array([d[1], -d[0]])
     L = 2.0 * reach
@@ -399,6 +409,8 @@ def half_plane_right_of(r0: np.ndarray, r1: np.ndarray, reach: float) -> Polygon
 
 def polygons_of(geom: BaseGeometry) -> list[Polygon]:
     """The non-empty polygons making up `geom` (Polygon, MultiPolygon or collection)."""
+    if not isinstance(geom, BaseGeometry):
+        raise ValueError(f"geom: expected a shapely geometry, got {type(geom).__name__}")  # noqa: TRY004
     if geom.is_empty:
         return []
     if isinstance(geom, Polygon):
@@ -409,8 +421,11 @@ def polygons_of(geom: BaseGeometry) -> list[Polygon]:
 
 
 def disk(center: Sequence[float], radius: float, quad_segs: int = 16) -> Polygon:
-    """A polygonal disk (4 * quad_segs sides, vertices on the circle) about `center`."""
-    return Polygon(np.asarray(center, dtype=float)[:2] + radius * _unit_circle(quad_segs))
+    """A polygonal disk (4 * quad_segs sides, vertices on the circle, the first at angle 0)
+    of radius [m] >= 0 about `center` (2 or 3 finite coordinates [m]); quad_segs: 1..1024."""
+    c = np.array(finite_point(center, "center", (2, 3)))
+    radius = length(radius, "radius")
+    return Polygon(c + radius * _unit_circle(int_at_least(quad_segs, "quad_segs", 1, 1024)))
 
 
 @functools.lru_cache(maxsize=8)
@@ -421,4 +436,5 @@ def _unit_circle(quad_segs: int) -> np.ndarray:
 
 def max_distance_to_boundary(poly: Polygon, point: Sequence[float]) -> float:
     """The largest distance from `point` to a vertex of `poly` (r_max of Sec. 4.2, Fig. 6)."""
-    return float(np.max(np.hypot(*(clockwise_vertices(poly) - np.asarray(point)).T)))
+    V = np.array(_ring_tuples(checked_polygon(poly, "poly")[0]))
+    return float(np.max(np.hypot(*(V - np.array(finite_point(point, "point"))).T)))

@@ -392,3 +392,22 @@ def test_subnormal_coordinates_are_zeros():
     assert cp.C_P[0].equals(box(0, 0, 0.5, 0.5))
     C = capture_region(cp, np.array([0.0, 0.25]))
     assert C.area == pytest.approx(box(0, 0, 0.5, 0.5).intersection(disk((0, 0.25), 0.45, 16)).area, rel=1e-12)
+
+
+@pytest.mark.filterwarnings("ignore:invalid value encountered:RuntimeWarning")  # NaN polygons
+def test_calculator_reports_non_finite_allowable_regions_as_an_invalid_estimate():
+    """The state machine centres the allowable regions on the estimated feet: NaN feet give
+    NaN regions (or None, shapely.box's answer to NaN), reported, not raised."""
+    import shapely
+
+    from m2v2.geometry import unbounded_ground
+    calc = CaptureRegionCalculator(CaptureRegionParams(z0=0.94))
+    context = _calculator_context(calc, [0.0, 0.0, 0.97], [0.3, 0.0, 0.0], FOOT, [0.04, 0.0], 0.2)
+    for regions in ([shapely.box(NAN, -1, 1, 1)], [Polygon([(-1, -1), (-1, NAN), (1, 1), (1, -1)])]):
+        calc.GetInputPort("allowable_cop_regions").FixValue(context, AbstractValue.Make(regions))
+        assert calc.GetOutputPort("estimate_valid").Eval(context)[0] == 0.0
+        assert calc.GetOutputPort("capture_region").Eval(context).is_empty
+    with pytest.raises(ValueError, match="^half_size"):
+        unbounded_ground([0.0, 0.0], -1.0)
+    with pytest.raises(ValueError, match="^center"):
+        unbounded_ground([NAN, 0.0], 1.0)
