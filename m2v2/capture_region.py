@@ -340,6 +340,8 @@ def _capture_polygons(V: list[Point2], tol: float, p: Point2, pieces: list[_Piec
 
 
 def _near(pieces: list[_Piece], center: Point2, radius: float) -> list[_Piece]:
+    if radius <= 0.0:  # a window of no area keeps nothing of positive area
+        return []
     cx, cy = center
     lo_x, hi_x, lo_y, hi_y = cx - radius, cx + radius, cy - radius, cy + radius
     out = []
