@@ -331,10 +331,15 @@ def _capture_polygons(V: list[Point2], tol: float, p: Point2, pieces: list[_Piec
     # defined when the step is due now and p_0 = p_n = r_ic.
     lines = [((2 * px - Q[0][0], 2 * py - Q[0][1]), (px, py)),
              ((px, py), (2 * px - Q[-1][0], 2 * py - Q[-1][1]))]
-    # p_i - p_{i-1} = (1 - growth)(q_i - q_{i-1}): a line only once the step is in the future
-    # (the q_i themselves are distinct by more than tol).
+    # Line 11: p_i - p_{i-1} = (growth - 1)(q_{i-1} - q_i), so the line p_{i-1} -> p_i runs
+    # along q_{i-1} - q_i (the q_i are distinct by more than tol). Given by that direction,
+    # scaled by max(1, growth - 1), it stays defined when growth is a hair above 1 and p_i
+    # and p_{i-1} coincide in floating point; at growth = 1 it adds nothing to lines 8, 9.
     if growth > 1.0:
-        lines += [(Pts[i - 1], Pts[i]) for i in range(1, len(Q))]
+        k = max(1.0, growth - 1.0)
+        lines += [(Pts[i - 1], (Pts[i - 1][0] + k * (Q[i - 1][0] - Q[i][0]),
+                                Pts[i - 1][1] + k * (Q[i - 1][1] - Q[i][1])))
+                  for i in range(1, len(Q))]
     C = [q for a in pieces for q in _bound_piece(a, lines)]
     return CapturePolygons(None, r_max, l_max, icp, Q, Pts, pieces=C)
 
