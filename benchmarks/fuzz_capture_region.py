@@ -70,8 +70,8 @@ def main() -> None:
     args = parser.parse_args()
     # Hypothesis stops at the first failure (after shrinking) and raises it: exit status 1.
     run("capture_polygons + capture_region", region_prop, args.examples, args.seed)
-    run("support_polygon + vertices_vector", helpers_prop, max(1, args.examples // 4), args.seed)
-    run("CaptureRegionCalculator ports", calculator_prop, max(1, args.examples // 4), args.seed)
+    run("support_polygon + vertices_vector", helpers_prop, args.examples, args.seed)
+    run("CaptureRegionCalculator ports", calculator_prop, args.examples, args.seed)
     print("no wrong answer found")
 
 
