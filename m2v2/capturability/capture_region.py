@@ -121,6 +121,8 @@ def _facing_run(V: list[Point2], p: Point2, tol: float) -> list[Point2]:
         facing.append(ex * (py - y0) - ey * (px - x0) > tol * math.hypot(ex, ey))
     if not any(facing):
         return []
+    if all(facing):  # impossible for a convex polygon: its edge normals span the plane
+        raise ValueError("S: degenerate support polygon (every edge faces the ICP)")
     # The facing edges form one cyclic run; it starts where facing switches on.
     start = next(i for i in range(n) if facing[i] and not facing[i - 1])
     return [V[(start + k) % n] for k in range(sum(facing) + 1)]
@@ -326,15 +328,22 @@ def _capture_polygons(V: list[Point2], tol: float, p: Point2, pieces: list[_Piec
     # defined when the step is due now and p_0 = p_n = r_ic.
     lines = [((2 * px - Q[0][0], 2 * py - Q[0][1]), (px, py)),
              ((px, py), (2 * px - Q[-1][0], 2 * py - Q[-1][1]))]
-    # p_i - p_{i-1} = (1 - growth)(q_i - q_{i-1}): a line only once the step is in the future
-    # (the q_i themselves are distinct by more than tol).
+    # Line 11: p_i - p_{i-1} = (growth - 1)(q_{i-1} - q_i), so the line p_{i-1} -> p_i runs
+    # along q_{i-1} - q_i (the q_i are distinct by more than tol). Given by that direction,
+    # scaled by max(1, growth - 1), it stays defined when growth is a hair above 1 and p_i
+    # and p_{i-1} coincide in floating point; at growth = 1 it adds nothing to lines 8, 9.
     if growth > 1.0:
-        lines += [(Pts[i - 1], Pts[i]) for i in range(1, len(Q))]
+        k = max(1.0, growth - 1.0)
+        lines += [(Pts[i - 1], (Pts[i - 1][0] + k * (Q[i - 1][0] - Q[i][0]),
+                                Pts[i - 1][1] + k * (Q[i - 1][1] - Q[i][1])))
+                  for i in range(1, len(Q))]
     C = [q for a in pieces for q in _bound_piece(a, lines)]
     return CapturePolygons(None, r_max, l_max, icp, Q, Pts, pieces=C)
 
 
 def _near(pieces: list[_Piece], center: Point2, radius: float) -> list[_Piece]:
+    if radius <= 0.0:  # a window of no area keeps nothing of positive area
+        return []
     cx, cy = center
     lo_x, hi_x, lo_y, hi_y = cx - radius, cx + radius, cy - radius, cy + radius
     out = []
@@ -737,6 +746,9 @@ class CaptureRegionResult:
         return self.parts.geometry()
 
 
+_NON_FINITE = "non-finite"  # marker: the allowable regions came from a failed estimate
+
+
 class CaptureRegionCalculator(LeafSystem):
     """Sec. 4.2: ICP, Algorithm 1 and the 1-step capture region, every evaluation.
 
@@ -750,12 +762,16 @@ class CaptureRegionCalculator(LeafSystem):
       `icp` (2) [m] (NaN if the CoM or its velocity is not finite);
       `capture_region` (abstract shapely Polygon or MultiPolygon, possibly empty);
       `capture_region_vertices` (1 + 2 max_vertices: see vertices_vector);
-      `capturability_margin` (1) [m^2] (NaN when the estimate is invalid);
+      `capturability_margin` (1) [m^2]: the region's area, summed from its vertices for a
+      single piece (equal to capture_region's .area to rounding; the shapely geometry is
+      built only if `capture_region` or `capture_region_vertices` is read); NaN when the
+      estimate is invalid;
       `estimate_valid` (1): 1.0 when the inputs were finite and the region was computed, 0.0
-      when the CoM, CoM velocity, contact reference point, time_to_step or the support
-      polygon's vertices were NaN or infinite. Then capture_region is empty and the margin
-      NaN: an estimator failure is reported as such, never as a (wrong) region, and nothing
-      raises inside the simulator's callback. A support polygon or allowable region that is
+      when the CoM, CoM velocity, contact reference point, time_to_step or the vertices of
+      the support polygon or of an allowable region were NaN or infinite (or beyond geometry.MAX_LENGTH = 1e100 m, the
+      ICP included). Then capture_region is empty, the vertex record holds 0 vertices and
+      the margin is NaN: an estimator failure is reported as such, never as a (wrong)
+      region, and nothing raises inside the simulator's callback. A support polygon or allowable region that is
       unusable for another reason (not convex, self-intersecting) is a configuration error
       and raises ValueError naming the port.
     """
@@ -822,9 +838,19 @@ class CaptureRegionCalculator(LeafSystem):
         output.SetFromVector((math.nan, math.nan) if p is None else p)
 
     def _calc_allowed(self, context, value):
-        # None stands for unbounded ground (the port is not connected).
-        value.set_value(_pieces_of(self._allowable.Eval(context), "allowable_cop_regions")
-                        if self._allowable.HasValue(context) else None)
+        # None stands for unbounded ground (the port is not connected); _NON_FINITE for
+        # regions with NaN/inf vertices (or None, shapely's result for NaN input), which in
+        # the balance controller come from the estimated feet: a failed estimate, reported
+        # through estimate_valid, not raised.
+        if not self._allowable.HasValue(context):
+            value.set_value(None)
+            return
+        A = self._allowable.Eval(context)
+        if isinstance(A, list) and any(a is None or (isinstance(a, Polygon) and not a.is_empty and not (
+                np.abs(shapely.get_coordinates(a)) <= MAX_LENGTH).all()) for a in A):
+            value.set_value(_NON_FINITE)
+            return
+        value.set_value(_pieces_of(A, "allowable_cop_regions"))
 
     def _calc_support(self, context, value):
         # (vertices, tolerance), or None if the polygon has non-finite vertices: that comes
@@ -848,6 +874,9 @@ class CaptureRegionCalculator(LeafSystem):
             value.set_value(CaptureRegionResult())
             return
         pieces = self._allowed.Eval(context)
+        if pieces is _NON_FINITE:
+            value.set_value(CaptureRegionResult())
+            return
         window = None
         if pieces is None:  # unbounded ground only needs to reach past the l_max disk
             pieces = [_Piece(None, square_tuples(c, self._reach))]

@@ -12,6 +12,7 @@ floor of the coordinates themselves (a few ulps of the largest |coordinate|).
 import functools
 import math
 import numbers
+import weakref
 from collections.abc import Iterable, Sequence
 
 import numpy as np
@@ -33,6 +34,12 @@ MAX_LENGTH = 1e100
 #: is lost to rounding (a 1e-7 m foot at 1e9 m from the origin).
 MIN_RESOLUTION = 1e6
 
+#: |Coordinates| below this [m] are zeros: products of a 1e-300 coordinate with another
+#: length underflow into subnormals, on which GEOS's overlay errs or throws. A polygon must
+#: be larger than MIN_EXTENT [m] for the same reason (its area is a product of two).
+MIN_LENGTH = 1e-100
+MIN_EXTENT = 1e-50
+
 Point2 = tuple[float, float]
 
 
@@ -41,13 +48,14 @@ class PolygonError(ValueError):
 
 
 # ----------------------------------------------------------------------------------------
-# Argument checks: plain float tests, cheap enough for every control tick.
+# Argument checks: plain float tests, cheap enough for every control tick. A bad argument,
+# of a wrong type too, is a ValueError naming it (one exception type for callers to catch).
 
 def finite_float(value, name: str) -> float:
     """float(value), or ValueError naming `name` unless it is a finite real number."""
-    if type(value) is not float:
+    if not isinstance(value, float):  # float and numpy's float64 go straight through
         if isinstance(value, bool) or not isinstance(value, numbers.Real):
-            raise ValueError(f"{name}: expected a finite real number, got {value!r}")
+            raise ValueError(f"{name}: expected a finite real number, got {value!r}")  # noqa: TRY004
         value = float(value)
     if not math.isfinite(value):
         raise ValueError(f"{name}: expected a finite real number, got {value!r}")
@@ -94,18 +102,22 @@ def finite_point(value, name: str, sizes: tuple[int, ...] = (2,)) -> Point2:
         raise ValueError(f"{name}: expected a vector of {' or '.join(map(str, sizes))} finite "
                          f"numbers, got {value!r}")
     try:
+        if isinstance(value, np.ndarray):
+            # tolist: plain floats at once (indexing makes numpy scalars, slow to check).
+            if value.ndim != 1 or value.dtype.kind not in "fiu":
+                raise TypeError
+            value = value.tolist()
         n = len(value)
-        if isinstance(value, np.ndarray) and value.ndim != 1:
-            raise TypeError
         coords = [finite_float(value[i], name) for i in range(n)] if n in sizes else None
     except (TypeError, ValueError, IndexError):
         coords = None
     if coords is None:
         raise ValueError(f"{name}: expected a vector of {' or '.join(map(str, sizes))} finite "
                          f"numbers, got {value!r}")
-    if abs(coords[0]) > MAX_LENGTH or abs(coords[1]) > MAX_LENGTH:
+    x, y = coords[0], coords[1]
+    if abs(x) > MAX_LENGTH or abs(y) > MAX_LENGTH:
         raise ValueError(f"{name}: coordinates beyond {MAX_LENGTH:g} m, got {value!r}")
-    return coords[0], coords[1]
+    return (x if abs(x) >= MIN_LENGTH else 0.0), (y if abs(y) >= MIN_LENGTH else 0.0)
 
 
 def extent_and_floor(V: Sequence[Point2]) -> tuple[float, float]:
@@ -188,12 +200,9 @@ def convex_clockwise(V: list[Point2], tol: float | None = None) -> list[Point2] 
     return U
 
 
-_TINY = 2.2250738585072014e-308  # the smallest normal float
-
-
-def _flush_subnormals(poly: Polygon) -> Polygon:
+def _flush_tiny(poly: Polygon) -> Polygon:
     def flush(coords):
-        return [(0.0 if abs(x) < _TINY else x, 0.0 if abs(y) < _TINY else y) for x, y in coords]
+        return [(0.0 if abs(x) < MIN_LENGTH else x, 0.0 if abs(y) < MIN_LENGTH else y) for x, y in coords]
     return Polygon(flush(poly.exterior.coords), [flush(r.coords) for r in poly.interiors])
 
 
@@ -207,10 +216,30 @@ def as_polygon(value, name: str = "polygon") -> Polygon:
     return checked_polygon(value, name)[0]
 
 
+# Shapely 2 geometries are immutable, so a polygon checked once stays checked: callers that
+# pass the same stones or foot on every call pay a dictionary look-up. Keyed by id() with a
+# weak reference to tell a live object from a recycled id.
+_CHECKED: dict[int, tuple[weakref.ref, tuple]] = {}
+_CHECKED_SIZE = 512
+
+
 def checked_polygon(value, name: str = "polygon") -> tuple[Polygon, list[Point2] | None]:
     """as_polygon plus its clockwise convex vertices (convex_clockwise), or None if it is not
     convex or has holes. A convex polygon is simple by construction, so the (costly) GEOS
-    validity test runs only for non-convex ones."""
+    validity test runs only for non-convex ones. The vertex list is shared: do not mutate."""
+    if isinstance(value, Polygon):
+        hit = _CHECKED.get(id(value))
+        if hit is not None and hit[0]() is value:
+            return hit[1]
+        result = _checked_polygon(value, name)
+        if len(_CHECKED) >= _CHECKED_SIZE:
+            _CHECKED.clear()
+        _CHECKED[id(value)] = (weakref.ref(value), result)
+        return result
+    return _checked_polygon(value, name)
+
+
+def _checked_polygon(value, name: str) -> tuple[Polygon, list[Point2] | None]:
     if isinstance(value, Polygon):
         poly = value
     elif isinstance(value, BaseGeometry):
@@ -230,15 +259,18 @@ def checked_polygon(value, name: str = "polygon") -> tuple[Polygon, list[Point2]
     V = _ring_tuples(poly)
     if not all(math.isfinite(x) and math.isfinite(y) for x, y in V):
         raise PolygonError(f"{name}: vertices must be finite, got {V}")
-    if any(0.0 < abs(x) < _TINY or 0.0 < abs(y) < _TINY for x, y in V):
-        # GEOS's overlay goes wrong by ~1e-6 m on subnormal coordinates; they are zeros.
-        poly = _flush_subnormals(poly)
+    if any(0.0 < abs(x) < MIN_LENGTH or 0.0 < abs(y) < MIN_LENGTH for x, y in V):
+        # GEOS's overlay errs (by ~1e-6 m) or throws on coordinates whose products
+        # underflow; below MIN_LENGTH they are zeros.
+        poly = _flush_tiny(poly)
         V = _ring_tuples(poly)
     if len(V) < 3:
         raise PolygonError(f"{name} has zero area (fewer than 3 vertices)")
     ext, floor = extent_and_floor(V)
     if floor > 8.0 * math.ulp(MAX_LENGTH):
         raise PolygonError(f"{name}: coordinates beyond {MAX_LENGTH:g} m")
+    if ext < MIN_EXTENT:
+        raise PolygonError(f"{name} has zero area (extent {ext:g} m < {MIN_EXTENT:g} m)")
     if ext <= MIN_RESOLUTION * floor:
         raise PolygonError(f"{name} is too small (extent {ext:g} m) to be resolved at its "
                            f"coordinates' magnitude (rounding {floor:g} m)")
@@ -285,15 +317,17 @@ def _iterable(values, name: str):
 
 
 def clockwise_vertices(poly: Polygon) -> np.ndarray:
-    """The exterior vertices (n, 2) of `poly` in clockwise order, without the closing repeat."""
+    """The exterior vertices (n, 2) of `poly` in clockwise order, without the closing repeat.
+    Only the type is checked: this is also used on polygons that may hold NaN."""
     return np.array(clockwise_tuples(poly))
 
 
 def unbounded_ground(center: Sequence[float] = (0.0, 0.0), half_size: float = UNBOUNDED) -> list[Polygon]:
     """Allowable CoP regions for flat, unlimited ground: one square about `center`, large
-    enough for whatever is asked of it (half_size [m], default 1 km)."""
-    cx, cy = center
-    h = half_size
+    enough for whatever is asked of it (half_size [m] > 0, default 1 km); center: 2 or 3
+    finite coordinates [m]."""
+    cx, cy = finite_point(center, "center", (2, 3))
+    h = positive_float(length(half_size, "half_size"), "half_size")
     return [shapely.box(cx - h, cy - h, cx + h, cy + h)]
 
 
@@ -306,6 +340,8 @@ def square_tuples(center: Point2, half_size: float) -> list[Point2]:
 
 def clockwise_tuples(poly: Polygon) -> list[tuple[float, float]]:
     """clockwise_vertices as a list of (x, y) float tuples (the fast path for small loops)."""
+    if not isinstance(poly, Polygon):
+        raise ValueError(f"poly: expected a Polygon, got {type(poly).__name__}")  # noqa: TRY004
     V = _ring_tuples(poly)
     n = len(V)
     twice_area = sum(V[i][0] * V[(i + 1) % n][1] - V[(i + 1) % n][0] * V[i][1] for i in range(n))
@@ -313,7 +349,8 @@ def clockwise_tuples(poly: Polygon) -> list[tuple[float, float]]:
 
 
 def is_convex_tuples(V: list[tuple[float, float]], tol: float = 1e-12) -> bool:
-    """is_convex on a list of (x, y) tuples; tol is relative to the squared extent of V."""
+    """is_convex on a list of (x, y) tuples; tol is relative to the squared extent of V.
+    Hot-path helper: V is not checked (give it checked, finite vertices)."""
     n = len(V)
     ext, _ = extent_and_floor(V)
     tol = tol * ext * ext
@@ -329,8 +366,11 @@ def is_convex_tuples(V: list[tuple[float, float]], tol: float = 1e-12) -> bool:
 def clip_list_right_of(V: list[tuple[float, float]], r0: tuple[float, float],
                        r1: tuple[float, float]) -> list[tuple[float, float]]:
     """clip_right_of on a list of (x, y) tuples: plain floats, because for the handful of
-    vertices of a foot or a stone numpy's per-call overhead costs more than the arithmetic."""
+    vertices of a foot or a stone numpy's per-call overhead costs more than the arithmetic.
+    Hot-path helper: only r0 != r1 is checked (give it finite vertices and points)."""
     dx, dy = r1[0] - r0[0], r1[1] - r0[1]
+    if dx == 0.0 and dy == 0.0:
+        raise ValueError(f"r1: must differ from r0 to define a line, got {r1!r}")
     x0, y0 = r0
     s = [dx * (y - y0) - dy * (x - x0) for x, y in V]  # < 0: right of the line
     if max(s) <= 0:
@@ -353,11 +393,13 @@ def clip_list_right_of(V: list[tuple[float, float]], r0: tuple[float, float],
 
 def half_plane_right_of(r0: np.ndarray, r1: np.ndarray, reach: float) -> Polygon:
     """The half-plane right of the directed line r0 -> r1, as a square-ish polygon that covers
-    everything within `reach` of r0."""
-    d = np.asarray(r1, dtype=float) - np.asarray(r0, dtype=float)
+    everything within `reach` [m] > 0 of r0 (r0, r1: distinct finite (2,) [m])."""
+    r0 = np.array(finite_point(r0, "r0"))
+    d = np.array(finite_point(r1, "r1")) - r0
+    reach = positive_float(length(reach, "reach"), "reach")
     norm = np.hypot(*d)
     if norm == 0:
-        raise ValueError("a half-plane needs two distinct points")
+        raise ValueError("r1: a half-plane needs two distinct points")
     d = d / norm
     n = np.array([d[1], -d[0]])
     L = 2.0 * reach
@@ -367,6 +409,8 @@ def half_plane_right_of(r0: np.ndarray, r1: np.ndarray, reach: float) -> Polygon
 
 def polygons_of(geom: BaseGeometry) -> list[Polygon]:
     """The non-empty polygons making up `geom` (Polygon, MultiPolygon or collection)."""
+    if not isinstance(geom, BaseGeometry):
+        raise ValueError(f"geom: expected a shapely geometry, got {type(geom).__name__}")  # noqa: TRY004
     if geom.is_empty:
         return []
     if isinstance(geom, Polygon):
@@ -377,8 +421,11 @@ def polygons_of(geom: BaseGeometry) -> list[Polygon]:
 
 
 def disk(center: Sequence[float], radius: float, quad_segs: int = 16) -> Polygon:
-    """A polygonal disk (4 * quad_segs sides, vertices on the circle) about `center`."""
-    return Polygon(np.asarray(center, dtype=float)[:2] + radius * _unit_circle(quad_segs))
+    """A polygonal disk (4 * quad_segs sides, vertices on the circle, the first at angle 0)
+    of radius [m] >= 0 about `center` (2 or 3 finite coordinates [m]); quad_segs: 1..1024."""
+    c = np.array(finite_point(center, "center", (2, 3)))
+    radius = length(radius, "radius")
+    return Polygon(c + radius * _unit_circle(int_at_least(quad_segs, "quad_segs", 1, 1024)))
 
 
 @functools.lru_cache(maxsize=8)
@@ -389,4 +436,5 @@ def _unit_circle(quad_segs: int) -> np.ndarray:
 
 def max_distance_to_boundary(poly: Polygon, point: Sequence[float]) -> float:
     """The largest distance from `point` to a vertex of `poly` (r_max of Sec. 4.2, Fig. 6)."""
-    return float(np.max(np.hypot(*(clockwise_vertices(poly) - np.asarray(point)).T)))
+    V = np.array(_ring_tuples(checked_polygon(poly, "poly")[0]))
+    return float(np.max(np.hypot(*(V - np.array(finite_point(point, "point"))).T)))
