@@ -23,6 +23,16 @@ from m2v2.control.walking.state_machine import WalkingStateMachine, WalkingTaskP
 from m2v2.model import NUM_JOINTS, Posture, nominal_com_height, standing_pelvis_height
 
 
+def _walking_swing() -> SwingParams:
+    # Stiffer hip and knee than the balancing step's: with kp 300 N m/rad the leg's
+    # closed-loop period (2 pi sqrt(I / kp), I ~ 2.5 kg m^2 about the hip) is 0.57 s, longer
+    # than a walking swing; at 1000-1500 it is 0.25-0.3 s, and the swing foot lands within
+    # 1.5 cm of its target (BUILD_NOTES.md). The ankles keep the balancing gains (their kd
+    # is bounded by the loop delay).
+    return SwingParams(kp=[100.0, 1000.0, 1500.0, 1500.0, 15.0, 15.0],
+                       kd=[1.0, 20.0, 40.0, 20.0, 0.15, 0.15])
+
+
 @dataclass
 class WalkingController:
     """The walking task's controller type (YAML tag `!WalkingController`, Sec. 4.1-4.5, 5.2):
@@ -32,7 +42,7 @@ class WalkingController:
     walking: WalkingTaskParams = field(default_factory=WalkingTaskParams)
     footstep: WalkingStepParams = field(default_factory=WalkingStepParams)
     stance: StanceParams = field(default_factory=StanceParams)
-    swing: SwingParams = field(default_factory=SwingParams)
+    swing: SwingParams = field(default_factory=_walking_swing)
     capture_region: CaptureRegionParams = field(default_factory=CaptureRegionParams)
 
     def validate(self, where: str = "controller") -> None:

@@ -53,7 +53,9 @@ class WalkingTaskParams:
     loading_fraction [-]: pre-swing begins once the ICP is this far along the front foot
     (0.5: its forward half, the paper's);
     swing_icp_fraction [-]: in single support the desired ICP is this far from the stance
-    foot's reference point toward the planned step's guide point (outside the foot);
+    foot's reference point toward the planned step's guide point (outside the foot; at 0.5
+    the ICP lagged and the front foot landed 10 cm ahead of it, which left the loading phase
+    to a stretched rear leg);
     toe_off_depth [m]: in terminal stance the CoP is kept within this of the stance foot's
     front edge; min_step_width [m]: the allowable CoP region keeps the step's reference point
     at least this far to the swing side of the stance foot's (no cross-over, no overlap);
@@ -73,7 +75,7 @@ class WalkingTaskParams:
     icp_toe_offset: float = 0.06
     icp_inside_offset: float = 0.02
     loading_fraction: float = 0.5
-    swing_icp_fraction: float = 0.5
+    swing_icp_fraction: float = 1.0
     toe_off_depth: float = 0.04
     min_step_width: float = 0.15
     body_yaw_lead: float = 0.5
