@@ -1,51 +1,93 @@
-"""Simulation speed (issues: foundation item 12, stance controller item 5).
+"""Simulation speed (issues: foundation item 12, stance controller item 5, real time).
 
-Prints, as medians of --runs runs: the real-time factor of the joint-PD test bed
-(diagrams/stand_pd*.yaml) on the discrete and the continuous plant beside the same robot
-under Drake's C++ PidController on the true state with no Python block in the loop (the
-floor); the real-time factor of the balance controller standing and balancing on one leg
-(diagrams/stand.yaml, diagrams/balance.yaml); and the cost per call of each Python
-LeafSystem's periodic update or output, inside the controller sub-diagram too.
+Prints, as medians of --runs runs, the real-time factor (simulated seconds per second) of:
+the joint-PD test bed (diagrams/stand_pd*.yaml); the balance controller standing, balancing
+on one leg and recovering from a push with everything in the loop (diagrams/stand.yaml,
+balance.yaml, balance_push.yaml); each beside its floor, the same plant under Drake's C++
+PidController on the true state with no Python block in the loop. Then the cost per call of
+each Python LeafSystem's periodic update or outputs, inside the sub-diagrams too.
 
-    python benchmarks/sim_speed.py [--runs 3] [--seconds 3] [--blocks-only]
+Every figure is given twice: per wall-clock second and per CPU second of this process
+(time.process_time). On a shared machine only the CPU figure compares versions; the wall
+figure is what a user sees on a quiet one.
+
+    python benchmarks/sim_speed.py [--runs 3] [--seconds 3] [--blocks-only] [--only NAME]
 """
 
 import argparse
+import pathlib
 import statistics
 import time
+from dataclasses import dataclass
 
 import numpy as np
+from pydrake.common import RandomGenerator
 from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
 from pydrake.systems.controllers import PidController
 from pydrake.systems.framework import Diagram, DiagramBuilder, LeafSystem
 from pydrake.systems.primitives import ConstantVectorSource, MatrixGain
 
-from m2v2.model import NUM_JOINTS, joint_position_indices, joint_velocity_indices
-from m2v2.robot.plant import add_plant
+from m2v2.control.joint_pd import JointPd
+from m2v2.experiments.runner import build_scenario_diagram
 from m2v2.experiments.scenario import load_scenario
-from m2v2.experiments.runner import build_scenario_diagram, run_scenario
+from m2v2.model import NUM_JOINTS, PELVIS, joint_position_indices, joint_velocity_indices, standing_state
+from m2v2.robot.plant import add_plant
+
+#: The repository's diagrams/, wherever this is run from.
+DIAGRAMS = pathlib.Path(__file__).resolve().parents[1] / "diagrams"
 
 
-def rtf_python(path: str, seconds: float) -> float:
+@dataclass
+class Speed:
+    """Real-time factors of one run: per wall second and per CPU second; how it ended."""
+
+    wall: float
+    cpu: float
+    note: str = ""
+
+
+def _advance(simulator: Simulator, seconds: float) -> tuple[float, float]:
+    simulator.Initialize()
+    wall, cpu = time.perf_counter(), time.process_time()
+    simulator.AdvanceTo(seconds)
+    return seconds / (time.perf_counter() - wall), seconds / (time.process_time() - cpu)
+
+
+def rtf_python(path: pathlib.Path, seconds: float) -> Speed:
+    """The scenario as `m2v2 simulate` builds it (logging included), for `seconds`."""
     scenario = load_scenario(path)
-    scenario.duration = seconds
-    result = run_scenario(scenario)
-    assert result.outcome == "stood", result.summary()
-    return result.realtime_factor
+    built = build_scenario_diagram(scenario)
+    simulator = Simulator(built.diagram)
+    ApplySimulatorConfig(scenario.simulator, simulator)
+    context = simulator.get_mutable_context()
+    built.diagram.SetRandomContext(context, RandomGenerator(scenario.seed))
+    plant = built.station.plant
+    plant.SetPositionsAndVelocities(plant.GetMyMutableContextFromRoot(context), built.initial_state)
+    wall, cpu = _advance(simulator, seconds)
+    pelvis = plant.GetBodyByName(PELVIS, built.station.instance)
+    z = plant.EvalBodyPoseInWorld(plant.GetMyContextFromRoot(context), pelvis).translation()[2]
+    note = "up" if z > scenario.fall.pelvis_height_min else "FELL"
+    if built.controller.HasOutputPort("steps_taken"):
+        steps = built.controller.GetOutputPort("steps_taken").Eval(
+            built.controller.GetMyContextFromRoot(context))[0]
+        note += f", {int(steps)} step(s)"
+    return Speed(wall, cpu, note)
 
 
-def rtf_cpp_floor(path: str, seconds: float) -> float:
-    """The plant alone under Drake's C++ PD on the true joint state (no SEA, sensors, estimator)."""
+def rtf_cpp_floor(path: pathlib.Path, seconds: float) -> Speed:
+    """The scenario's plant alone under Drake's C++ PD (the joint-PD test bed's gains) on the
+    true joint state: no SEA, sensors, estimator or Python block."""
     scenario = load_scenario(path)
+    robot = scenario.robot
     builder = DiagramBuilder()
-    handles = add_plant(builder, scenario.plant, scenario.model, scenario.foot_contact, scenario.ground)
+    handles = add_plant(builder, robot.plant, robot.model, robot.foot_contact, robot.ground)
     plant = handles.plant
     nx = plant.num_multibody_states()
     select = np.zeros((2 * NUM_JOINTS, nx))
     select[np.arange(NUM_JOINTS), joint_position_indices(plant, handles.instance)] = 1
     select[NUM_JOINTS + np.arange(NUM_JOINTS),
            plant.num_positions() + joint_velocity_indices(plant, handles.instance)] = 1
-    gains = scenario.joint_pd
+    gains = scenario.controller if isinstance(scenario.controller, JointPd) else JointPd()
     pid = builder.AddSystem(PidController(np.tile(gains.kp, 2), np.zeros(12), np.tile(gains.kd, 2)))
     sel = builder.AddSystem(MatrixGain(select))
     builder.Connect(plant.get_state_output_port(), sel.get_input_port())
@@ -55,15 +97,12 @@ def rtf_cpp_floor(path: str, seconds: float) -> float:
     builder.Connect(desired.get_output_port(), pid.get_input_port_desired_state())
     builder.Connect(pid.get_output_port_control(), plant.get_actuation_input_port())
     diagram = builder.Build()
-    built = build_scenario_diagram(scenario)  # only for the initial state
     simulator = Simulator(diagram)
     ApplySimulatorConfig(scenario.simulator, simulator)
-    plant.SetPositionsAndVelocities(plant.GetMyMutableContextFromRoot(simulator.get_mutable_context()),
-                                    built.initial_state)
-    simulator.Initialize()
-    start = time.perf_counter()
-    simulator.AdvanceTo(seconds)
-    return seconds / (time.perf_counter() - start)
+    x0 = standing_state(plant, handles.instance, scenario.initial.posture,
+                        scenario.initial.pelvis_xy, scenario.initial.yaw)
+    plant.SetPositionsAndVelocities(plant.GetMyMutableContextFromRoot(simulator.get_mutable_context()), x0)
+    return Speed(*_advance(simulator, seconds))
 
 
 def _leaves(diagram):
@@ -74,15 +113,17 @@ def _leaves(diagram):
             yield system
 
 
-def block_costs(path: str, calls: int = 2000, at: float = 0.5) -> dict[str, float]:
-    """Median microseconds per call of each Python LeafSystem, at a state `at` s into the run."""
+def block_costs(path: pathlib.Path, at: float, calls: int = 1000) -> dict[str, float]:
+    """Median CPU microseconds per call of each Python LeafSystem (its periodic discrete
+    update, or all its outputs), with its inputs frozen at their values `at` s into the run."""
     scenario = load_scenario(path)
     built = build_scenario_diagram(scenario)
     simulator = Simulator(built.diagram)
     ApplySimulatorConfig(scenario.simulator, simulator)
     context = simulator.get_mutable_context()
-    built.plant.plant.SetPositionsAndVelocities(built.plant.plant.GetMyMutableContextFromRoot(context),
-                                                built.initial_state)
+    built.diagram.SetRandomContext(context, RandomGenerator(scenario.seed))
+    plant = built.station.plant
+    plant.SetPositionsAndVelocities(plant.GetMyMutableContextFromRoot(context), built.initial_state)
     simulator.AdvanceTo(at)
     costs = {}
     for system in _leaves(built.diagram):
@@ -115,45 +156,60 @@ def block_costs(path: str, calls: int = 2000, at: float = 0.5) -> dict[str, floa
         def timed(fn):
             samples = []
             for _ in range(5):
-                start = time.perf_counter()
+                start = time.process_time()
                 for _ in range(calls // 5):
                     fn()
-                samples.append((time.perf_counter() - start) / (calls // 5) * 1e6)
+                samples.append((time.process_time() - start) / (calls // 5) * 1e6)
             return statistics.median(samples)
         costs[system.get_name()] = max(0.0, timed(call) - timed(refix))
     return costs
 
 
+SCENARIOS = (
+    ("joint-PD test bed, discrete 1 ms", "stand_pd.yaml", None),
+    ("joint-PD test bed, continuous RK3 0.1 ms", "stand_pd_continuous.yaml", None),
+    ("balance controller, standing", "stand.yaml", None),
+    ("balance controller, one leg", "balance.yaml", 3.0),
+    ("balance controller, push recovery", "balance_push.yaml", 6.0),
+)
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--runs", type=int, default=3)
-    parser.add_argument("--seconds", type=float, default=3.0)
+    parser.add_argument("--seconds", type=float, default=3.0,
+                        help="simulated seconds (balance: at least 3; balance_push: all 6)")
     parser.add_argument("--blocks-only", action="store_true", help="only the per-block costs")
+    parser.add_argument("--only", help="only the scenarios whose file name contains this")
     args = parser.parse_args()
-    if args.blocks_only:
-        print_blocks()
-        return
-    print(f"standing scenario, {args.seconds:g} s simulated, median of {args.runs} runs")
-    print(f"{'plant':<40} {'m2v2 (Python blocks)':>22} {'C++ PD floor':>14}")
-    for label, path in (("discrete 1 ms, lagged, point contact", "diagrams/stand_pd.yaml"),
-                        ("continuous RK3 fixed 0.1 ms, point", "diagrams/stand_pd_continuous.yaml")):
-        py = statistics.median(rtf_python(path, args.seconds) for _ in range(args.runs))
-        floor = statistics.median(rtf_cpp_floor(path, args.seconds) for _ in range(args.runs))
-        print(f"{label:<40} {py:>20.2f}x {floor:>13.2f}x")
-    for label, path in (("balance controller, standing (stand.yaml)", "diagrams/stand.yaml"),
-                        ("balance controller, one leg (balance.yaml)", "diagrams/balance.yaml")):
-        seconds = max(args.seconds, 3.0) if "balance" in path else args.seconds
-        py = statistics.median(rtf_python(path, seconds) for _ in range(args.runs))
-        print(f"{label:<40} {py:>20.2f}x {'':>14} ({seconds:g} s)")
-    print_blocks()
+    if not args.blocks_only:
+        print(f"real-time factor, median of {args.runs} runs: per wall second | per CPU second")
+        print(f"{'scenario':<44} {'m2v2 (Python blocks)':>24}  {'C++ PD floor':>18}")
+        for label, name, minimum in SCENARIOS:
+            if args.only and args.only not in name:
+                continue
+            path = DIAGRAMS / name
+            seconds = max(args.seconds, minimum or 0.0)
+            runs = [rtf_python(path, seconds) for _ in range(args.runs)]
+            floors = [rtf_cpp_floor(path, seconds) for _ in range(args.runs)]
+            med = lambda xs, k: statistics.median(getattr(x, k) for x in xs)  # noqa: E731
+            print(f"{label:<44} {med(runs, 'wall'):>9.2f}x |{med(runs, 'cpu'):>9.2f}x  "
+                  f"{med(floors, 'wall'):>7.2f}x |{med(floors, 'cpu'):>7.2f}x  "
+                  f"({seconds:g} s; {runs[0].note})")
+    print_blocks(args.only)
 
 
-def print_blocks() -> None:
-    for title, path, at in (("joint-PD test bed (stand_pd.yaml)", "diagrams/stand_pd.yaml", 0.5),
-                            ("balance controller on one leg (balance.yaml)", "diagrams/balance.yaml", 2.5)):
-        print(f"\nper-call cost of each Python block, {title}, {at} s in, median us:")
-        for name, us in block_costs(path, at=at).items():
-            print(f"  {name:<28} {us:8.1f}")
+def print_blocks(only: str | None = None) -> None:
+    for title, name, at in (("joint-PD test bed", "stand_pd.yaml", 0.5),
+                            ("balance controller on one leg", "balance.yaml", 2.5),
+                            ("balance controller, recovery step", "balance_push.yaml", 3.7)):
+        if only and only not in name:
+            continue
+        costs = block_costs(DIAGRAMS / name, at=at)
+        print(f"\nper-call CPU cost of each Python block, {title} ({name}), {at} s in, median us:")
+        for block, us in costs.items():
+            print(f"  {block:<28} {us:8.1f}")
+        print(f"  {'total':<28} {sum(costs.values()):8.1f}")
 
 
 if __name__ == "__main__":
