@@ -19,11 +19,10 @@ from pydrake.math import RollPitchYaw, RotationMatrix
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import JacobianWrtVariable
 from pydrake.systems.framework import LeafSystem, ValueProducer
-from shapely.geometry import LineString, Point, Polygon
-from shapely.ops import nearest_points
 
 from m2v2 import params as check
-from m2v2.capturability.geometry import clockwise_vertices
+from m2v2.control import planar
+from m2v2.control.planar import Point2, Vertices
 from m2v2.model import FOOT_BODIES, LEG_JOINTS, NUM_JOINTS, PELVIS, GRAVITY, Side, joint_velocity_indices
 from m2v2.control.support_geometry import support_polygon
 
@@ -59,59 +58,61 @@ def orientation_torque(R_actual: np.ndarray, R_desired: np.ndarray, w_actual: np
 
 
 # ------------------------------------------------------------------ 4.5.3 ICP control
-def _line_exit(poly: Polygon, inside: np.ndarray, outside: np.ndarray) -> np.ndarray:
-    """The point where the segment from `inside` to `outside` leaves convex `poly`."""
-    hit = poly.exterior.intersection(LineString([inside, outside]))
-    pts = [np.array(g.coords[0]) for g in getattr(hit, "geoms", [hit]) if not g.is_empty]
-    if not pts:
-        return np.array(nearest_points(poly, Point(outside))[0].coords[0])
-    return min(pts, key=lambda p: np.linalg.norm(p - outside))
+def _vertices(polygon) -> Vertices:
+    """A convex polygon as planar.py's CCW tuple list (accepts a shapely Polygon, an (n, 2)
+    array or such a list)."""
+    if isinstance(polygon, list) and polygon and isinstance(polygon[0], tuple):
+        return polygon
+    return planar.ccw(polygon)
 
 
 def icp_control_inside(icp: np.ndarray, desired_icp: np.ndarray, k_ic: float,
-                       polygon: Polygon) -> np.ndarray:
+                       polygon) -> np.ndarray:
     """Desired CoP (2,) [m] for an ICP inside the support polygon (Eq. 2, Fig. 10).
 
     The tentative CoP r_ic + k_ic (r_ic - r_ic,des) is kept if inside `polygon` (the slightly
-    shrunk support polygon); else it is moved back along the line through r_ic and r_ic,des to
-    where that line leaves the polygon. An ICP outside the (shrunk) polygon itself gives the
-    polygon point nearest to the tentative CoP.
+    shrunk support polygon; convex: a shapely Polygon or vertices); else it is moved back
+    along the line through r_ic and r_ic,des to where that line leaves the polygon. An ICP
+    outside the (shrunk) polygon itself gives the polygon point nearest to the tentative CoP.
     """
-    tentative = icp + k_ic * (icp - desired_icp)
-    if polygon.covers(Point(tentative)):
-        return tentative
-    if polygon.covers(Point(icp)):
-        return _line_exit(polygon, icp, tentative)
-    return np.array(nearest_points(polygon, Point(tentative))[0].coords[0])
+    V = _vertices(polygon)
+    ix, iy = float(icp[0]), float(icp[1])
+    tx, ty = ix + k_ic * (ix - float(desired_icp[0])), iy + k_ic * (iy - float(desired_icp[1]))
+    if planar.covers(V, tx, ty):
+        return np.array([tx, ty])
+    if planar.covers(V, ix, iy):
+        return np.array(planar.segment_exit(V, (ix, iy), (tx, ty)))
+    return np.array(planar.nearest_boundary_point(V, tx, ty))
 
 
 def icp_control_outside(icp: np.ndarray, guide_from: np.ndarray, guide_to: np.ndarray,
-                        k_guide: float, foot: Polygon) -> np.ndarray:
+                        k_guide: float, foot) -> np.ndarray:
     """Desired CoP (2,) [m] for an ICP outside the stance foot (Eqs. 3-4, Fig. 11).
 
     The guide line L_g runs from `guide_from` (the stance foot's contact reference point)
     through `guide_to` (the planned footstep's reference point, moved by Eq. 3's offsets).
     The control line L_c is parallel to it, on the ICP's side, at k_guide times the ICP's
     distance from L_g (Eq. 4; k_guide > 1 steers the ICP back onto L_g). The CoP is the
-    intersection of L_c with the foot polygon closest to the ICP, else the foot vertex closest
-    to L_c.
+    intersection of L_c with the (convex) foot polygon closest to the ICP, else the foot
+    vertex closest to L_c.
     """
-    d = guide_to - guide_from
-    norm = np.linalg.norm(d)
+    V = _vertices(foot)
+    ix, iy = float(icp[0]), float(icp[1])
+    gx, gy = float(guide_from[0]), float(guide_from[1])
+    dx, dy = float(guide_to[0]) - gx, float(guide_to[1]) - gy
+    norm = math.hypot(dx, dy)
     if norm < 1e-9:
-        d, norm = icp - guide_from, np.linalg.norm(icp - guide_from)
-    d = d / norm
-    n = np.array([-d[1], d[0]])  # left normal of L_g
-    offset = k_guide * float(n @ (icp - guide_from))
-    base = guide_from + offset * n
-    reach = 10.0 * (1.0 + float(np.max(np.abs(np.asarray(foot.bounds)))) + np.linalg.norm(icp))
-    control = LineString([base - reach * d, base + reach * d])
-    hit = foot.intersection(control)
-    if not hit.is_empty:
-        pts = [np.array(c) for g in getattr(hit, "geoms", [hit]) for c in g.coords]
-        return min(pts, key=lambda p: np.linalg.norm(p - icp))
-    V = clockwise_vertices(foot)
-    return V[np.argmin(np.abs((V - base) @ n))]
+        dx, dy = ix - gx, iy - gy
+        norm = math.hypot(dx, dy)
+    dx, dy = dx / norm, dy / norm
+    nx, ny = -dy, dx  # left normal of L_g
+    offset = k_guide * (nx * (ix - gx) + ny * (iy - gy))
+    base = (gx + offset * nx, gy + offset * ny)
+    chord = planar.line_chord(V, base, (dx, dy))
+    if chord is None:
+        return np.array(planar.nearest_vertex_to_line(V, base, (nx, ny)))
+    ends = [(base[0] + s * dx, base[1] + s * dy) for s in chord]
+    return np.array(min(ends, key=lambda p: (p[0] - ix) ** 2 + (p[1] - iy) ** 2))
 
 
 # ------------------------------------------------------------ 4.5.4 virtual toe points
@@ -123,30 +124,30 @@ class VirtualToePoints:
     fractions: np.ndarray
 
 
-def _chord_midpoint(foot: Polygon, point: np.ndarray, direction: np.ndarray, reach: float) -> np.ndarray:
-    line = LineString([point - reach * direction, point + reach * direction])
-    chord = foot.intersection(line)
-    if chord.is_empty:  # the line misses this foot: take the foot point nearest to it
-        return np.array(nearest_points(foot, line)[0].coords[0])
-    xs = np.array([c for g in getattr(chord, "geoms", [chord]) for c in g.coords])
-    s = (xs - point) @ direction
-    return point + 0.5 * (s.min() + s.max()) * direction
+def _chord_midpoint(V: Vertices, point: Point2, direction: Point2) -> Point2:
+    """The midpoint of the chord of convex V on the line through `point` along unit
+    `direction`; the vertex nearest to the line if it misses V."""
+    chord = planar.line_chord(V, point, direction)
+    if chord is None:  # the line misses this foot: take the foot point nearest to it
+        return planar.nearest_vertex_to_line(V, point, (-direction[1], direction[0]))
+    s = 0.5 * (chord[0] + chord[1])
+    return (point[0] + s * direction[0], point[1] + s * direction[1])
 
 
-def connecting_edges(foot0: Polygon, foot1: Polygon) -> list[tuple[np.ndarray, np.ndarray]]:
+def _connecting_edges(V0: Vertices, V1: Vertices) -> list[tuple[Point2, Point2]]:
+    hull = planar.convex_hull(V0 + V1)
+    on0 = [planar.covers(V0, x, y, tol=1e-9) for x, y in hull]
+    n = len(hull)
+    return [(hull[i], hull[(i + 1) % n]) for i in range(n) if on0[i] != on0[(i + 1) % n]]
+
+
+def connecting_edges(foot0, foot1) -> list[tuple[np.ndarray, np.ndarray]]:
     """The edges of the double-support polygon (convex hull of both feet) that join a vertex
-    of one foot to a vertex of the other: L1 and L2 of Fig. 12."""
-    hull = clockwise_vertices(foot0.union(foot1).convex_hull)
-    on0 = [foot0.buffer(1e-9).covers(Point(v)) for v in hull]
-    edges = []
-    for i in range(len(hull)):
-        j = (i + 1) % len(hull)
-        if on0[i] != on0[j]:
-            edges.append((hull[i], hull[j]))
-    return edges
+    of one foot to a vertex of the other: L1 and L2 of Fig. 12 (counter-clockwise)."""
+    return [(np.array(a), np.array(b)) for a, b in _connecting_edges(_vertices(foot0), _vertices(foot1))]
 
 
-def virtual_toe_points(cop: np.ndarray, foot0: Polygon, foot1: Polygon) -> VirtualToePoints:
+def virtual_toe_points(cop: np.ndarray, foot0, foot1) -> VirtualToePoints:
     """Double-support VTPs and leg support fractions (Sec. 4.5.4, Fig. 12, Eq. 5).
 
     L_vtp passes through the desired CoP and the intersection of the connecting edges L1, L2
@@ -154,39 +155,54 @@ def virtual_toe_points(cop: np.ndarray, foot0: Polygon, foot1: Polygon) -> Virtu
     through that foot; w_i = |r_cop - r_vtp,1-i| / |r_vtp,0 - r_vtp,1|. A CoP beyond a foot's
     chord midpoint (on the outside of that foot) becomes that foot's VTP with fraction 1.
     Feet that touch or overlap have no two connecting edges; L_vtp then runs through the CoP
-    along the line joining the feet's centroids.
+    along the line joining the feet's centroids. Feet: convex polygons (shapely or vertices).
     """
-    cop = np.asarray(cop, dtype=float)
-    edges = connecting_edges(foot0, foot1)
+    V0, V1 = _vertices(foot0), _vertices(foot1)
+    cx, cy = float(cop[0]), float(cop[1])
+    edges = _connecting_edges(V0, V1)
     if len(edges) != 2:
-        c0, c1 = np.array(foot0.centroid.coords[0]), np.array(foot1.centroid.coords[0])
-        joint = c1 - c0 if np.linalg.norm(c1 - c0) > 1e-9 else np.array([0.0, 1.0])
-        edges = [(cop, cop + joint)] * 2   # "parallel edges" along the joint: L_vtp follows it
-    (a1, b1), (a2, b2) = edges
-    d1, d2 = b1 - a1, b2 - a2
-    cross = d1[0] * d2[1] - d1[1] * d2[0]
-    if abs(cross) < 1e-9 * np.linalg.norm(d1) * np.linalg.norm(d2):
-        direction = d1 / np.linalg.norm(d1)
+        (c0x, c0y), (c1x, c1y) = _centroid(V0), _centroid(V1)
+        jx, jy = c1x - c0x, c1y - c0y
+        if math.hypot(jx, jy) <= 1e-9:
+            jx, jy = 0.0, 1.0
+        edges = [((cx, cy), (cx + jx, cy + jy))] * 2   # "parallel edges" along the joint
+    ((a1x, a1y), (b1x, b1y)), ((a2x, a2y), (b2x, b2y)) = edges
+    d1x, d1y, d2x, d2y = b1x - a1x, b1y - a1y, b2x - a2x, b2y - a2y
+    n1 = math.hypot(d1x, d1y)
+    cross = d1x * d2y - d1y * d2x
+    if abs(cross) < 1e-9 * n1 * math.hypot(d2x, d2y):
+        ux, uy = d1x / n1, d1y / n1
     else:
-        t = ((a2 - a1)[0] * d2[1] - (a2 - a1)[1] * d2[0]) / cross
-        X = a1 + t * d1
-        direction = cop - X
-        norm = np.linalg.norm(direction)
-        direction = d1 / np.linalg.norm(d1) if norm < 1e-12 else direction / norm
-    reach = 10.0 * (1.0 + max(foot0.length, foot1.length) + float(np.linalg.norm(cop)))
-    m0 = _chord_midpoint(foot0, cop, direction, reach)
-    m1 = _chord_midpoint(foot1, cop, direction, reach)
-    s0, s1, sc = float((m0 - cop) @ direction), float((m1 - cop) @ direction), 0.0
-    # Orient the line from foot 0 to foot 1.
-    if s0 > s1:
-        s0, s1, sc = -s0, -s1, -sc
-    if sc <= s0:
-        return VirtualToePoints(np.array([cop, m1]), np.array([1.0, 0.0]))
-    if sc >= s1:
-        return VirtualToePoints(np.array([m0, cop]), np.array([0.0, 1.0]))
-    span = np.linalg.norm(m0 - m1)
-    w0 = np.linalg.norm(cop - m1) / span
+        t = ((a2x - a1x) * d2y - (a2y - a1y) * d2x) / cross
+        ux, uy = cx - (a1x + t * d1x), cy - (a1y + t * d1y)
+        norm = math.hypot(ux, uy)
+        ux, uy = (d1x / n1, d1y / n1) if norm < 1e-12 else (ux / norm, uy / norm)
+    m0 = _chord_midpoint(V0, (cx, cy), (ux, uy))
+    m1 = _chord_midpoint(V1, (cx, cy), (ux, uy))
+    s0 = (m0[0] - cx) * ux + (m0[1] - cy) * uy
+    s1 = (m1[0] - cx) * ux + (m1[1] - cy) * uy
+    if s0 > s1:  # orient the line from foot 0 to foot 1 (the CoP is at s = 0)
+        s0, s1 = -s0, -s1
+    if 0.0 <= s0:
+        return VirtualToePoints(np.array([(cx, cy), m1]), np.array([1.0, 0.0]))
+    if 0.0 >= s1:
+        return VirtualToePoints(np.array([m0, (cx, cy)]), np.array([0.0, 1.0]))
+    span = math.hypot(m0[0] - m1[0], m0[1] - m1[1])
+    w0 = math.hypot(cx - m1[0], cy - m1[1]) / span
     return VirtualToePoints(np.array([m0, m1]), np.array([w0, 1.0 - w0]))
+
+
+def _centroid(V: Vertices) -> Point2:
+    """Area centroid of a simple polygon."""
+    a = cx = cy = 0.0
+    n = len(V)
+    for i in range(n):
+        (x0, y0), (x1, y1) = V[i], V[(i + 1) % n]
+        c = x0 * y1 - x1 * y0
+        a += c
+        cx += (x0 + x1) * c
+        cy += (y0 + y1) * c
+    return cx / (3.0 * a), cy / (3.0 * a)
 
 
 # ------------------------------------------------------ 4.5.5 virtual support actuators
@@ -195,22 +211,30 @@ def vtp_jacobian(p_vtp: np.ndarray, R_foot: np.ndarray, p_body: np.ndarray) -> n
     two virtual pin joints at p_vtp (axes: the foot frame's x and y, R_foot world-from-foot)
     produce per unit joint rate. Its transpose maps a wrench on the body to the virtual
     joints' torques (Eq. 8)."""
+    r = [float(p_body[k]) - float(p_vtp[k]) for k in range(3)]
     J = np.zeros((6, 2))
     for k in range(2):
-        axis = R_foot[:, k]
-        J[:3, k] = axis
-        J[3:, k] = np.cross(axis, p_body - p_vtp)
+        ax, ay, az = (float(R_foot[i, k]) for i in range(3))
+        J[:, k] = (ax, ay, az, ay * r[2] - az * r[1], az * r[0] - ax * r[2], ax * r[1] - ay * r[0])
     return J
 
 
 def leg_wrench(fz: float, torque: np.ndarray, J_vtp: np.ndarray) -> np.ndarray:
     """The full wrench [tau; f] (6, world) one leg exerts on the body (Eqs. 7-10): given its
     share f_z,i and tau_i, f_x,i and f_y,i make the virtual pin joints' torques zero,
-    tau_vtp = J_vtp^T W = J_2x2^T (f_x, f_y) + J_4x2^T (f_z, tau) = 0 (J_4x2 per the erratum)."""
-    J2 = J_vtp[[3, 4], :]            # rows multiplying f_x, f_y
-    J4 = J_vtp[[5, 0, 1, 2], :]      # rows multiplying f_z, tau_x, tau_y, tau_z
-    fxy = -np.linalg.solve(J2.T, J4.T @ np.concatenate([[fz], torque]))
-    return np.concatenate([torque, [fxy[0], fxy[1], fz]])
+    tau_vtp = J_vtp^T W = J_2x2^T (f_x, f_y) + J_4x2^T (f_z, tau) = 0 (J_4x2 per the erratum).
+    The 2x2 solve is Cramer's rule on floats (numpy's solve costs ~8 us a call here)."""
+    J = J_vtp.tolist()
+    tx, ty, tz = (float(t) for t in torque)
+    fz = float(fz)
+    # Row k of J_2x2^T is (J[3][k], J[4][k]); the right-hand side is J_4x2^T (f_z, tau).
+    b0 = J[5][0] * fz + J[0][0] * tx + J[1][0] * ty + J[2][0] * tz
+    b1 = J[5][1] * fz + J[0][1] * tx + J[1][1] * ty + J[2][1] * tz
+    a, b, c, d = J[3][0], J[4][0], J[3][1], J[4][1]
+    det = a * d - b * c
+    fx = -(b0 * d - b * b1) / det
+    fy = -(a * b1 - c * b0) / det
+    return np.array([tx, ty, tz, fx, fy, fz])
 
 
 @dataclass
@@ -302,16 +326,21 @@ class StanceController(LeafSystem):
         self._weight_single = (total - leg) * GRAVITY  # body and stance leg (Sec. 4.5.1)
         self._kp_rpy = np.asarray(params.orientation_kp, dtype=float)
         self._kd_rpy = np.asarray(params.orientation_kd, dtype=float)
+        self._origin = np.zeros(3)
+        self._world = plant.world_frame()
 
-        self.DeclareVectorInputPort("estimated_state", plant.num_multibody_states())
-        self.DeclareAbstractInputPort("feet", AbstractValue.Make(None))
-        self.DeclareVectorInputPort("legs_in_stance", 2)
-        self.DeclareVectorInputPort("icp", 2)
-        self.DeclareVectorInputPort("desired_icp", 2)
-        self.DeclareVectorInputPort("guide_point", 2)
-        self.DeclareVectorInputPort("w_comp", 6)
-        self.DeclareVectorInputPort("desired_pelvis_rpy", 3)
-        self.DeclareVectorInputPort("desired_pelvis_height", 1)
+        self._zero_hold = np.zeros(plant.num_velocities())
+
+        # Port handles kept: no lookups by name per tick.
+        self._state = self.DeclareVectorInputPort("estimated_state", plant.num_multibody_states())
+        self._feet_in = self.DeclareAbstractInputPort("feet", AbstractValue.Make(None))
+        self._stance_in = self.DeclareVectorInputPort("legs_in_stance", 2)
+        self._icp = self.DeclareVectorInputPort("icp", 2)
+        self._desired_icp = self.DeclareVectorInputPort("desired_icp", 2)
+        self._guide = self.DeclareVectorInputPort("guide_point", 2)
+        self._w_comp = self.DeclareVectorInputPort("w_comp", 6)
+        self._rpy = self.DeclareVectorInputPort("desired_pelvis_rpy", 3)
+        self._height = self.DeclareVectorInputPort("desired_pelvis_height", 1)
         self._cache = self.DeclareCacheEntry(
             "stance_output", ValueProducer(allocate=lambda: AbstractValue.Make(StanceOutput()),
                                            calc=self._calc),
@@ -327,18 +356,17 @@ class StanceController(LeafSystem):
     def _calc(self, context, value):
         p = self._params
         plant, ctx = self._plant, self._context
-        x = self.GetInputPort("estimated_state").Eval(context)
-        plant.SetPositionsAndVelocities(ctx, x)
-        feet = self.GetInputPort("feet").Eval(context)
-        stance = self.GetInputPort("legs_in_stance").Eval(context) > 0.5
-        icp = self.GetInputPort("icp").Eval(context)
-        w_comp = self.GetInputPort("w_comp").Eval(context)
-        legs = [i for i in range(2) if stance[i]]
+        feet = self._feet_in.Eval(context)
+        stance = self._stance_in.Eval(context) > 0.5
+        legs = [side for side in Side if stance[side]]
         result = StanceOutput()
         if not legs:
             value.set_value(result)
             return
-        X_WB = plant.CalcRelativeTransform(ctx, plant.world_frame(), self._pelvis)
+        plant.SetPositionsAndVelocities(ctx, self._state.Eval(context))
+        icp = self._icp.Eval(context)
+        w_comp = self._w_comp.Eval(context)
+        X_WB = plant.EvalBodyPoseInWorld(ctx, self._pelvis_body)
         p_body = X_WB.translation()
         V_WB = plant.EvalBodySpatialVelocityInWorld(ctx, self._pelvis_body)
         single = len(legs) == 1
@@ -346,37 +374,36 @@ class StanceController(LeafSystem):
         # 4.5.1 and 4.5.2
         weight = self._weight_single if single else self._weight_double
         result.fz = height_force(weight, 1.0 if single else p.weight_overcompensation, p_body[2],
-                                 V_WB.translational()[2],
-                                 float(self.GetInputPort("desired_pelvis_height").Eval(context)[0]),
+                                 V_WB.translational()[2], float(self._height.Eval(context)[0]),
                                  p.height_kp, p.height_kd, w_comp[5] if single else 0.0)
-        rpy = self.GetInputPort("desired_pelvis_rpy").Eval(context).copy()
+        rpy = self._rpy.Eval(context).copy()
         if not single:
             # Double support: yaw relative to the feet's mean heading (Sec. 4.5.2: the yaw
             # depends on the support), so a recovery step that landed turned is not fought
             # against with the hip yaw joints.
             yaws = [math.atan2(feet.rotation[i][1, 0], feet.rotation[i][0, 0]) for i in legs]
-            rpy[2] += math.atan2(np.mean(np.sin(yaws)), np.mean(np.cos(yaws)))
+            rpy[2] += math.atan2(sum(map(math.sin, yaws)) / len(yaws), sum(map(math.cos, yaws)) / len(yaws))
         R_des = RollPitchYaw(rpy).ToRotationMatrix().matrix()
         result.body_torque = orientation_torque(X_WB.rotation().matrix(), R_des, V_WB.rotational(),
                                                 self._kp_rpy, self._kd_rpy,
                                                 w_comp[:3] if single else np.zeros(3))
         if single:
             limit = p.single_support_yaw_arm * max(result.fz, 0.0)
-            result.body_torque[2] = float(np.clip(result.body_torque[2], -limit, limit))
+            result.body_torque[2] = min(max(result.body_torque[2], -limit), limit)
 
-        # 4.5.3: desired CoP
-        support = support_polygon(feet.polygons, stance)
+        # 4.5.3: desired CoP, on vertex lists (planar.py) rather than shapely: the same
+        # polygons, a tenth of the cost.
+        soles = [feet.vertices(side) for side in Side]
+        support = soles[legs[0]] if single else planar.convex_hull(soles[0] + soles[1])
         # The CoP is kept off the very edge in both modes (the paper's note): at the edge the
         # foot tips onto it, and leg kinematics then loses the pelvis.
-        shrunk = support.buffer(-p.polygon_shrink)
-        shrunk = shrunk if not shrunk.is_empty else support
-        if support.covers(Point(icp)) or not single:
-            result.cop = icp_control_inside(icp, self.GetInputPort("desired_icp").Eval(context),
-                                            p.k_ic, shrunk)
+        shrunk = planar.shrink(support, p.polygon_shrink) or support
+        if not single or planar.covers(support, float(icp[0]), float(icp[1])):
+            result.cop = icp_control_inside(icp, self._desired_icp.Eval(context), p.k_ic, shrunk)
         else:
-            guide = self.GetInputPort("guide_point").Eval(context)
+            guide = self._guide.Eval(context)
             ref = feet.reference[legs[0], :2]
-            result.cop = icp_control_outside(icp, ref, icp if np.any(np.isnan(guide)) else guide,
+            result.cop = icp_control_outside(icp, ref, icp if np.isnan(guide).any() else guide,
                                              p.k_guide, shrunk)
 
         # 4.5.4
@@ -386,20 +413,21 @@ class StanceController(LeafSystem):
             fractions = np.zeros(2)
             fractions[legs[0]] = 1.0
         else:
-            v = virtual_toe_points(result.cop, feet.polygons[0], feet.polygons[1])
+            v = virtual_toe_points(result.cop, soles[0], soles[1])
             vtps, fractions = v.points, v.fractions
         result.vtp, result.fractions = vtps, fractions
 
         # 4.5.5: Eqs. 6-11 per stance leg
         torque = np.zeros(NUM_JOINTS)
         hold_links = (-plant.CalcGravityGeneralizedForces(ctx) if p.leg_gravity_compensation
-                      else np.zeros(plant.num_velocities()))
+                      else self._zero_hold)
         for i in legs:
             sole_z = feet.reference[i, 2]
-            J_vtp = vtp_jacobian(np.array([vtps[i, 0], vtps[i, 1], sole_z]), feet.rotation[i], p_body)
+            J_vtp = vtp_jacobian((vtps[i, 0], vtps[i, 1], sole_z), feet.rotation[i], p_body)
             W = leg_wrench(fractions[i] * result.fz, fractions[i] * result.body_torque, J_vtp)
             J_leg = plant.CalcJacobianSpatialVelocity(ctx, JacobianWrtVariable.kV, self._pelvis,
-                                                      np.zeros(3), self._feet[i], plant.world_frame())
-            torque[6 * i:6 * i + 6] = J_leg[:, self._leg_v[i]].T @ W + hold_links[self._leg_v[i]]
+                                                      self._origin, self._feet[i], self._world)
+            iv = self._leg_v[i]
+            torque[6 * i:6 * i + 6] = J_leg[:, iv].T @ W + hold_links[iv]
         result.torque = torque
         value.set_value(result)

@@ -4,12 +4,13 @@ heights and velocities from the estimated state (Sec. 4: the controller's view).
 from dataclasses import dataclass
 
 import numpy as np
+import shapely
 from pydrake.common.value import AbstractValue
 from pydrake.multibody.plant import MultibodyPlant
-from pydrake.multibody.tree import JacobianWrtVariable
 from pydrake.systems.framework import LeafSystem, ValueProducer
 from shapely.geometry import Polygon
 
+from m2v2.control.planar import ccw
 from m2v2.model import (FOOT_BODIES, SOLE_DEPTH, Side, add_m2v2, contact_reference_point_in_foot,
                         sole_polygon_in_foot, DEFAULT_MODEL_URL)
 
@@ -25,37 +26,65 @@ def controller_plant(model: str = DEFAULT_MODEL_URL) -> MultibodyPlant:
 
 @dataclass
 class FeetState:
-    """The two feet (index 0 left, 1 right), world frame, from one estimated state.
+    """The two feet (indexed by Side: 0 left, 1 right), world frame, from one estimated state.
 
     polygons: sole polygons projected on the ground plane [m]; reference: contact reference
-    points (2, 3) [m]; reference_velocity (2, 3) [m/s]; rotation (2, 3, 3): world-from-foot.
+    points (2, 3) [m]; reference_velocity (2, 3) [m/s]; rotation (2, 3, 3): world-from-foot;
+    corners: the same sole polygons as (2, 4, 2) vertex arrays, counter-clockwise (for the
+    closed forms of m2v2.control.planar; None if only `polygons` were given).
     """
 
     polygons: list[Polygon]
     reference: np.ndarray
     reference_velocity: np.ndarray
     rotation: np.ndarray
+    corners: np.ndarray | None = None
+
+    def vertices(self, side: int) -> list[tuple[float, float]]:
+        """Foot `side`'s sole as planar.py's counter-clockwise (x, y) tuple list."""
+        if self.corners is None:
+            return ccw(self.polygons[side])
+        return [tuple(c) for c in self.corners[side].tolist()]
 
 
 _SOLE_CORNERS = np.column_stack([sole_polygon_in_foot(), -SOLE_DEPTH * np.ones(4)])
-_REFERENCE = contact_reference_point_in_foot().reshape(3, 1)
+_REFERENCE = contact_reference_point_in_foot()
 
 
-def feet_state(plant: MultibodyPlant, context) -> FeetState:
-    """Evaluates FeetState at `context`'s positions and velocities."""
-    sole, ref = _SOLE_CORNERS, _REFERENCE
-    polygons, refs, vels, rots = [], [], [], []
+class FeetBodies:
+    """The foot bodies of `plant`, looked up once (never per tick)."""
+
+    def __init__(self, plant: MultibodyPlant):
+        self.plant = plant
+        self.bodies = [plant.GetBodyByName(FOOT_BODIES[side]) for side in Side]
+
+
+def feet_state(plant: MultibodyPlant, context, bodies: FeetBodies | None = None) -> FeetState:
+    """Evaluates FeetState at `context`'s positions and velocities.
+
+    Poses and spatial velocities come from the plant's cached kinematics (one pass for both
+    feet); the reference point's velocity is v_F + w_F x (R p_ref), which equals the
+    translational Jacobian times v to rounding.
+    """
+    bodies = bodies or FeetBodies(plant)
+    soles, refs, vels, rots = np.empty((2, 4, 2)), np.empty((2, 3)), np.empty((2, 3)), np.empty((2, 3, 3))
+    for side, body in zip(Side, bodies.bodies):
+        X = plant.EvalBodyPoseInWorld(context, body)
+        V = plant.EvalBodySpatialVelocityInWorld(context, body)
+        R = X.rotation().matrix()
+        p = X.translation()
+        soles[side] = (_SOLE_CORNERS @ R.T + p)[:, :2]
+        r = R @ _REFERENCE
+        refs[side] = p + r
+        w, v = V.rotational(), V.translational()
+        vels[side] = (v[0] + w[1] * r[2] - w[2] * r[1], v[1] + w[2] * r[0] - w[0] * r[2],
+                      v[2] + w[0] * r[1] - w[1] * r[0])
+        rots[side] = R
+    corners = soles.copy()
     for side in Side:
-        frame = plant.GetBodyByName(FOOT_BODIES[side]).body_frame()
-        X = plant.CalcRelativeTransform(context, plant.world_frame(), frame)
-        corners = X.multiply(sole.T).T
-        polygons.append(Polygon(corners[:, :2]))
-        refs.append(X.multiply(ref)[:, 0])
-        J = plant.CalcJacobianTranslationalVelocity(context, JacobianWrtVariable.kV, frame, ref,
-                                                    plant.world_frame(), plant.world_frame())
-        vels.append(J @ plant.GetVelocities(context))
-        rots.append(X.rotation().matrix())
-    return FeetState(polygons, np.array(refs), np.array(vels), np.array(rots))
+        if rots[side][2, 2] < 0:   # an upside-down foot projects clockwise: keep CCW
+            corners[side] = corners[side][::-1]
+    return FeetState(list(shapely.polygons(soles)), refs, vels, rots, corners)
 
 
 def support_polygon(feet_polygons: list[Polygon], legs_in_stance) -> Polygon:
@@ -77,8 +106,9 @@ class SupportGeometry(LeafSystem):
     def __init__(self, plant: MultibodyPlant):
         super().__init__()
         self._plant = plant
-        self._context = plant.CreateDefaultContext()
-        self.DeclareVectorInputPort("estimated_state", plant.num_multibody_states())
+        self._bodies = FeetBodies(plant)
+        self._context = plant.CreateDefaultContext()   # scratch: set from the input each tick
+        self._state = self.DeclareVectorInputPort("estimated_state", plant.num_multibody_states())
         self._cache = self.DeclareCacheEntry(
             "feet", ValueProducer(allocate=lambda: AbstractValue.Make(None), calc=self._calc),
             {self.all_input_ports_ticket()})
@@ -90,5 +120,5 @@ class SupportGeometry(LeafSystem):
             self._cache.Eval(c).reference_velocity.reshape(6)))
 
     def _calc(self, context, value):
-        self._plant.SetPositionsAndVelocities(self._context, self.get_input_port(0).Eval(context))
-        value.set_value(feet_state(self._plant, self._context))
+        self._plant.SetPositionsAndVelocities(self._context, self._state.Eval(context))
+        value.set_value(feet_state(self._plant, self._context, self._bodies))
