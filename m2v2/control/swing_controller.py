@@ -12,7 +12,7 @@ import numpy as np
 from pydrake.common.eigen_geometry import AngleAxis
 from pydrake.math import RigidTransform, RollPitchYaw, RotationMatrix
 from pydrake.multibody.plant import MultibodyPlant
-from pydrake.multibody.tree import JacobianWrtVariable, MultibodyForces
+from pydrake.multibody.tree import BodyIndex, JacobianWrtVariable, MultibodyForces
 from pydrake.systems.framework import LeafSystem
 
 from m2v2 import params as check
@@ -136,34 +136,43 @@ class SwingParams:
 
 
 class SwingLegModel:
-    """Kinematics and dynamics of one swing leg on the controller's MultibodyPlant."""
+    """Kinematics and dynamics of one swing leg on the controller's MultibodyPlant.
+
+    `context` holds the estimated state (inverse dynamics, poses); `ik_context` is the
+    scratch context of the IK's trial leg angles, so the IK never disturbs `context`.
+    """
 
     def __init__(self, plant: MultibodyPlant):
         self.plant = plant
         self.context = plant.CreateDefaultContext()
+        self.ik_context = plant.CreateDefaultContext()
         self.pelvis = plant.GetBodyByName(PELVIS)
         instance = self.pelvis.model_instance()
         iv = joint_velocity_indices(plant, instance)
         iq = joint_position_indices(plant, instance)
-        self.leg_v = [iv[:6], iv[6:]]
-        self.leg_q = [iq[:6], iq[6:]]
+        n = len(LEG_JOINTS)
+        self.leg_v = [iv[:n], iv[n:]]
+        self.leg_q = [iq[:n], iq[n:]]
         self.feet = [plant.GetBodyByName(FOOT_BODIES[s]) for s in Side]
         self.links = [[plant.GetJointByName(f"{s.prefix}_{j}").child_body() for j in LEG_JOINTS] for s in Side]
-        self.lower = [np.array([plant.GetJointByName(f"{s.prefix}_{j}").position_lower_limits()[0] for j in LEG_JOINTS])
-                      for s in Side]
-        self.upper = [np.array([plant.GetJointByName(f"{s.prefix}_{j}").position_upper_limits()[0] for j in LEG_JOINTS])
-                      for s in Side]
+        joints = [[plant.GetJointByName(f"{s.prefix}_{j}") for j in LEG_JOINTS] for s in Side]
+        self.lower = [np.array([j.position_lower_limits()[0] for j in js]) for js in joints]
+        self.upper = [np.array([j.position_upper_limits()[0] for j in js]) for js in joints]
+        # What the body and the *other* (stance) leg weigh, per swing leg: W_comp takes it out.
+        self.held_bodies = [[self.pelvis.index()] + [b.index() for b in self.links[s.other]] for s in Side]
         self.forces = MultibodyForces(plant)
+        self._q_ik = plant.GetPositions(self.ik_context)
+        self._origin = np.zeros(3)
 
     def foot_in_pelvis(self, leg: int, q_leg: np.ndarray) -> tuple[RigidTransform, np.ndarray]:
-        """(X_PF, J (6 x 6) of the foot frame in the pelvis frame w.r.t. the leg's joints)."""
-        plant, ctx = self.plant, self.context
-        q = plant.GetPositions(ctx)
-        q[self.leg_q[leg]] = q_leg
-        plant.SetPositions(ctx, q)
-        X = plant.CalcRelativeTransform(ctx, self.pelvis.body_frame(), self.feet[leg].body_frame())
-        J = plant.CalcJacobianSpatialVelocity(ctx, JacobianWrtVariable.kV, self.feet[leg].body_frame(),
-                                              np.zeros(3), self.pelvis.body_frame(), self.pelvis.body_frame())
+        """(X_PF, J (6 x 6) of the foot frame in the pelvis frame w.r.t. the leg's joints).
+        Only the leg's own angles matter, so they are set alone on `ik_context`."""
+        plant, ctx = self.plant, self.ik_context
+        self._q_ik[self.leg_q[leg]] = q_leg
+        plant.SetPositions(ctx, self._q_ik)
+        pelvis, foot = self.pelvis.body_frame(), self.feet[leg].body_frame()
+        X = plant.CalcRelativeTransform(ctx, pelvis, foot)
+        J = plant.CalcJacobianSpatialVelocity(ctx, JacobianWrtVariable.kV, foot, self._origin, pelvis, pelvis)
         return X, J[:, self.leg_v[leg]]
 
     def solve_ik(self, leg: int, X_PF_desired: RigidTransform, q_guess: np.ndarray, damping: float,
@@ -179,16 +188,15 @@ class SwingLegModel:
 
 
 def static_wrench_of(plant: MultibodyPlant, context, bodies, p_body: np.ndarray) -> np.ndarray:
-    """The wrench (6, [tau; f] world, about p_body) that holds `bodies` up against gravity."""
-    w = np.zeros(6)
-    for b in bodies:
-        m = b.default_mass()
-        if m <= 0:
-            continue
-        f = np.array([0.0, 0.0, m * GRAVITY])
-        p = plant.EvalBodyPoseInWorld(context, b).multiply(b.default_com())
-        w += np.concatenate([np.cross(p - p_body, f), f])
-    return w
+    """The wrench (6, [tau; f] world, about p_body) that holds `bodies` up against gravity:
+    [(c - p_body) x f; f] with f = (0, 0, m g), m and c the set's mass and CoM (Drake's
+    CalcSpatialInertia of the set, one call instead of a cross product per body)."""
+    indexes = [b if isinstance(b, BodyIndex) else b.index() for b in bodies]
+    M = plant.CalcSpatialInertia(context, plant.world_frame(), indexes)
+    f = M.get_mass() * GRAVITY
+    c = M.get_com()
+    rx, ry = float(c[0]) - float(p_body[0]), float(c[1]) - float(p_body[1])
+    return np.array([ry * f, -rx * f, 0.0, 0.0, 0.0, f])
 
 
 def swing_inverse_dynamics(model: SwingLegModel, swing: int, qdd_swing: np.ndarray,
@@ -209,8 +217,26 @@ def swing_inverse_dynamics(model: SwingLegModel, swing: int, qdd_swing: np.ndarr
     plant.CalcForceElementsContribution(ctx, forces)
     tau = plant.CalcInverseDynamics(ctx, vdot, forces)
     p_body = plant.EvalBodyPoseInWorld(ctx, model.pelvis).translation()
-    own = static_wrench_of(plant, ctx, [model.pelvis] + model.links[1 - swing], p_body)
+    own = static_wrench_of(plant, ctx, model.held_bodies[swing], p_body)
     return tau[model.leg_v[swing]], tau[:6] - own
+
+
+#: The swing controller's discrete state, one group each (name, size): its memory of the
+#: trajectory, then the four outputs (state output ports: no Python runs to read them).
+_MEMORY = (("reference_position", 2),   # the horizontal reference p [m] ...
+           ("reference_velocity", 2),   # ... and its rate [m/s]
+           ("start_xy", 2),             # where this phase started [m]
+           ("start_sole_height", 1),    # the sole's height then [m]
+           ("phase_start_time", 1),     # when [s]
+           ("start_rotation", 9),       # the foot's world rotation then (row-major)
+           ("q_desired", 6),            # the IK's last answer [rad] (warm start)
+           ("qd_desired", 6),           # [rad/s]
+           ("qdd_desired", 6),          # [rad/s^2]
+           ("desired_vz", 1),           # the desired ankle height rate [m/s]
+           ("leg", 1),                  # the swing leg (Side), -1 none
+           ("mode", 1))                 # the SwingMode of the last tick
+_OUTPUTS = (("swing_torque", NUM_JOINTS), ("w_comp", 6), ("swing_foot_desired", 3),
+            ("trajectory_done", 1))
 
 
 class SwingController(LeafSystem):
@@ -229,13 +255,8 @@ class SwingController(LeafSystem):
     qd_d, qdd_d; torques are inverse dynamics plus joint PD (ankle gains reduced in terminal
     swing). In pre-swing (walking's loading/pre-swing state) only a constant hip torque is
     applied; the balancing task starts its steps from the hold and never uses it.
+    The discrete state is one named group per quantity (_MEMORY, _OUTPUTS).
     """
-
-    # discrete state layout
-    _P, _V, _START, _Z0, _T0, _QD, _QDD, _LEG, _MODE, _R0, _TAU, _W, _DES, _DONE, _VQD, _VZ = (
-        slice(0, 2), slice(2, 4), slice(4, 6), 6, 7, slice(8, 14), slice(14, 20), 20, 21,
-        slice(22, 31), slice(31, 43), slice(43, 49), slice(49, 52), 52, slice(53, 59), 59)
-    _N = 60
 
     def __init__(self, plant: MultibodyPlant, period: float, params: SwingParams = SwingParams()):
         super().__init__()
@@ -244,118 +265,123 @@ class SwingController(LeafSystem):
         self._forces = MultibodyForces(plant)
         self._params = params
         self._dt = period
+        self._nq = plant.num_positions()
         self._kp, self._kd = np.asarray(params.kp, dtype=float), np.asarray(params.kd, dtype=float)
-        self.DeclareVectorInputPort("estimated_state", plant.num_multibody_states())
-        self.DeclareVectorInputPort("legs_in_stance", 2)
-        self.DeclareVectorInputPort("swing_mode", 1)
-        self.DeclareVectorInputPort("step_target", 3)
-        x0 = np.zeros(self._N)
-        x0[self._LEG] = -1
-        self._xd = self.DeclareDiscreteState(x0)
+        self._kp_terminal, self._kd_terminal = self._kp.copy(), self._kd.copy()
+        self._kp_terminal[4:] *= params.terminal_ankle_gain   # softer ankles for the impact
+        self._kd_terminal[4:] *= params.terminal_ankle_gain
+        self._state = self.DeclareVectorInputPort("estimated_state", plant.num_multibody_states())
+        self._stance = self.DeclareVectorInputPort("legs_in_stance", 2)
+        self._mode = self.DeclareVectorInputPort("swing_mode", 1)
+        self._target = self.DeclareVectorInputPort("step_target", 3)
+        initial = {"leg": [-1.0]}
+        self._groups = {name: self.DeclareDiscreteState(np.array(initial.get(name, np.zeros(n)), dtype=float))
+                        for name, n in _MEMORY + _OUTPUTS}
         self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._update)
-        out = lambda sl: (lambda c, o: o.SetFromVector(np.atleast_1d(c.get_discrete_state(self._xd).value()[sl])))  # noqa: E731
-        state_only = {self.xd_ticket()}
-        self.DeclareVectorOutputPort("swing_torque", NUM_JOINTS, out(self._TAU), prerequisites_of_calc=state_only)
-        self.DeclareVectorOutputPort("w_comp", 6, out(self._W), prerequisites_of_calc=state_only)
-        self.DeclareVectorOutputPort("swing_foot_desired", 3, out(self._DES), prerequisites_of_calc=state_only)
-        self.DeclareVectorOutputPort("trajectory_done", 1, out(slice(self._DONE, self._DONE + 1)),
-                                     prerequisites_of_calc=state_only)
+        for name, _ in _OUTPUTS:
+            self.DeclareStateOutputPort(name, self._groups[name])
 
-    def _start_phase(self, x, t, start_xy, start_sole_z, R_start: RotationMatrix):
-        x[self._START] = start_xy
-        x[self._Z0] = start_sole_z
-        x[self._T0] = t
-        x[self._R0] = R_start.matrix().reshape(9)
+    def _write(self, discrete_state, **values):
+        for name, value in values.items():
+            discrete_state.set_value(self._groups[name], np.atleast_1d(value))
 
     def _update(self, context, discrete_state):
+        # discrete_state starts as a copy of the current state: only what changes is written.
         p = self._params
         m = self._model
         plant, ctx = m.plant, m.context
-        x = context.get_discrete_state(self._xd).value().copy()
-        est = self.GetInputPort("estimated_state").Eval(context)
-        stance = self.GetInputPort("legs_in_stance").Eval(context) > 0.5
-        mode = int(round(self.GetInputPort("swing_mode").Eval(context)[0]))
-        t = context.get_time()
-        plant.SetPositionsAndVelocities(ctx, est)
-        swing = [i for i in range(2) if not stance[i]]
+        g = self._groups
+        xd = context.get_discrete_state()
+        stance = self._stance.Eval(context) > 0.5
+        mode = int(round(self._mode.Eval(context)[0]))
+        swing = [side for side in Side if not stance[side]]
         if not swing or mode == SwingMode.NONE:
-            x[self._TAU], x[self._W], x[self._LEG], x[self._MODE], x[self._DONE] = 0.0, 0.0, -1, SwingMode.NONE, 0.0
-            discrete_state.set_value(self._xd, x)
+            self._write(discrete_state, swing_torque=np.zeros(NUM_JOINTS), w_comp=np.zeros(6),
+                        leg=-1.0, mode=float(SwingMode.NONE), trajectory_done=0.0)
             return
         leg = swing[0]
         if mode == SwingMode.PRE_SWING:
             # Sec. 4.1.2: only a constant hip torque; the trajectory starts at mid swing.
             tau = np.zeros(NUM_JOINTS)
             tau[6 * leg + 2] = p.pre_swing_hip_torque
-            x[self._TAU], x[self._W], x[self._MODE], x[self._DONE] = tau, 0.0, SwingMode.NONE, 0.0
-            x[self._LEG] = -1
-            discrete_state.set_value(self._xd, x)
+            self._write(discrete_state, swing_torque=tau, w_comp=np.zeros(6),
+                        mode=float(SwingMode.NONE), trajectory_done=0.0, leg=-1.0)
             return
+        t = context.get_time()
+        est = self._state.Eval(context)
+        plant.SetPositionsAndVelocities(ctx, est)
         X_WP = plant.EvalBodyPoseInWorld(ctx, m.pelvis)
         X_WF = plant.EvalBodyPoseInWorld(ctx, m.feet[leg])
-        q_leg = est[:plant.num_positions()][m.leg_q[leg]]
-        v_leg = est[plant.num_positions():][m.leg_v[leg]]
-        previous_mode = int(x[self._MODE])
-        if int(x[self._LEG]) != leg or previous_mode == SwingMode.NONE:
+        q_leg = est[m.leg_q[leg]]
+        v_leg = est[self._nq + m.leg_v[leg]]
+        previous_mode = int(xd.value(g["mode"])[0])
+        ref_p = xd.value(g["reference_position"]).copy()
+        ref_v = xd.value(g["reference_velocity"]).copy()
+        start_xy = xd.value(g["start_xy"]).copy()
+        z0 = float(xd.value(g["start_sole_height"])[0])
+        t0 = float(xd.value(g["phase_start_time"])[0])
+        R0 = xd.value(g["start_rotation"]).reshape(3, 3).copy()
+        q_warm = xd.value(g["q_desired"]).copy()
+        vz_prev = float(xd.value(g["desired_vz"])[0])
+        desired_prev = xd.value(g["swing_foot_desired"])
+        if int(xd.value(g["leg"])[0]) != leg or previous_mode == SwingMode.NONE:
             # A new swing leg: start from where its foot is.
-            x[self._P] = X_WF.translation()[:2]
-            x[self._V] = 0.0
-            x[self._QD] = q_leg
-            x[self._VQD] = 0.0
-            x[self._QDD] = 0.0
-            x[self._VZ] = 0.0
-            self._start_phase(x, t, x[self._P], X_WF.translation()[2] - SOLE_DEPTH, X_WF.rotation())
-            x[self._LEG] = leg
+            ref_p = X_WF.translation()[:2].copy()
+            ref_v = np.zeros(2)
+            q_warm = q_leg.copy()
+            vz_prev = 0.0
+            start_xy, z0, t0 = ref_p, X_WF.translation()[2] - SOLE_DEPTH, t
+            R0 = X_WF.rotation().matrix()
+            self._write(discrete_state, leg=float(leg))
         elif mode == SwingMode.STEP and previous_mode == SwingMode.HOLD:
             # The step starts from the held reference.
-            self._start_phase(x, t, x[self._P], x[self._DES][2] - SOLE_DEPTH, X_WF.rotation())
-        x[self._MODE] = mode
-        R0 = x[self._R0].reshape(3, 3)
-        s = (t - x[self._T0]) / p.orientation_time
+            start_xy, z0, t0 = ref_p, desired_prev[2] - SOLE_DEPTH, t
+            R0 = X_WF.rotation().matrix()
+        s = (t - t0) / p.orientation_time
 
         if mode == SwingMode.HOLD:
-            target_xy, yaw = x[self._START], RollPitchYaw(RotationMatrix(R0)).yaw_angle()
-            ramp = quintic((t - x[self._T0]) / max(p.orientation_time, 1e-9))
-            z_sole = x[self._Z0] + (p.cruise_height - x[self._Z0]) * ramp
+            target_xy, yaw = start_xy, RollPitchYaw(RotationMatrix(R0)).yaw_angle()
+            ramp = quintic((t - t0) / max(p.orientation_time, 1e-9))
+            z_sole = z0 + (p.cruise_height - z0) * ramp
             pos, vel, acc = target_xy, np.zeros(2), np.zeros(2)
         else:
-            target = self.GetInputPort("step_target").Eval(context)
+            target = self._target.Eval(context)
             target_xy, yaw = target[:2], target[2]
-            pos, vel, acc = bang_zero_bang_step(x[self._P], x[self._V], target_xy, self._dt,
+            pos, vel, acc = bang_zero_bang_step(ref_p, ref_v, target_xy, self._dt,
                                                 p.max_acceleration, p.max_velocity)
-            z_sole = swing_height(x[self._START], pos, target_xy, x[self._Z0], p.cruise_height,
+            z_sole = swing_height(start_xy, pos, target_xy, z0, p.cruise_height,
                                   p.takeoff_slope, p.landing_slope, p.landing_height)
-        x[self._P], x[self._V] = pos, vel
         R_des = interpolate_orientation(R0, RotationMatrix.MakeZRotation(yaw).matrix(), s)
-        z_prev = x[self._DES][2] if previous_mode != SwingMode.NONE else z_sole + SOLE_DEPTH
-        X_WF_des = RigidTransform(RotationMatrix(R_des), [pos[0], pos[1], z_sole + SOLE_DEPTH])
-        x[self._DES] = X_WF_des.translation()
-        vz = (X_WF_des.translation()[2] - z_prev) / self._dt
-        x[self._DONE] = float(mode != SwingMode.HOLD and np.linalg.norm(target_xy - pos) < 0.01
-                              and z_sole <= p.landing_height + 0.02)
+        z_prev = desired_prev[2] if previous_mode != SwingMode.NONE else z_sole + SOLE_DEPTH
+        z_des = z_sole + SOLE_DEPTH
+        X_WF_des = RigidTransform(RotationMatrix(R_des), [pos[0], pos[1], z_des])
+        vz = (z_des - z_prev) / self._dt
+        dx, dy = float(target_xy[0] - pos[0]), float(target_xy[1] - pos[1])
+        done = float(mode != SwingMode.HOLD and math.hypot(dx, dy) < 0.01
+                     and z_sole <= p.landing_height + 0.02)
 
         # IK (warm-started at the last q_d), then rates by the same DLS map.
         X_PF_des = X_WP.inverse().multiply(X_WF_des)
-        q_d, J = m.solve_ik(leg, X_PF_des, x[self._QD], p.ik_damping, p.ik_iterations)
+        q_d, J = m.solve_ik(leg, X_PF_des, q_warm, p.ik_damping, p.ik_iterations)
         # Rates and accelerations map through the same DLS inverse (J-dot q-dot neglected):
         # differencing q_d instead would feed the pelvis estimate's noise into the torques.
-        R_PW = X_WP.rotation().inverse().matrix()
+        R_PW = X_WP.rotation().matrix().T
         # The height profile's kinks (take-off, cruise, landing) make its rate jump; the
         # feed-forward only takes what the foot can physically do.
-        az = float(np.clip((vz - x[self._VZ]) / self._dt, -p.max_acceleration, p.max_acceleration))
+        az = min(max((vz - vz_prev) / self._dt, -p.max_acceleration), p.max_acceleration)
         qd_d = damped_least_squares(J, np.concatenate([np.zeros(3), R_PW @ np.array([vel[0], vel[1], vz])]),
                                     p.ik_damping)
         qdd_d = damped_least_squares(J, np.concatenate([np.zeros(3), R_PW @ np.array([acc[0], acc[1], az])]),
                                      p.ik_damping)
-        x[self._QD], x[self._VQD], x[self._QDD], x[self._VZ] = q_d, qd_d, qdd_d, vz
 
-        plant.SetPositionsAndVelocities(ctx, est)
-        tau_id, w_comp = swing_inverse_dynamics(m, leg, x[self._QDD], self._forces)
-        kp, kd = self._kp.copy(), self._kd.copy()
-        if mode == SwingMode.TERMINAL:
-            kp[4:] *= p.terminal_ankle_gain
-            kd[4:] *= p.terminal_ankle_gain
+        tau_id, w_comp = swing_inverse_dynamics(m, leg, qdd_d, self._forces)
+        terminal = mode == SwingMode.TERMINAL
+        kp = self._kp_terminal if terminal else self._kp
+        kd = self._kd_terminal if terminal else self._kd
         tau = np.zeros(NUM_JOINTS)
         tau[6 * leg:6 * leg + 6] = tau_id + kp * (q_d - q_leg) + kd * (qd_d - v_leg)
-        x[self._TAU], x[self._W] = tau, w_comp
-        discrete_state.set_value(self._xd, x)
+        self._write(discrete_state, reference_position=pos, reference_velocity=vel, start_xy=start_xy,
+                    start_sole_height=z0, phase_start_time=t0, start_rotation=R0.reshape(9),
+                    q_desired=q_d, qd_desired=qd_d, qdd_desired=qdd_d, desired_vz=vz,
+                    mode=float(mode), swing_foot_desired=X_WF_des.translation(),
+                    trajectory_done=done, swing_torque=tau, w_comp=w_comp)
