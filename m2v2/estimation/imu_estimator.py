@@ -10,7 +10,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from pydrake.systems.framework import BasicVector, LeafSystem
+from pydrake.systems.framework import LeafSystem
 
 from m2v2 import params as check
 from m2v2.model import GRAVITY
@@ -33,31 +33,46 @@ class ImuEstimatorParams:
             check.nonnegative(where, name, getattr(self, name))
 
 
-def quaternion_multiply(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+# Plain floats throughout: on 3- and 4-vectors numpy's per-call overhead (np.cross alone ~25 us)
+# cost ~40x the arithmetic, and this runs every tick.
+def quaternion_multiply(a, b) -> np.ndarray:
     """Hamilton product of quaternions [w, x, y, z]."""
-    aw, av = a[0], a[1:]
-    bw, bv = b[0], b[1:]
-    return np.concatenate([[aw * bw - av @ bv], aw * bv + bw * av + np.cross(av, bv)])
+    return np.array(_qmul(*map(float, a), *map(float, b)))
 
 
-def quaternion_to_rotation(q: np.ndarray) -> np.ndarray:
+def _qmul(aw, ax, ay, az, bw, bx, by, bz):
+    return (aw * bw - ax * bx - ay * by - az * bz,
+            aw * bx + bw * ax + ay * bz - az * by,
+            aw * by + bw * ay + az * bx - ax * bz,
+            aw * bz + bw * az + ax * by - ay * bx)
+
+
+def quaternion_to_rotation(q) -> np.ndarray:
     """Rotation matrix (3, 3) of unit quaternion q = [w, x, y, z]."""
-    w, x, y, z = q
-    return np.array([
-        [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
-        [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
-        [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)]])
+    return np.array(_rotation(*map(float, q)))
+
+
+def _rotation(w, x, y, z):
+    return ((1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)),
+            (2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)),
+            (2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)))
+
+
+def _integrate(q, wx, wy, wz, dt):
+    rate = math.sqrt(wx * wx + wy * wy + wz * wz)
+    angle = rate * dt
+    if angle < 1e-12:
+        return q
+    s = math.sin(angle / 2) / rate
+    out = _qmul(*q, math.cos(angle / 2), s * wx, s * wy, s * wz)
+    norm = math.sqrt(sum(c * c for c in out))
+    return tuple(c / norm for c in out)
 
 
 def integrate_body_rate(q: np.ndarray, w_body: np.ndarray, dt: float) -> np.ndarray:
     """Advances orientation q (world from body, [w, x, y, z]) by body rate w_body [rad/s] for dt."""
-    angle = float(np.linalg.norm(w_body)) * dt
-    if angle < 1e-12:
-        return q
-    axis = w_body / np.linalg.norm(w_body)
-    dq = np.concatenate([[math.cos(angle / 2)], math.sin(angle / 2) * axis])
-    out = quaternion_multiply(q, dq)
-    return out / np.linalg.norm(out)
+    out = _integrate(tuple(map(float, q)), *map(float, w_body), dt)
+    return np.array(out)
 
 
 def mahony_update(q: np.ndarray, bias_integral: np.ndarray, gyro: np.ndarray, accel: np.ndarray,
@@ -69,16 +84,23 @@ def mahony_update(q: np.ndarray, bias_integral: np.ndarray, gyro: np.ndarray, ac
     gyro [rad/s] and accel (proper acceleration, m/s^2) in the pelvis frame.
     Returns (q_next, bias_integral_next, angular velocity in world [rad/s]).
     """
-    norm_a = float(np.linalg.norm(accel))
-    error = np.zeros(3)
+    q = tuple(map(float, q))
+    bx, by, bz = map(float, bias_integral)
+    ax, ay, az = map(float, accel)
+    norm_a = math.sqrt(ax * ax + ay * ay + az * az)
+    ex = ey = ez = 0.0
     if norm_a > 0 and abs(norm_a - g) < params.accel_gate * g:
-        up_measured = accel / norm_a
-        up_estimated = quaternion_to_rotation(q)[2, :]  # world z in pelvis coordinates
-        error = np.cross(up_measured, up_estimated)
-        bias_integral = bias_integral + error * dt
-    w_body = gyro + params.ki * bias_integral
-    q_next = integrate_body_rate(q, w_body + params.kp * error, dt)
-    return q_next, bias_integral, quaternion_to_rotation(q_next) @ w_body
+        ux, uy, uz = ax / norm_a, ay / norm_a, az / norm_a            # up, measured
+        vx, vy, vz = _rotation(*q)[2]                                  # world z in pelvis coordinates
+        ex, ey, ez = uy * vz - uz * vy, uz * vx - ux * vz, ux * vy - uy * vx   # up_measured x up_estimated
+        bx, by, bz = bx + ex * dt, by + ey * dt, bz + ez * dt
+    gx, gy, gz = map(float, gyro)
+    ki, kp = params.ki, params.kp
+    wx, wy, wz = gx + ki * bx, gy + ki * by, gz + ki * bz
+    q_next = _integrate(q, wx + kp * ex, wy + kp * ey, wz + kp * ez, dt)
+    R = _rotation(*q_next)
+    w_world = [r[0] * wx + r[1] * wy + r[2] * wz for r in R]
+    return np.array(q_next), np.array([bx, by, bz]), np.array(w_world)
 
 
 class ImuEstimator(LeafSystem):
@@ -95,24 +117,21 @@ class ImuEstimator(LeafSystem):
         super().__init__()
         self._dt = period
         self._params = params
-        self.DeclareVectorInputPort("gyro", 3)
-        self.DeclareVectorInputPort("accel", 3)
-        x0 = np.concatenate([initial_orientation, np.zeros(3), np.zeros(3)])
-        self._state = self.DeclareDiscreteState(x0)
+        self._gyro = self.DeclareVectorInputPort("gyro", 3)
+        self._accel = self.DeclareVectorInputPort("accel", 3)
+        # Three discrete-state groups; the two outputs are state output ports (no Python).
+        self._orientation = self.DeclareDiscreteState(np.asarray(initial_orientation, dtype=float))
+        self._bias = self.DeclareDiscreteState(3)                 # integral of the tilt error
+        self._angular_velocity = self.DeclareDiscreteState(3)     # world [rad/s]
         self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._update)
-        self.DeclareVectorOutputPort("pelvis_orientation", 4, self._orientation,
-                                     prerequisites_of_calc={self.xd_ticket()})
-        self.DeclareVectorOutputPort("pelvis_angular_velocity", 3, self._angular_velocity,
-                                     prerequisites_of_calc={self.xd_ticket()})
+        self.DeclareStateOutputPort("pelvis_orientation", self._orientation)
+        self.DeclareStateOutputPort("pelvis_angular_velocity", self._angular_velocity)
 
     def _update(self, context, discrete_state):
-        x = context.get_discrete_state(self._state).value()
-        q, integral, w = mahony_update(x[:4], x[4:7], self.get_input_port(0).Eval(context),
-                                       self.get_input_port(1).Eval(context), self._dt, self._params)
-        discrete_state.set_value(self._state, np.concatenate([q, integral, w]))
-
-    def _orientation(self, context, output: BasicVector):
-        output.SetFromVector(context.get_discrete_state(self._state).value()[:4])
-
-    def _angular_velocity(self, context, output: BasicVector):
-        output.SetFromVector(context.get_discrete_state(self._state).value()[7:10])
+        x = context.get_discrete_state()
+        q, integral, w = mahony_update(x.value(self._orientation), x.value(self._bias),
+                                       self._gyro.Eval(context), self._accel.Eval(context),
+                                       self._dt, self._params)
+        discrete_state.set_value(self._orientation, q)
+        discrete_state.set_value(self._bias, integral)
+        discrete_state.set_value(self._angular_velocity, w)
