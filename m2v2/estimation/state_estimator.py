@@ -12,8 +12,8 @@ from dataclasses import dataclass
 
 import numpy as np
 from pydrake.multibody.plant import MultibodyPlant
-from pydrake.multibody.tree import JacobianWrtVariable, ModelInstanceIndex
-from pydrake.systems.framework import BasicVector, LeafSystem
+from pydrake.multibody.tree import ModelInstanceIndex
+from pydrake.systems.framework import LeafSystem
 
 from m2v2 import params as check
 from m2v2.model import (FOOT_BODIES, NUM_JOINTS, PELVIS, Side, contact_reference_point_in_foot,
@@ -33,13 +33,23 @@ class StateEstimatorParams:
         check.nonnegative(where, "velocity_cutoff", self.velocity_cutoff)
 
 
-def _layout(plant: MultibodyPlant) -> dict[str, slice]:
-    """Slices of the estimator's discrete state: [q; v], CoM, CoM velocity, foot anchors,
-    contact flags (the first three are its outputs)."""
-    nq, nv = plant.num_positions(), plant.num_velocities()
-    n = nq + nv
-    return {"state": slice(0, n), "com": slice(n, n + 3), "com_velocity": slice(n + 3, n + 6),
-            "anchors": slice(n + 6, n + 12), "contact": slice(n + 12, n + 14)}
+def leg_kinematics(plant: MultibodyPlant, context, feet, point: np.ndarray
+                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """At `context` (the pelvis at the origin, not translating): the contact reference points
+    (2, 3) [m] and their velocities (2, 3) [m/s] relative to the pelvis, in world axes, and
+    the CoM (3) [m] and its velocity (3) [m/s] likewise. One kinematics pass: the feet from
+    the plant's cached body poses and spatial velocities (v_F + w_F x r equals the
+    translational Jacobian times v to rounding)."""
+    rel_p, rel_v = np.empty((2, 3)), np.empty((2, 3))
+    for i, body in enumerate(feet):
+        X = plant.EvalBodyPoseInWorld(context, body)
+        V = plant.EvalBodySpatialVelocityInWorld(context, body)
+        r = X.rotation().matrix() @ point
+        rel_p[i] = X.translation() + r
+        (wx, wy, wz), (rx, ry, rz) = V.rotational().tolist(), r.tolist()
+        rel_v[i] = V.translational() + (wy * rz - wz * ry, wz * rx - wx * rz, wx * ry - wy * rx)
+    return (rel_p, rel_v, plant.CalcCenterOfMassPositionInWorld(context),
+            plant.CalcCenterOfMassTranslationalVelocityInWorld(context))
 
 
 class StateEstimator(LeafSystem):
@@ -50,7 +60,9 @@ class StateEstimator(LeafSystem):
              joint order m2v2.model.JOINT_NAMES), `feet_in_contact` (2: left, right; > 0.5 means
              in contact, e.g. from the state machine).
     Outputs: `estimated_state` (nq + nv, the plant's [q; v] layout), `com` (3, m, world),
-             `com_velocity` (3, m/s, world). All are discrete state updated every `period` s.
+             `com_velocity` (3, m/s, world). All are discrete state updated every `period` s
+             (state output ports of their own groups; the foot anchors (2 x 3) [m] and the
+             last contact flags (2) are two more groups).
     `initial_state` ([q; v]): the known starting configuration, which defines the world frame
     (where the feet are anchored) and is the output until the first update.
     """
@@ -60,89 +72,80 @@ class StateEstimator(LeafSystem):
                  params: StateEstimatorParams = StateEstimatorParams()):
         super().__init__()
         self._plant = plant
-        self._context = plant.CreateDefaultContext()
+        self._context = plant.CreateDefaultContext()   # scratch: set every update
         self._dt = period
         self._alpha = (1.0 - np.exp(-2 * np.pi * params.velocity_cutoff * period)
                        if params.velocity_cutoff > 0 else 1.0)
         self._iq = joint_position_indices(plant, instance)
         self._iv = joint_velocity_indices(plant, instance)
-        self._pelvis = plant.GetBodyByName(PELVIS, instance)
-        self._feet = [plant.GetBodyByName(FOOT_BODIES[s], instance).body_frame() for s in Side]
-        self._point = contact_reference_point_in_foot().reshape(3, 1)
+        pelvis = plant.GetBodyByName(PELVIS, instance)
+        # The floating base's coordinates, from the plant: quaternion (4) then position (3)
+        # in q; angular velocity (3) then linear velocity (3), both world, in v.
+        qs, vs = pelvis.floating_positions_start(), pelvis.floating_velocities_start_in_v()
+        self._quaternion, self._position = slice(qs, qs + 4), slice(qs + 4, qs + 7)
+        self._angular, self._linear = slice(vs, vs + 3), slice(vs + 3, vs + 6)
+        self._feet = [plant.GetBodyByName(FOOT_BODIES[s], instance) for s in Side]
+        self._point = contact_reference_point_in_foot()
         self._nq, self._nv = plant.num_positions(), plant.num_velocities()
-        self._slices = _layout(plant)
 
-        self.DeclareVectorInputPort("pelvis_orientation", 4)
-        self.DeclareVectorInputPort("pelvis_angular_velocity", 3)
-        self.DeclareVectorInputPort("joint_state", 2 * NUM_JOINTS)
-        self.DeclareVectorInputPort("feet_in_contact", 2)
-        x0 = np.zeros(self._slices["contact"].stop)
+        self._orientation_in = self.DeclareVectorInputPort("pelvis_orientation", 4)
+        self._angular_velocity_in = self.DeclareVectorInputPort("pelvis_angular_velocity", 3)
+        self._joints_in = self.DeclareVectorInputPort("joint_state", 2 * NUM_JOINTS)
+        self._contact_in = self.DeclareVectorInputPort("feet_in_contact", 2)
         initial_state = np.asarray(initial_state, dtype=float)
-        plant.SetPositionsAndVelocities(self._context, initial_state)
-        x0[self._slices["state"]] = initial_state
-        x0[self._slices["com"]] = plant.CalcCenterOfMassPositionInWorld(self._context)
-        x0[self._slices["com_velocity"]] = plant.CalcCenterOfMassTranslationalVelocityInWorld(self._context)
-        x0[self._slices["anchors"]] = np.array([
-            plant.CalcPointsPositions(self._context, f, self._point, plant.world_frame())[:, 0]
-            for f in self._feet]).reshape(6)
-        x0[self._slices["contact"]] = 1.0
-        self._state = self.DeclareDiscreteState(x0)
+        ctx = self._context
+        plant.SetPositionsAndVelocities(ctx, initial_state)
+        anchors = np.array([plant.EvalBodyPoseInWorld(ctx, f).multiply(self._point) for f in self._feet])
+        self._state = self.DeclareDiscreteState(initial_state)
+        self._com = self.DeclareDiscreteState(plant.CalcCenterOfMassPositionInWorld(ctx))
+        self._com_velocity = self.DeclareDiscreteState(plant.CalcCenterOfMassTranslationalVelocityInWorld(ctx))
+        self._anchors = self.DeclareDiscreteState(anchors.reshape(6))
+        self._contact = self.DeclareDiscreteState(np.ones(2))
         self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._update)
-        for name, key in (("estimated_state", "state"), ("com", "com"),
-                          ("com_velocity", "com_velocity")):
-            sl = self._slices[key]
-            self.DeclareVectorOutputPort(name, sl.stop - sl.start,
-                                         lambda c, o, sl=sl: o.SetFromVector(
-                                             c.get_discrete_state(self._state).value()[sl]),
-                                         prerequisites_of_calc={self.xd_ticket()})
+        self.DeclareStateOutputPort("estimated_state", self._state)
+        self.DeclareStateOutputPort("com", self._com)
+        self.DeclareStateOutputPort("com_velocity", self._com_velocity)
 
     def _update(self, context, discrete_state):
-        s = self._slices
-        x = context.get_discrete_state(self._state).value()
-        quat = self.get_input_port(0).Eval(context)
-        w_world = self.get_input_port(1).Eval(context)
-        joints = self.get_input_port(2).Eval(context)
-        contact = self.get_input_port(3).Eval(context) > 0.5
-        anchors = x[s["anchors"]].reshape(2, 3).copy()
-        previous_contact = x[s["contact"]] > 0.5
-        previous_q = x[:self._nq]
-        previous_v = x[self._nq:self._nq + self._nv]
+        xd = context.get_discrete_state()
+        previous = xd.value(self._state)
+        quat = self._orientation_in.Eval(context)
+        w_world = self._angular_velocity_in.Eval(context)
+        joints = self._joints_in.Eval(context)
+        contact = self._contact_in.Eval(context) > 0.5
+        anchors = xd.value(self._anchors).reshape(2, 3).copy()
+        previous_contact = xd.value(self._contact) > 0.5
+        previous_pelvis = previous[self._position]
+        previous_pelvis_v = previous[self._nq:][self._linear]
 
         # Kinematics with the pelvis at the origin and not translating.
         q = np.zeros(self._nq)
-        q[:4] = quat
+        q[self._quaternion] = quat
         q[self._iq] = joints[:NUM_JOINTS]
         v = np.zeros(self._nv)
-        v[:3] = w_world
+        v[self._angular] = w_world
         v[self._iv] = joints[NUM_JOINTS:]
         plant, ctx = self._plant, self._context
-        plant.SetPositions(ctx, q)
-        plant.SetVelocities(ctx, v)
-        rel_p, rel_v = [], []
-        for frame in self._feet:
-            rel_p.append(plant.CalcPointsPositions(ctx, frame, self._point, plant.world_frame())[:, 0])
-            J = plant.CalcJacobianTranslationalVelocity(ctx, JacobianWrtVariable.kV, frame, self._point,
-                                                        plant.world_frame(), plant.world_frame())
-            rel_v.append(J @ v)
-        previous_pelvis = previous_q[4:7]
-        for i in range(2):
+        x = np.concatenate([q, v])
+        plant.SetPositionsAndVelocities(ctx, x)
+        rel_p, rel_v, com_rel, com_v_rel = leg_kinematics(plant, ctx, self._feet, self._point)
+        for i in Side:
             if contact[i] and not previous_contact[i]:
                 anchors[i] = previous_pelvis + rel_p[i]   # touchdown: the foot is here now
-        if contact.any():
-            pelvis_p = np.mean([anchors[i] - rel_p[i] for i in range(2) if contact[i]], axis=0)
-            pelvis_v_raw = np.mean([-rel_v[i] for i in range(2) if contact[i]], axis=0)
+        down = [i for i in Side if contact[i]]
+        if down:
+            pelvis_p = sum(anchors[i] - rel_p[i] for i in down) / len(down)
+            pelvis_v_raw = sum(-rel_v[i] for i in down) / len(down)
         else:  # flight: coast on the last velocity
-            pelvis_v_raw = previous_v[3:6]
+            pelvis_v_raw = previous_pelvis_v
             pelvis_p = previous_pelvis + pelvis_v_raw * self._dt
-        pelvis_v = previous_v[3:6] + self._alpha * (pelvis_v_raw - previous_v[3:6])
-        q[4:7] = pelvis_p
-        v[3:6] = pelvis_v
-        plant.SetPositions(ctx, q)
-        plant.SetVelocities(ctx, v)
-        out = np.empty_like(x)
-        out[s["state"]] = np.concatenate([q, v])
-        out[s["com"]] = plant.CalcCenterOfMassPositionInWorld(ctx)
-        out[s["com_velocity"]] = plant.CalcCenterOfMassTranslationalVelocityInWorld(ctx)
-        out[s["anchors"]] = anchors.reshape(6)
-        out[s["contact"]] = contact
-        discrete_state.set_value(self._state, out)
+        pelvis_v = previous_pelvis_v + self._alpha * (pelvis_v_raw - previous_pelvis_v)
+        x[self._position] = pelvis_p
+        x[self._nq:][self._linear] = pelvis_v
+        discrete_state.set_value(self._state, x)
+        # Moving the floating base by p (at velocity v) moves every body, so the CoM, by p (v):
+        # no second kinematics pass.
+        discrete_state.set_value(self._com, com_rel + pelvis_p)
+        discrete_state.set_value(self._com_velocity, com_v_rel + pelvis_v)
+        discrete_state.set_value(self._anchors, anchors.reshape(6))
+        discrete_state.set_value(self._contact, contact.astype(float))

@@ -1,0 +1,80 @@
+"""StateEstimator through its ports against the two-pass Jacobian computation it replaced."""
+
+import numpy as np
+import pytest
+from pydrake.math import RollPitchYaw
+from pydrake.multibody.tree import JacobianWrtVariable
+
+from m2v2.control.support_geometry import controller_plant
+from m2v2.estimation.state_estimator import StateEstimator
+from m2v2.model import (FOOT_BODIES, NUM_JOINTS, Posture, Side, contact_reference_point_in_foot,
+                        joint_position_indices, joint_velocity_indices, standing_state)
+
+
+def _reference(plant, instance, previous, anchors, previous_contact, quat, w, joints, contact, dt, alpha):
+    """The estimator's update as first written: pelvis at the origin for the feet (positions
+    and translational Jacobians), then a second pass at the estimate for the CoM."""
+    ctx = plant.CreateDefaultContext()
+    nq, nv = plant.num_positions(), plant.num_velocities()
+    iq, iv = joint_position_indices(plant, instance), joint_velocity_indices(plant, instance)
+    point = contact_reference_point_in_foot().reshape(3, 1)
+    frames = [plant.GetBodyByName(FOOT_BODIES[s]).body_frame() for s in Side]
+    q, v = np.zeros(nq), np.zeros(nv)
+    q[:4], q[iq] = quat, joints[:NUM_JOINTS]
+    v[:3], v[iv] = w, joints[NUM_JOINTS:]
+    plant.SetPositions(ctx, q)
+    plant.SetVelocities(ctx, v)
+    W = plant.world_frame()
+    rel_p = [plant.CalcPointsPositions(ctx, f, point, W)[:, 0] for f in frames]
+    rel_v = [plant.CalcJacobianTranslationalVelocity(ctx, JacobianWrtVariable.kV, f, point, W, W) @ v
+             for f in frames]
+    anchors = anchors.copy()
+    for i in range(2):
+        if contact[i] and not previous_contact[i]:
+            anchors[i] = previous[4:7] + rel_p[i]
+    pelvis_p = np.mean([anchors[i] - rel_p[i] for i in range(2) if contact[i]], axis=0)
+    raw = np.mean([-rel_v[i] for i in range(2) if contact[i]], axis=0)
+    pelvis_v = previous[nq + 3:nq + 6] + alpha * (raw - previous[nq + 3:nq + 6])
+    q[4:7], v[3:6] = pelvis_p, pelvis_v
+    plant.SetPositions(ctx, q)
+    plant.SetVelocities(ctx, v)
+    return (np.concatenate([q, v]), plant.CalcCenterOfMassPositionInWorld(ctx),
+            plant.CalcCenterOfMassTranslationalVelocityInWorld(ctx), anchors)
+
+
+@pytest.mark.parametrize("contact", [(1, 1), (1, 0), (0, 1)])
+def test_update_equals_the_two_pass_jacobian_computation(contact):
+    plant = controller_plant()
+    instance = plant.GetModelInstanceByName("m2v2")
+    x0 = standing_state(plant, instance, Posture())
+    est = StateEstimator(plant, instance, 0.001, x0)
+    ctx = est.CreateDefaultContext()
+    rng = np.random.default_rng(1)
+    q = RollPitchYaw(0.05, -0.08, 0.3).ToQuaternion()
+    quat = np.array([q.w(), q.x(), q.y(), q.z()])
+    w = rng.normal(0, 0.3, 3)
+    joints = np.concatenate([Posture().joint_positions() + rng.normal(0, 0.05, NUM_JOINTS),
+                             rng.normal(0, 0.5, NUM_JOINTS)])
+    est.GetInputPort("pelvis_orientation").FixValue(ctx, quat)
+    est.GetInputPort("pelvis_angular_velocity").FixValue(ctx, w)
+    est.GetInputPort("joint_state").FixValue(ctx, joints)
+    est.GetInputPort("feet_in_contact").FixValue(ctx, np.array(contact, dtype=float))
+    # One update from the initial state, then a second (anchors kept, feet now known).
+    previous_contact = np.ones(2, dtype=bool)
+    ctx_ref = plant.CreateDefaultContext()
+    plant.SetPositionsAndVelocities(ctx_ref, x0)
+    anchors = np.array([plant.CalcPointsPositions(
+        ctx_ref, plant.GetBodyByName(FOOT_BODIES[s]).body_frame(),
+        contact_reference_point_in_foot().reshape(3, 1), plant.world_frame())[:, 0] for s in Side])
+    previous = x0
+    alpha = 1.0 - np.exp(-2 * np.pi * 25.0 * 0.001)
+    for _ in range(2):
+        updated = est.EvalUniquePeriodicDiscreteUpdate(ctx)
+        ctx.SetDiscreteState(updated)
+        x, com, com_v, anchors = _reference(plant, instance, previous, anchors, previous_contact, quat, w,
+                                            joints, np.array(contact) > 0.5, 0.001, alpha)
+        previous, previous_contact = x, np.array(contact) > 0.5
+        assert est.GetOutputPort("estimated_state").Eval(ctx) == pytest.approx(x, abs=1e-12)
+        assert est.GetOutputPort("com").Eval(ctx) == pytest.approx(com, abs=1e-12)
+        assert est.GetOutputPort("com_velocity").Eval(ctx) == pytest.approx(com_v, abs=1e-12)
+    assert not est.HasAnyDirectFeedthrough()
