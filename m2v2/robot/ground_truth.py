@@ -18,14 +18,14 @@ class GroundTruthObserver(LeafSystem):
         self._plant = plant
         self._context = plant.CreateDefaultContext()
         n = plant.num_multibody_states()
-        self.DeclareVectorInputPort("plant_state", n)
+        self._state = self.DeclareVectorInputPort("plant_state", n)
         self.DeclareVectorOutputPort("estimated_state", n,
-                                     lambda c, o: o.SetFromVector(self.get_input_port(0).Eval(c)))
+                                     lambda c, o: o.SetFromVector(self._state.Eval(c)))
         self.DeclareVectorOutputPort("com", 3, self._calc_com)
         self.DeclareVectorOutputPort("com_velocity", 3, self._calc_com_velocity)
 
     def _set(self, context):
-        self._plant.SetPositionsAndVelocities(self._context, self.get_input_port(0).Eval(context))
+        self._plant.SetPositionsAndVelocities(self._context, self._state.Eval(context))
 
     def _calc_com(self, context, output: BasicVector):
         self._set(context)

@@ -77,7 +77,9 @@ class SeaActuators(LeafSystem):
         self._a = sea_filter_coefficient(params.bandwidth, params.period)
         self._limits = params.torque_limits()
         self._steps = params.torque_steps() if params.quantize else np.zeros(NUM_JOINTS)
-        self.DeclareVectorInputPort("desired_torque", NUM_JOINTS)
+        # Quantization precomputed: every joint quantized (arms > 0) or none.
+        self._quantized = bool(np.all(self._steps > 0))
+        self._desired = self.DeclareVectorInputPort("desired_torque", NUM_JOINTS)
         state = self.DeclareDiscreteState(NUM_JOINTS)
         self.DeclarePeriodicDiscreteUpdateEvent(params.period, 0.0, self._update)
         self.DeclareVectorOutputPort("applied_torque", NUM_JOINTS, self._output,
@@ -86,8 +88,11 @@ class SeaActuators(LeafSystem):
 
     def _update(self, context, discrete_state):
         tau = context.get_discrete_state(self._state).value()
-        u = self.get_input_port(0).Eval(context)
+        u = self._desired.Eval(context)
         discrete_state.set_value(self._state, sea_step(tau, u, self._a, self._limits))
 
     def _output(self, context, output: BasicVector):
-        output.SetFromVector(quantize(context.get_discrete_state(self._state).value(), self._steps))
+        tau = context.get_discrete_state(self._state).value()
+        # The same arithmetic as quantize() without its two np.where per call.
+        output.SetFromVector(np.round(tau / self._steps) * self._steps if self._quantized
+                             else quantize(tau, self._steps))

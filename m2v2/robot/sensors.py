@@ -86,14 +86,19 @@ class SensorNoise(LeafSystem):
         super().__init__()
         self._sigma, self._bias, self._quantum = (np.asarray(a, dtype=float) for a in (sigma, bias, quantum))
         n = self._sigma.size
-        self.DeclareVectorInputPort("signal", n)
-        self.DeclareVectorInputPort("noise", n)
+        # corrupt()'s masks, made once: which channels are quantized, and by what.
+        self._rounded = self._quantum > 0
+        self._any_rounded = bool(self._rounded.any())
+        self._safe = np.where(self._rounded, self._quantum, 1.0)
+        self._signal = self.DeclareVectorInputPort("signal", n)
+        self._noise = self.DeclareVectorInputPort("noise", n)
         self.DeclareVectorOutputPort("measurement", n, self._calc)
 
     def _calc(self, context, output: BasicVector):
-        output.SetFromVector(corrupt(self.get_input_port(0).Eval(context),
-                                     self.get_input_port(1).Eval(context),
-                                     self._sigma, self._bias, self._quantum))
+        y = self._signal.Eval(context) + self._bias + self._sigma * self._noise.Eval(context)
+        if self._any_rounded:   # the same arithmetic as corrupt()
+            y = np.where(self._rounded, np.round(y / self._safe) * self._safe, y)
+        output.SetFromVector(y)
 
 
 @dataclass
