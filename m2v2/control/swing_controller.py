@@ -87,8 +87,10 @@ def pose_error(X_current: RigidTransform, X_desired: RigidTransform) -> np.ndarr
 
 def damped_least_squares(J: np.ndarray, e: np.ndarray, damping: float) -> np.ndarray:
     """Buss's damped least squares: dq = J^T (J J^T + lambda^2 I)^-1 e; stays finite at the
-    straight-knee singularity."""
-    return J.T @ np.linalg.solve(J @ J.T + damping ** 2 * np.eye(J.shape[0]), e)
+    straight-knee singularity. e may hold several right-hand sides as columns."""
+    A = J @ J.T
+    A.flat[::A.shape[0] + 1] += damping * damping   # + lambda^2 I without building I
+    return J.T @ np.linalg.solve(A, e)
 
 
 @dataclass
@@ -369,10 +371,10 @@ class SwingController(LeafSystem):
         # The height profile's kinks (take-off, cruise, landing) make its rate jump; the
         # feed-forward only takes what the foot can physically do.
         az = min(max((vz - vz_prev) / self._dt, -p.max_acceleration), p.max_acceleration)
-        qd_d = damped_least_squares(J, np.concatenate([np.zeros(3), R_PW @ np.array([vel[0], vel[1], vz])]),
-                                    p.ik_damping)
-        qdd_d = damped_least_squares(J, np.concatenate([np.zeros(3), R_PW @ np.array([acc[0], acc[1], az])]),
-                                     p.ik_damping)
+        # Both through one factorization: the two right-hand sides as columns.
+        rates = np.zeros((6, 2))
+        rates[3:] = R_PW @ np.array([[vel[0], acc[0]], [vel[1], acc[1]], [vz, az]])
+        qd_d, qdd_d = damped_least_squares(J, rates, p.ik_damping).T
 
         tau_id, w_comp = swing_inverse_dynamics(m, leg, qdd_d, self._forces)
         terminal = mode == SwingMode.TERMINAL
