@@ -24,7 +24,7 @@ import numpy as np
 from pydrake.common import RandomGenerator
 from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
 from pydrake.systems.controllers import PidController
-from pydrake.systems.framework import Diagram, DiagramBuilder, LeafSystem
+from pydrake.systems.framework import Diagram, DiagramBuilder, LeafSystem, PortDataType
 from pydrake.systems.primitives import ConstantVectorSource, MatrixGain
 
 from m2v2.control.joint_pd import JointPd
@@ -113,7 +113,7 @@ def _leaves(diagram):
             yield system
 
 
-def block_costs(path: pathlib.Path, at: float, calls: int = 1000) -> dict[str, float]:
+def block_costs(path: pathlib.Path, at: float, calls: int = 2000) -> dict[str, float]:
     """Median CPU microseconds per call of each Python LeafSystem (its periodic discrete
     update, or all its outputs), with its inputs frozen at their values `at` s into the run."""
     scenario = load_scenario(path)
@@ -129,20 +129,30 @@ def block_costs(path: pathlib.Path, at: float, calls: int = 1000) -> dict[str, f
     for system in _leaves(built.diagram):
         if not isinstance(system, LeafSystem) or type(system).__module__.startswith("pydrake"):
             continue
-        # A standalone context with the inputs frozen at their diagram values. Re-fixing the
-        # inputs and bumping the time before every call invalidates every cache, so each call
-        # really recomputes; the cost of that re-fixing alone is measured and subtracted.
+        # A standalone context with the inputs frozen at their diagram values. Re-fixing one
+        # vector input (and bumping the time) before every call invalidates every cache that
+        # depends on the inputs, so each call really recomputes; the cost of that re-fixing
+        # alone is measured and subtracted. (Re-fixing every input instead would deep-copy
+        # the abstract ones, shapely polygons included, and drown the block in the noise.)
         source = system.GetMyContextFromRoot(context)
         sub = system.CreateDefaultContext()
         sub.SetTimeStateAndParametersFrom(source)
+        system.FixInputPortsFrom(system, source, sub)
         t0 = sub.get_time()
         counter = [0]
         outputs = system.AllocateOutput()
+        vector_inputs = [system.get_input_port(i) for i in range(system.num_input_ports())
+                         if system.get_input_port(i).get_data_type() == PortDataType.kVectorValued]
+        poke = vector_inputs[0] if vector_inputs else None
+        value = poke.Eval(sub).copy() if poke is not None else None
 
         def refix():
             counter[0] += 1
             sub.SetTime(t0 + counter[0] * 1e-12)
-            system.FixInputPortsFrom(system, source, sub)
+            if poke is not None:
+                poke.FixValue(sub, value)
+            else:
+                system.FixInputPortsFrom(system, source, sub)
 
         if system.num_discrete_state_groups() > 0:
             def call():
