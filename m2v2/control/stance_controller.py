@@ -15,7 +15,6 @@ import math
 
 import numpy as np
 from pydrake.common.value import AbstractValue
-from pydrake.math import RollPitchYaw, RotationMatrix
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import JacobianWrtVariable
 from pydrake.systems.framework import LeafSystem, ValueProducer
@@ -43,6 +42,15 @@ def height_force(weight: float, overcompensation: float, height: float, height_v
 
 
 # ----------------------------------------------------------- 4.5.2 upper-body orientation
+def rotation_from_rpy(roll: float, pitch: float, yaw: float) -> np.ndarray:
+    """R = Rz(yaw) Ry(pitch) Rx(roll) (3, 3): Drake's RollPitchYaw convention, bit for bit."""
+    cr, sr, cp, sp = math.cos(roll), math.sin(roll), math.cos(pitch), math.sin(pitch)
+    cy, sy = math.cos(yaw), math.sin(yaw)
+    return np.array([[cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
+                     [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
+                     [-sp, cp * sr, cp * cr]])
+
+
 def orientation_torque(R_actual: np.ndarray, R_desired: np.ndarray, w_actual: np.ndarray,
                        kp: np.ndarray, kd: np.ndarray, compensation_torque=np.zeros(3)) -> np.ndarray:
     """Torque [N m] (3, world) the stance legs exert on the upper body (Sec. 4.5.2).
@@ -50,11 +58,16 @@ def orientation_torque(R_actual: np.ndarray, R_desired: np.ndarray, w_actual: np
     PD on the roll, pitch and yaw of R_desired^T R_actual (the actual orientation relative to
     the desired one), about the desired frame's axes; kp [N m/rad], kd [N m s/rad] per axis;
     w_actual [rad/s] world; compensation_torque: W_comp's torque (single support).
+    The angles are Drake's RollPitchYaw of the error (to ~3e-15), on floats: the pydrake
+    RotationMatrix/RollPitchYaw objects cost ~20 us a tick here.
     """
-    R_err = RotationMatrix(R_desired.T @ R_actual)
-    rpy = RollPitchYaw(R_err).vector()
-    w_des_frame = R_desired.T @ w_actual
-    return R_desired @ (-kp * rpy - kd * w_des_frame) + compensation_torque
+    E = R_desired.T @ R_actual
+    (e00, _, _), (e10, _, _), (e20, e21, e22) = E.tolist()
+    rpy = (math.atan2(e21, e22), math.atan2(-e20, math.hypot(e00, e10)), math.atan2(e10, e00))
+    w_des_frame = (R_desired.T @ w_actual).tolist()
+    kp, kd = np.asarray(kp).tolist(), np.asarray(kd).tolist()
+    local = np.array([-kp[k] * rpy[k] - kd[k] * w_des_frame[k] for k in range(3)])
+    return R_desired @ local + compensation_torque
 
 
 # ------------------------------------------------------------------ 4.5.3 ICP control
@@ -134,8 +147,9 @@ def _chord_midpoint(V: Vertices, point: Point2, direction: Point2) -> Point2:
     return (point[0] + s * direction[0], point[1] + s * direction[1])
 
 
-def _connecting_edges(V0: Vertices, V1: Vertices) -> list[tuple[Point2, Point2]]:
-    hull = planar.convex_hull(V0 + V1)
+def _connecting_edges(V0: Vertices, V1: Vertices, hull: Vertices | None = None
+                      ) -> list[tuple[Point2, Point2]]:
+    hull = hull or planar.convex_hull(V0 + V1)
     on0 = [planar.covers(V0, x, y, tol=1e-9) for x, y in hull]
     n = len(hull)
     return [(hull[i], hull[(i + 1) % n]) for i in range(n) if on0[i] != on0[(i + 1) % n]]
@@ -147,7 +161,7 @@ def connecting_edges(foot0, foot1) -> list[tuple[np.ndarray, np.ndarray]]:
     return [(np.array(a), np.array(b)) for a, b in _connecting_edges(_vertices(foot0), _vertices(foot1))]
 
 
-def virtual_toe_points(cop: np.ndarray, foot0, foot1) -> VirtualToePoints:
+def virtual_toe_points(cop: np.ndarray, foot0, foot1, hull: Vertices | None = None) -> VirtualToePoints:
     """Double-support VTPs and leg support fractions (Sec. 4.5.4, Fig. 12, Eq. 5).
 
     L_vtp passes through the desired CoP and the intersection of the connecting edges L1, L2
@@ -155,11 +169,12 @@ def virtual_toe_points(cop: np.ndarray, foot0, foot1) -> VirtualToePoints:
     through that foot; w_i = |r_cop - r_vtp,1-i| / |r_vtp,0 - r_vtp,1|. A CoP beyond a foot's
     chord midpoint (on the outside of that foot) becomes that foot's VTP with fraction 1.
     Feet that touch or overlap have no two connecting edges; L_vtp then runs through the CoP
-    along the line joining the feet's centroids. Feet: convex polygons (shapely or vertices).
+    along the line joining the feet's centroids. Feet: convex polygons (shapely or vertices);
+    `hull`: their convex hull if the caller has it already (CCW vertices).
     """
     V0, V1 = _vertices(foot0), _vertices(foot1)
     cx, cy = float(cop[0]), float(cop[1])
-    edges = _connecting_edges(V0, V1)
+    edges = _connecting_edges(V0, V1, hull)
     if len(edges) != 2:
         (c0x, c0y), (c1x, c1y) = _centroid(V0), _centroid(V1)
         jx, jy = c1x - c0x, c1y - c0y
@@ -235,6 +250,25 @@ def leg_wrench(fz: float, torque: np.ndarray, J_vtp: np.ndarray) -> np.ndarray:
     fx = -(b0 * d - b * b1) / det
     fy = -(a * b1 - c * b0) / det
     return np.array([tx, ty, tz, fx, fy, fz])
+
+
+def leg_wrench_at(fz: float, torque, R_foot: np.ndarray, p_vtp, p_body) -> np.ndarray:
+    """leg_wrench(fz, torque, vtp_jacobian(p_vtp, R_foot, p_body)) in one pass on floats
+    (the stance controller's per-leg call; the two above stay as the paper's steps)."""
+    R = R_foot.tolist()
+    r = [float(p_body[k]) - float(p_vtp[k]) for k in range(3)]
+    tx, ty, tz = (float(t) for t in torque)
+    fz = float(fz)
+    rows = []
+    for k in range(2):   # virtual pin joint k: axis = foot frame axis k
+        ax, ay, az = R[0][k], R[1][k], R[2][k]
+        # J_vtp column: [axis; axis x r]; rows 3, 4 multiply f_x, f_y; 5, 0-2 f_z and tau.
+        cx, cy, cz = ay * r[2] - az * r[1], az * r[0] - ax * r[2], ax * r[1] - ay * r[0]
+        rows.append((cx, cy, cz * fz + ax * tx + ay * ty + az * tz))
+    (a, c, b0), (b, d, b1) = rows
+    # Solve [[a, c], [b, d]] (f_x, f_y) = -(b0, b1): J_2x2^T f = -J_4x2^T (f_z, tau).
+    det = a * d - c * b
+    return np.array([tx, ty, tz, -(b0 * d - c * b1) / det, -(a * b1 - b * b0) / det, fz])
 
 
 @dataclass
@@ -383,7 +417,7 @@ class StanceController(LeafSystem):
             # against with the hip yaw joints.
             yaws = [math.atan2(feet.rotation[i][1, 0], feet.rotation[i][0, 0]) for i in legs]
             rpy[2] += math.atan2(sum(map(math.sin, yaws)) / len(yaws), sum(map(math.cos, yaws)) / len(yaws))
-        R_des = RollPitchYaw(rpy).ToRotationMatrix().matrix()
+        R_des = rotation_from_rpy(*rpy.tolist())
         result.body_torque = orientation_torque(X_WB.rotation().matrix(), R_des, V_WB.rotational(),
                                                 self._kp_rpy, self._kd_rpy,
                                                 w_comp[:3] if single else np.zeros(3))
@@ -413,7 +447,7 @@ class StanceController(LeafSystem):
             fractions = np.zeros(2)
             fractions[legs[0]] = 1.0
         else:
-            v = virtual_toe_points(result.cop, soles[0], soles[1])
+            v = virtual_toe_points(result.cop, soles[0], soles[1], support)
             vtps, fractions = v.points, v.fractions
         result.vtp, result.fractions = vtps, fractions
 
@@ -423,8 +457,8 @@ class StanceController(LeafSystem):
                       else self._zero_hold)
         for i in legs:
             sole_z = feet.reference[i, 2]
-            J_vtp = vtp_jacobian((vtps[i, 0], vtps[i, 1], sole_z), feet.rotation[i], p_body)
-            W = leg_wrench(fractions[i] * result.fz, fractions[i] * result.body_torque, J_vtp)
+            W = leg_wrench_at(fractions[i] * result.fz, fractions[i] * result.body_torque,
+                              feet.rotation[i], (vtps[i, 0], vtps[i, 1], sole_z), p_body)
             J_leg = plant.CalcJacobianSpatialVelocity(ctx, JacobianWrtVariable.kV, self._pelvis,
                                                       self._origin, self._feet[i], self._world)
             iv = self._leg_v[i]

@@ -197,3 +197,27 @@ def test_overlapping_feet_fall_back_to_the_line_between_their_centres():
     v = virtual_toe_points(np.array([0.15, 0.075]), a, b)
     assert np.all(np.isfinite(v.points)) and v.fractions.sum() == pytest.approx(1.0)
     assert np.all((v.fractions >= 0) & (v.fractions <= 1))
+
+
+# ------------------------------------------------- closed forms against what they replaced
+def test_float_forms_equal_the_drake_and_numpy_versions():
+    from m2v2.control.stance_controller import leg_wrench_at, rotation_from_rpy
+    rng = np.random.default_rng(3)
+    kp, kd = np.array([400.0, 400.0, 150.0]), np.array([40.0, 40.0, 15.0])
+    for _ in range(200):
+        rpy_a, rpy_d = rng.uniform(-0.6, 0.6, 3), rng.uniform(-0.6, 0.6, 3)
+        assert rotation_from_rpy(*rpy_d) == pytest.approx(RollPitchYaw(rpy_d).ToRotationMatrix().matrix(), abs=0)
+        Ra, Rd = (RollPitchYaw(r).ToRotationMatrix().matrix() for r in (rpy_a, rpy_d))
+        w, comp = rng.normal(size=3), rng.normal(size=3)
+        # Sec. 4.5.2 as first written, on Drake's RotationMatrix and RollPitchYaw.
+        err = RollPitchYaw(RotationMatrix(Rd.T @ Ra)).vector()
+        expected = Rd @ (-kp * err - kd * (Rd.T @ w)) + comp
+        assert orientation_torque(Ra, Rd, w, kp, kd, comp) == pytest.approx(expected, abs=1e-9)
+        p_body, p_vtp = rng.normal(size=3) + [0, 0, 1], rng.normal(size=3) * 0.1
+        fz, tau = rng.uniform(100, 500), rng.normal(size=3) * 5
+        # Eqs. 7-10 with numpy's solve, as first written.
+        J = vtp_jacobian(p_vtp, Ra, p_body)
+        fxy = -np.linalg.solve(J[[3, 4], :].T, J[[5, 0, 1, 2], :].T @ np.concatenate([[fz], tau]))
+        expected = np.concatenate([tau, fxy, [fz]])
+        assert leg_wrench_at(fz, tau, Ra, p_vtp, p_body) == pytest.approx(expected, rel=1e-10, abs=1e-9)
+        assert leg_wrench(fz, tau, J) == pytest.approx(expected, rel=1e-10, abs=1e-9)
