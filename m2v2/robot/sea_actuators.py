@@ -5,7 +5,7 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
-from pydrake.systems.framework import BasicVector, LeafSystem
+from pydrake.systems.framework import LeafSystem
 
 from m2v2 import params as check
 from m2v2.model import MOMENT_ARMS, NUM_JOINTS, SEA_MAX_FORCE
@@ -80,19 +80,17 @@ class SeaActuators(LeafSystem):
         # Quantization precomputed: every joint quantized (arms > 0) or none.
         self._quantized = bool(np.all(self._steps > 0))
         self._desired = self.DeclareVectorInputPort("desired_torque", NUM_JOINTS)
-        state = self.DeclareDiscreteState(NUM_JOINTS)
+        # The lag's state and its quantized value: the update writes both, so the output is a
+        # state output port (one Python call per tick, not two).
+        self._state = self.DeclareDiscreteState(NUM_JOINTS)
+        self._applied = self.DeclareDiscreteState(NUM_JOINTS)
         self.DeclarePeriodicDiscreteUpdateEvent(params.period, 0.0, self._update)
-        self.DeclareVectorOutputPort("applied_torque", NUM_JOINTS, self._output,
-                                     prerequisites_of_calc={self.xd_ticket()})
-        self._state = state
+        self.DeclareStateOutputPort("applied_torque", self._applied)
 
     def _update(self, context, discrete_state):
-        tau = context.get_discrete_state(self._state).value()
-        u = self._desired.Eval(context)
-        discrete_state.set_value(self._state, sea_step(tau, u, self._a, self._limits))
-
-    def _output(self, context, output: BasicVector):
-        tau = context.get_discrete_state(self._state).value()
+        tau = sea_step(context.get_discrete_state(self._state).value(), self._desired.Eval(context),
+                       self._a, self._limits)
+        discrete_state.set_value(self._state, tau)
         # The same arithmetic as quantize() without its two np.where per call.
-        output.SetFromVector(np.round(tau / self._steps) * self._steps if self._quantized
-                             else quantize(tau, self._steps))
+        discrete_state.set_value(self._applied, np.round(tau / self._steps) * self._steps
+                                 if self._quantized else quantize(tau, self._steps))

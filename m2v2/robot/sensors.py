@@ -12,7 +12,8 @@ import numpy as np
 from pydrake.common import RandomDistribution
 from pydrake.math import RigidTransform
 from pydrake.systems.framework import BasicVector, DiagramBuilder, LeafSystem, OutputPort
-from pydrake.systems.primitives import FirstOrderLowPassFilter, MatrixGain, RandomSource
+from pydrake.systems.primitives import (Adder, ConstantVectorSource, FirstOrderLowPassFilter, Gain,
+                                        MatrixGain, RandomSource)
 from pydrake.systems.sensors import Accelerometer, Gyroscope
 
 from m2v2 import params as check
@@ -168,10 +169,25 @@ def add_sensors(builder: DiagramBuilder, handles: PlantHandles, params: SensorPa
 
 
 def _add_noise(builder, name, signal_port, sigma, bias, quantum, period) -> OutputPort:
+    """signal + bias + sigma * noise (then quantized) with fresh Gaussian noise every period.
+
+    Without a quantum (the IMU) that is Drake's C++ Adder(signal, bias, Gain(sigma) noise),
+    summed in the same order as corrupt(), so bit-identical and with no Python per tick;
+    rounding to a quantum (the encoders) needs the SensorNoise LeafSystem.
+    """
     n = sigma.size
-    noise = builder.AddNamedSystem(name, SensorNoise(sigma, bias, quantum))
     source = builder.AddNamedSystem(f"{name}_source",
                                     RandomSource(RandomDistribution.kGaussian, n, period))
-    builder.Connect(signal_port, noise.get_input_port(0))
-    builder.Connect(source.get_output_port(0), noise.get_input_port(1))
-    return noise.get_output_port(0)
+    if np.any(quantum > 0):
+        noise = builder.AddNamedSystem(name, SensorNoise(sigma, bias, quantum))
+        builder.Connect(signal_port, noise.get_input_port(0))
+        builder.Connect(source.get_output_port(0), noise.get_input_port(1))
+        return noise.get_output_port(0)
+    total = builder.AddNamedSystem(name, Adder(3, n))
+    offset = builder.AddNamedSystem(f"{name}_bias", ConstantVectorSource(np.asarray(bias, dtype=float)))
+    scale = builder.AddNamedSystem(f"{name}_scale", Gain(np.asarray(sigma, dtype=float)))
+    builder.Connect(source.get_output_port(0), scale.get_input_port())
+    builder.Connect(signal_port, total.get_input_port(0))
+    builder.Connect(offset.get_output_port(), total.get_input_port(1))
+    builder.Connect(scale.get_output_port(), total.get_input_port(2))
+    return total.get_output_port()
