@@ -9,8 +9,7 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
-from pydrake.common.eigen_geometry import AngleAxis
-from pydrake.math import RigidTransform, RollPitchYaw, RotationMatrix
+from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import BodyIndex, JacobianWrtVariable, MultibodyForces
 from pydrake.systems.framework import LeafSystem
@@ -71,18 +70,67 @@ def quintic(s: float) -> float:
     return s * s * s * (10 - 15 * s + 6 * s * s)
 
 
+def rotation_vector(M: np.ndarray) -> tuple[float, float, float]:
+    """axis * angle of rotation matrix M: Drake's ToAngleAxis (its quaternion, then Eigen's
+    AngleAxis) on floats, to rounding; angle in [0, pi]."""
+    (m00, m01, m02), (m10, m11, m12), (m20, m21, m22) = M.tolist()
+    trace = m00 + m11 + m22
+    # Drake's RotationMatrix::ToQuaternion branches (unnormalized: the scale cancels below).
+    if trace >= m00 and trace >= m11 and trace >= m22:
+        w, x, y, z = 1 + trace, m21 - m12, m02 - m20, m10 - m01
+    elif m00 >= m11 and m00 >= m22:
+        w, x, y, z = m21 - m12, 1 - (trace - 2 * m00), m01 + m10, m02 + m20
+    elif m11 >= m22:
+        w, x, y, z = m02 - m20, m01 + m10, 1 - (trace - 2 * m11), m12 + m21
+    else:
+        w, x, y, z = m10 - m01, m02 + m20, m12 + m21, 1 - (trace - 2 * m22)
+    n = math.sqrt(x * x + y * y + z * z)
+    if n == 0.0:
+        return 0.0, 0.0, 0.0
+    k = 2.0 * math.atan2(n, abs(w)) / n * (-1.0 if w < 0 else 1.0)
+    return k * x, k * y, k * z
+
+
+def rotation_about(axis_angle: tuple[float, float, float]) -> np.ndarray:
+    """The rotation matrix of axis * angle (Rodrigues; Eigen's AngleAxis::toRotationMatrix)."""
+    x, y, z = axis_angle
+    angle = math.sqrt(x * x + y * y + z * z)
+    if angle == 0.0:
+        return np.eye(3)
+    x, y, z = x / angle, y / angle, z / angle
+    c, s = math.cos(angle), math.sin(angle)
+    t = 1.0 - c
+    return np.array([[c + t * x * x, t * x * y - s * z, t * x * z + s * y],
+                     [t * x * y + s * z, c + t * y * y, t * y * z - s * x],
+                     [t * x * z - s * y, t * y * z + s * x, c + t * z * z]])
+
+
+def z_rotation(yaw: float) -> np.ndarray:
+    """RotationMatrix.MakeZRotation(yaw).matrix(), bit for bit."""
+    c, s = math.cos(yaw), math.sin(yaw)
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
 def interpolate_orientation(R0: np.ndarray, R1: np.ndarray, s: float) -> np.ndarray:
     """Rotation between R0 (s = 0) and R1 (s = 1) along the geodesic, with quintic timing."""
-    rel = RotationMatrix(R0.T @ R1).ToAngleAxis()
-    return R0 @ RotationMatrix(AngleAxis(rel.angle() * quintic(s), rel.axis())).matrix()
+    k = quintic(s)
+    rx, ry, rz = rotation_vector(R0.T @ R1)
+    return R0 @ rotation_about((rx * k, ry * k, rz * k))
 
 
 # ------------------------------------------------------------------- inverse kinematics
 def pose_error(X_current: RigidTransform, X_desired: RigidTransform) -> np.ndarray:
     """[rotation error (axis-angle, 3); position error (3)] of X_desired against X_current,
     both expressed in the common parent frame."""
-    R_err = X_desired.rotation().multiply(X_current.rotation().inverse()).ToAngleAxis()
-    return np.concatenate([R_err.axis() * R_err.angle(), X_desired.translation() - X_current.translation()])
+    return _pose_error(X_current.rotation().matrix(), X_current.translation(),
+                       X_desired.rotation().matrix(), X_desired.translation())
+
+
+def _pose_error(R: np.ndarray, p: np.ndarray, R_desired: np.ndarray, p_desired: np.ndarray) -> np.ndarray:
+    e = np.empty(6)
+    e[:3] = rotation_vector(R_desired @ R.T)
+    e[3:] = p_desired - p
+    return e
 
 
 def damped_least_squares(J: np.ndarray, e: np.ndarray, damping: float) -> np.ndarray:
@@ -181,10 +229,11 @@ class SwingLegModel:
                  iterations: int) -> tuple[np.ndarray, np.ndarray]:
         """DLS IK for the foot pose in the pelvis frame; returns (q_leg, J at q_leg)."""
         q = q_guess.copy()
+        R_desired, p_desired = X_PF_desired.rotation().matrix(), X_PF_desired.translation()
         for _ in range(iterations):
             X, J = self.foot_in_pelvis(leg, q)
-            q = np.clip(q + damped_least_squares(J, pose_error(X, X_PF_desired), damping),
-                        self.lower[leg], self.upper[leg])
+            e = _pose_error(X.rotation().matrix(), X.translation(), R_desired, p_desired)
+            q = np.clip(q + damped_least_squares(J, e, damping), self.lower[leg], self.upper[leg])
         _, J = self.foot_in_pelvis(leg, q)
         return q, J
 
@@ -284,8 +333,9 @@ class SwingController(LeafSystem):
             self.DeclareStateOutputPort(name, self._groups[name])
 
     def _write(self, discrete_state, **values):
+        groups = self._groups
         for name, value in values.items():
-            discrete_state.set_value(self._groups[name], np.atleast_1d(value))
+            discrete_state.set_value(groups[name], value if isinstance(value, np.ndarray) else [value])
 
     def _update(self, context, discrete_state):
         # discrete_state starts as a copy of the current state: only what changes is written.
@@ -342,7 +392,7 @@ class SwingController(LeafSystem):
         s = (t - t0) / p.orientation_time
 
         if mode == SwingMode.HOLD:
-            target_xy, yaw = start_xy, RollPitchYaw(RotationMatrix(R0)).yaw_angle()
+            target_xy, yaw = start_xy, math.atan2(R0[1, 0], R0[0, 0])   # RollPitchYaw's yaw
             ramp = quintic((t - t0) / max(p.orientation_time, 1e-9))
             z_sole = z0 + (p.cruise_height - z0) * ramp
             pos, vel, acc = target_xy, np.zeros(2), np.zeros(2)
@@ -353,7 +403,7 @@ class SwingController(LeafSystem):
                                                 p.max_acceleration, p.max_velocity)
             z_sole = swing_height(start_xy, pos, target_xy, z0, p.cruise_height,
                                   p.takeoff_slope, p.landing_slope, p.landing_height)
-        R_des = interpolate_orientation(R0, RotationMatrix.MakeZRotation(yaw).matrix(), s)
+        R_des = interpolate_orientation(R0, z_rotation(yaw), s)
         z_prev = desired_prev[2] if previous_mode != SwingMode.NONE else z_sole + SOLE_DEPTH
         z_des = z_sole + SOLE_DEPTH
         X_WF_des = RigidTransform(RotationMatrix(R_des), [pos[0], pos[1], z_des])

@@ -105,3 +105,28 @@ def test_inverse_dynamics_agrees_with_drake(model):
     expected = (plant.CalcMassMatrix(ctx) @ vdot + plant.CalcBiasTerm(ctx)
                 - plant.CalcGravityGeneralizedForces(ctx))[model.leg_v[1]]
     assert tau == pytest.approx(expected, rel=1e-9, abs=1e-9)
+
+
+def test_float_rotations_equal_drakes():
+    """The swing controller's rotation helpers against the pydrake calls they replaced."""
+    from pydrake.common.eigen_geometry import AngleAxis
+    from pydrake.math import RollPitchYaw
+    from m2v2.control.swing_controller import pose_error, rotation_vector, z_rotation
+    rng = np.random.default_rng(7)
+    for k in range(300):
+        scale = (3.0, 0.3, 1e-3, 1e-7)[k % 4]
+        R0 = RollPitchYaw(rng.uniform(-1, 1, 3)).ToRotationMatrix().matrix()
+        R1 = RollPitchYaw(rng.uniform(-1, 1, 3) * scale).ToRotationMatrix().matrix() @ R0
+        rel = RotationMatrix(R0.T @ R1).ToAngleAxis()
+        assert rotation_vector(R0.T @ R1) == pytest.approx(rel.axis() * rel.angle(), abs=1e-12)
+        s = rng.uniform(0, 1)
+        expected = R0 @ RotationMatrix(AngleAxis(rel.angle() * quintic(s), rel.axis())).matrix()
+        assert interpolate_orientation(R0, R1, s) == pytest.approx(expected, abs=1e-12)
+        yaw = rng.uniform(-3, 3)
+        assert np.array_equal(z_rotation(yaw), RotationMatrix.MakeZRotation(yaw).matrix())
+        X0, X1 = RigidTransform(RotationMatrix(R0), rng.normal(size=3)), RigidTransform(RotationMatrix(R1), rng.normal(size=3))
+        err = X1.rotation().multiply(X0.rotation().inverse()).ToAngleAxis()
+        assert pose_error(X0, X1) == pytest.approx(
+            np.concatenate([err.axis() * err.angle(), X1.translation() - X0.translation()]), abs=1e-12)
+    # Half a turn: the angle is pi either way round.
+    assert np.linalg.norm(rotation_vector(RotationMatrix.MakeZRotation(np.pi).matrix())) == pytest.approx(np.pi)
