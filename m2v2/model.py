@@ -16,7 +16,6 @@ from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import ModelInstanceIndex
 
 
-
 def _models_dir() -> pathlib.Path:
     # Installed from a wheel, models/ ships inside the package as m2v2/models; in a source
     # checkout (and an editable install) it is the top-level models/ beside the package.
@@ -220,6 +219,14 @@ def standing_state(plant: MultibodyPlant, instance: ModelInstanceIndex, posture:
     plant.SetFreeBodyPose(context, pelvis, RigidTransform(
         RotationMatrix.MakeZRotation(yaw), [pelvis_xy[0], pelvis_xy[1], -lowest + ground_clearance]))
     return np.concatenate([plant.GetPositions(context), np.zeros(plant.num_velocities())])
+
+
+def standing_pelvis_height(plant: MultibodyPlant, instance: ModelInstanceIndex, posture: Posture) -> float:
+    """The pelvis origin's height [m] standing in `posture` with the soles on the ground (the
+    stance controller's desired height)."""
+    q = standing_state(plant, instance, posture, ground_clearance=0.0)
+    pelvis = plant.GetBodyByName(PELVIS, instance)
+    return float(q[pelvis.floating_positions_start() + 6])   # after the quaternion: x, y, z
 
 
 def foot_reference_positions(plant: MultibodyPlant, instance: ModelInstanceIndex,

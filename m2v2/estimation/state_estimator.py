@@ -24,13 +24,24 @@ from m2v2.model import (FOOT_BODIES, NUM_JOINTS, PELVIS, Side, contact_reference
 class StateEstimatorParams:
     """velocity_cutoff [Hz]: first-order low-pass on the pelvis linear velocity (0: off). At
     25 Hz it takes the encoder-velocity noise in the ICP from ~5 to ~1.5 mm for a 6 ms lag,
-    small beside the 0.31 s falling time constant."""
+    small beside the 0.31 s falling time constant.
+
+    touchdown_settle_time [s], touchdown_blend_time [s]: a foot that has just touched down is
+    still moving (it lands at a few dm/s and rolls flat): for the settle time it is re-anchored
+    to wherever the other stance foot's estimate puts it and counts for nothing, then its
+    weight ramps to that of the other feet over the blend time. Averaged in at once, a
+    walking robot's landing foot put 0.3 m/s spikes into the CoM velocity and 10 cm into
+    the ICP at every touchdown (BUILD_NOTES.md)."""
 
     velocity_cutoff: float = 25.0
+    touchdown_settle_time: float = 0.03
+    touchdown_blend_time: float = 0.05
 
     def validate(self, where: str = "estimator.state") -> None:
         """Raises ValueError naming the bad field by its YAML path."""
         check.nonnegative(where, "velocity_cutoff", self.velocity_cutoff)
+        check.nonnegative(where, "touchdown_settle_time", self.touchdown_settle_time)
+        check.nonnegative(where, "touchdown_blend_time", self.touchdown_blend_time)
 
 
 def leg_kinematics(plant: MultibodyPlant, context, feet, point: np.ndarray
@@ -61,8 +72,8 @@ class StateEstimator(LeafSystem):
              in contact, e.g. from the state machine).
     Outputs: `estimated_state` (nq + nv, the plant's [q; v] layout), `com` (3, m, world),
              `com_velocity` (3, m/s, world). All are discrete state updated every `period` s
-             (state output ports of their own groups; the foot anchors (2 x 3) [m] and the
-             last contact flags (2) are two more groups).
+             (state output ports of their own groups; the foot anchors (2 x 3) [m], the
+             last contact flags (2) and the contact start times (2) [s] are three more).
     `initial_state` ([q; v]): the known starting configuration, which defines the world frame
     (where the feet are anchored) and is the output until the first update.
     """
@@ -101,6 +112,8 @@ class StateEstimator(LeafSystem):
         self._com_velocity = self.DeclareDiscreteState(plant.CalcCenterOfMassTranslationalVelocityInWorld(ctx))
         self._anchors = self.DeclareDiscreteState(anchors.reshape(6))
         self._contact = self.DeclareDiscreteState(np.ones(2))
+        self._since = self.DeclareDiscreteState(np.full(2, -np.inf))   # standing since forever: settled
+        self._settle, self._blend = params.touchdown_settle_time, params.touchdown_blend_time
         self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._update)
         self.DeclareStateOutputPort("estimated_state", self._state)
         self.DeclareStateOutputPort("com", self._com)
@@ -129,13 +142,24 @@ class StateEstimator(LeafSystem):
         x = np.concatenate([q, v])
         plant.SetPositionsAndVelocities(ctx, x)
         rel_p, rel_v, com_rel, com_v_rel = leg_kinematics(plant, ctx, self._feet, self._point)
+        t = context.get_time()
+        since = xd.value(self._since).copy()
         for i in Side:
             if contact[i] and not previous_contact[i]:
                 anchors[i] = previous_pelvis + rel_p[i]   # touchdown: the foot is here now
-        down = [i for i in Side if contact[i]]
-        if down:
-            pelvis_p = sum(anchors[i] - rel_p[i] for i in down) / len(down)
-            pelvis_v_raw = sum(-rel_v[i] for i in down) / len(down)
+                since[i] = t
+        if contact.any():
+            # Each contact foot's weight: 0 while it settles, then ramping to 1.
+            age = t - since - self._settle
+            weight = np.where(contact, np.clip(age / max(self._blend, 1e-9), 0.0, 1.0), 0.0)
+            if weight.sum() == 0:
+                weight = contact.astype(float)            # every foot is new (after a flight)
+            weight = weight / weight.sum()
+            pelvis_p = sum(weight[i] * (anchors[i] - rel_p[i]) for i in Side if contact[i])
+            pelvis_v_raw = sum(weight[i] * -rel_v[i] for i in Side if contact[i])
+            for i in Side:
+                if contact[i] and age[i] < 0 and weight[i] == 0:
+                    anchors[i] = pelvis_p + rel_p[i]      # settling: it goes where the pelvis says
         else:  # flight: coast on the last velocity
             pelvis_v_raw = previous_pelvis_v
             pelvis_p = previous_pelvis + pelvis_v_raw * self._dt
@@ -149,3 +173,4 @@ class StateEstimator(LeafSystem):
         discrete_state.set_value(self._com_velocity, com_v_rel + pelvis_v)
         discrete_state.set_value(self._anchors, anchors.reshape(6))
         discrete_state.set_value(self._contact, contact.astype(float))
+        discrete_state.set_value(self._since, since)
