@@ -380,12 +380,15 @@ class StanceController(LeafSystem):
                                            calc=self._calc),
             {self.all_input_ports_ticket()})
         out = lambda f: (lambda c, o: o.SetFromVector(f(self._cache.Eval(c))))  # noqa: E731
-        self.DeclareVectorOutputPort("stance_torque", NUM_JOINTS, out(lambda r: r.torque))
-        self.DeclareVectorOutputPort("desired_cop", 2, out(lambda r: r.cop))
-        self.DeclareVectorOutputPort("virtual_toe_points", 4, out(lambda r: r.vtp.reshape(4)))
-        self.DeclareVectorOutputPort("leg_support_fractions", 2, out(lambda r: r.fractions))
-        self.DeclareVectorOutputPort("fz", 1, out(lambda r: [r.fz]))
-        self.DeclareVectorOutputPort("body_torque", 3, out(lambda r: r.body_torque))
+        # Each output depends on the cache entry alone (not on every source, Drake's default):
+        # fewer invalidations to propagate each tick.
+        only = {self._cache.ticket()}
+        self.DeclareVectorOutputPort("stance_torque", NUM_JOINTS, out(lambda r: r.torque), only)
+        self.DeclareVectorOutputPort("desired_cop", 2, out(lambda r: r.cop), only)
+        self.DeclareVectorOutputPort("virtual_toe_points", 4, out(lambda r: r.vtp.reshape(4)), only)
+        self.DeclareVectorOutputPort("leg_support_fractions", 2, out(lambda r: r.fractions), only)
+        self.DeclareVectorOutputPort("fz", 1, out(lambda r: [r.fz]), only)
+        self.DeclareVectorOutputPort("body_torque", 3, out(lambda r: r.body_torque), only)
 
     def _calc(self, context, value):
         p = self._params

@@ -112,12 +112,13 @@ class SupportGeometry(LeafSystem):
         self._cache = self.DeclareCacheEntry(
             "feet", ValueProducer(allocate=lambda: AbstractValue.Make(None), calc=self._calc),
             {self.all_input_ports_ticket()})
+        only = {self._cache.ticket()}   # not every source (Drake's default): fewer invalidations
         self.DeclareAbstractOutputPort("feet", lambda: AbstractValue.Make(None),
-                                       lambda c, o: o.set_value(self._cache.Eval(c)))
+                                       lambda c, o: o.set_value(self._cache.Eval(c)), only)
         self.DeclareVectorOutputPort("foot_reference_points", 6, lambda c, o: o.SetFromVector(
-            self._cache.Eval(c).reference.reshape(6)))
+            self._cache.Eval(c).reference.reshape(6)), only)
         self.DeclareVectorOutputPort("foot_reference_velocities", 6, lambda c, o: o.SetFromVector(
-            self._cache.Eval(c).reference_velocity.reshape(6)))
+            self._cache.Eval(c).reference_velocity.reshape(6)), only)
 
     def _calc(self, context, value):
         self._plant.SetPositionsAndVelocities(self._context, self._state.Eval(context))

@@ -45,5 +45,6 @@ class CenterOfPressureObserver(LeafSystem):
             ValueProducer(allocate=lambda: AbstractValue.Make((np.full(2, np.nan), 0.0)),
                           calc=lambda c, v: v.set_value(center_of_pressure(self.get_input_port(0).Eval(c)))),
             {self.all_input_ports_ticket()})
-        self.DeclareVectorOutputPort("measured_cop", 2, lambda c, o: o.SetFromVector(self._cache.Eval(c)[0]))
-        self.DeclareVectorOutputPort("normal_force", 1, lambda c, o: o.SetFromVector([self._cache.Eval(c)[1]]))
+        only = {self._cache.ticket()}
+        self.DeclareVectorOutputPort("measured_cop", 2, lambda c, o: o.SetFromVector(self._cache.Eval(c)[0]), only)
+        self.DeclareVectorOutputPort("normal_force", 1, lambda c, o: o.SetFromVector([self._cache.Eval(c)[1]]), only)

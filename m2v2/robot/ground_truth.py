@@ -19,10 +19,11 @@ class GroundTruthObserver(LeafSystem):
         self._context = plant.CreateDefaultContext()
         n = plant.num_multibody_states()
         self._state = self.DeclareVectorInputPort("plant_state", n)
+        only = {self._state.ticket()}   # the input alone, not every source
         self.DeclareVectorOutputPort("estimated_state", n,
-                                     lambda c, o: o.SetFromVector(self._state.Eval(c)))
-        self.DeclareVectorOutputPort("com", 3, self._calc_com)
-        self.DeclareVectorOutputPort("com_velocity", 3, self._calc_com_velocity)
+                                     lambda c, o: o.SetFromVector(self._state.Eval(c)), only)
+        self.DeclareVectorOutputPort("com", 3, self._calc_com, only)
+        self.DeclareVectorOutputPort("com_velocity", 3, self._calc_com_velocity, only)
 
     def _set(self, context):
         self._plant.SetPositionsAndVelocities(self._context, self._state.Eval(context))

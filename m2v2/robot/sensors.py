@@ -93,7 +93,7 @@ class SensorNoise(LeafSystem):
         self._safe = np.where(self._rounded, self._quantum, 1.0)
         self._signal = self.DeclareVectorInputPort("signal", n)
         self._noise = self.DeclareVectorInputPort("noise", n)
-        self.DeclareVectorOutputPort("measurement", n, self._calc)
+        self.DeclareVectorOutputPort("measurement", n, self._calc, {self.all_input_ports_ticket()})
 
     def _calc(self, context, output: BasicVector):
         y = self._signal.Eval(context) + self._bias + self._sigma * self._noise.Eval(context)
