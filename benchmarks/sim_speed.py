@@ -125,54 +125,56 @@ def block_costs(path: pathlib.Path, at: float, calls: int = 2000) -> dict[str, f
     plant = built.station.plant
     plant.SetPositionsAndVelocities(plant.GetMyMutableContextFromRoot(context), built.initial_state)
     simulator.AdvanceTo(at)
-    costs = {}
-    for system in _leaves(built.diagram):
-        if not isinstance(system, LeafSystem) or type(system).__module__.startswith("pydrake"):
-            continue
-        # A standalone context with the inputs frozen at their diagram values. Re-fixing one
-        # vector input (and bumping the time) before every call invalidates every cache that
-        # depends on the inputs, so each call really recomputes; the cost of that re-fixing
-        # alone is measured and subtracted. (Re-fixing every input instead would deep-copy
-        # the abstract ones, shapely polygons included, and drown the block in the noise.)
-        source = system.GetMyContextFromRoot(context)
-        sub = system.CreateDefaultContext()
-        sub.SetTimeStateAndParametersFrom(source)
-        system.FixInputPortsFrom(system, source, sub)
-        t0 = sub.get_time()
-        counter = [0]
-        outputs = system.AllocateOutput()
-        vector_inputs = [system.get_input_port(i) for i in range(system.num_input_ports())
-                         if system.get_input_port(i).get_data_type() == PortDataType.kVectorValued]
-        poke = vector_inputs[0] if vector_inputs else None
-        value = poke.Eval(sub).copy() if poke is not None else None
+    return {system.get_name(): _cost_of(system, system.GetMyContextFromRoot(context), calls)
+            for system in _leaves(built.diagram)
+            if isinstance(system, LeafSystem) and not type(system).__module__.startswith("pydrake")}
 
-        def refix():
-            counter[0] += 1
-            sub.SetTime(t0 + counter[0] * 1e-12)
-            if poke is not None:
-                poke.FixValue(sub, value)
-            else:
-                system.FixInputPortsFrom(system, source, sub)
 
-        if system.num_discrete_state_groups() > 0:
-            def call():
-                refix()
-                system.EvalUniquePeriodicDiscreteUpdate(sub)
+def _cost_of(system: LeafSystem, source, calls: int) -> float:
+    """Median CPU microseconds per call of `system`'s periodic update (or outputs), with
+    its inputs frozen at their values in `source` (its context inside the diagram)."""
+    # A standalone context with the inputs frozen at their diagram values. Re-fixing one
+    # vector input (and bumping the time) before every call invalidates every cache that
+    # depends on the inputs, so each call really recomputes; the cost of that re-fixing
+    # alone is measured and subtracted. (Re-fixing every input instead would deep-copy
+    # the abstract ones, shapely polygons included, and drown the block in the noise.)
+    sub = system.CreateDefaultContext()
+    sub.SetTimeStateAndParametersFrom(source)
+    system.FixInputPortsFrom(system, source, sub)
+    t0 = sub.get_time()
+    counter = [0]
+    outputs = system.AllocateOutput()
+    vector_inputs = [system.get_input_port(i) for i in range(system.num_input_ports())
+                     if system.get_input_port(i).get_data_type() == PortDataType.kVectorValued]
+    poke = vector_inputs[0] if vector_inputs else None
+    value = poke.Eval(sub).copy() if poke is not None else None
+
+    def refix():
+        counter[0] += 1
+        sub.SetTime(t0 + counter[0] * 1e-12)
+        if poke is not None:
+            poke.FixValue(sub, value)
         else:
-            def call():
-                refix()
-                system.CalcOutput(sub, outputs)
+            system.FixInputPortsFrom(system, source, sub)
 
-        def timed(fn):
-            samples = []
-            for _ in range(5):
-                start = time.process_time()
-                for _ in range(calls // 5):
-                    fn()
-                samples.append((time.process_time() - start) / (calls // 5) * 1e6)
-            return statistics.median(samples)
-        costs[system.get_name()] = max(0.0, timed(call) - timed(refix))
-    return costs
+    if system.num_discrete_state_groups() > 0:
+        def call():
+            refix()
+            system.EvalUniquePeriodicDiscreteUpdate(sub)
+    else:
+        def call():
+            refix()
+            system.CalcOutput(sub, outputs)
+
+    def timed(fn):
+        samples = []
+        for _ in range(5):
+            start = time.process_time()
+            for _ in range(calls // 5):
+                fn()
+            samples.append((time.process_time() - start) / (calls // 5) * 1e6)
+        return statistics.median(samples)
+    return max(0.0, timed(call) - timed(refix))
 
 
 SCENARIOS = (

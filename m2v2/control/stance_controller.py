@@ -9,9 +9,8 @@ Wrenches are Drake-ordered 6-vectors [torque (3); force (3)], expressed in world
 pelvis origin: what a leg exerts on the upper body.
 """
 
-from dataclasses import dataclass, field
-
 import math
+from dataclasses import dataclass, field
 
 import numpy as np
 from pydrake.common.value import AbstractValue
@@ -22,9 +21,7 @@ from pydrake.systems.framework import LeafSystem, ValueProducer
 from m2v2 import params as check
 from m2v2.control import planar
 from m2v2.control.planar import Point2, Vertices
-from m2v2.model import FOOT_BODIES, LEG_JOINTS, NUM_JOINTS, PELVIS, GRAVITY, Side, joint_velocity_indices
-from m2v2.control.support_geometry import support_polygon
-
+from m2v2.model import FOOT_BODIES, GRAVITY, LEG_JOINTS, NUM_JOINTS, PELVIS, Side, joint_velocity_indices
 
 
 # ---------------------------------------------------------------- 4.5.1 upper-body height

@@ -11,8 +11,15 @@ from pydrake.systems.framework import LeafSystem, ValueProducer
 from shapely.geometry import Polygon
 
 from m2v2.control.planar import ccw
-from m2v2.model import (FOOT_BODIES, SOLE_DEPTH, Side, add_m2v2, contact_reference_point_in_foot,
-                        sole_polygon_in_foot, DEFAULT_MODEL_URL)
+from m2v2.model import (
+    DEFAULT_MODEL_URL,
+    FOOT_BODIES,
+    SOLE_DEPTH,
+    Side,
+    add_m2v2,
+    contact_reference_point_in_foot,
+    sole_polygon_in_foot,
+)
 
 
 def controller_plant(model: str = DEFAULT_MODEL_URL) -> MultibodyPlant:

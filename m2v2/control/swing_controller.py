@@ -16,9 +16,17 @@ from pydrake.systems.framework import LeafSystem
 
 from m2v2 import params as check
 from m2v2.control.gait import SwingMode
-from m2v2.model import (FOOT_BODIES, LEG_JOINTS, NUM_JOINTS, PELVIS, SOLE_DEPTH, GRAVITY, Side,
-                        joint_position_indices, joint_velocity_indices)
-
+from m2v2.model import (
+    FOOT_BODIES,
+    GRAVITY,
+    LEG_JOINTS,
+    NUM_JOINTS,
+    PELVIS,
+    SOLE_DEPTH,
+    Side,
+    joint_position_indices,
+    joint_velocity_indices,
+)
 
 
 # ------------------------------------------------------------ trajectory generator

@@ -16,7 +16,6 @@ from m2v2 import params as check
 from m2v2.model import GRAVITY
 
 
-
 @dataclass
 class ImuEstimatorParams:
     """kp [rad/s]: tilt correction gain (1/kp is the time constant of trusting gravity);

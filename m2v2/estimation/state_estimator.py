@@ -16,8 +16,15 @@ from pydrake.multibody.tree import ModelInstanceIndex
 from pydrake.systems.framework import LeafSystem
 
 from m2v2 import params as check
-from m2v2.model import (FOOT_BODIES, NUM_JOINTS, PELVIS, Side, contact_reference_point_in_foot,
-                        joint_position_indices, joint_velocity_indices)
+from m2v2.model import (
+    FOOT_BODIES,
+    NUM_JOINTS,
+    PELVIS,
+    Side,
+    contact_reference_point_in_foot,
+    joint_position_indices,
+    joint_velocity_indices,
+)
 
 
 @dataclass

@@ -12,8 +12,14 @@ import numpy as np
 from pydrake.common import RandomDistribution
 from pydrake.math import RigidTransform
 from pydrake.systems.framework import BasicVector, DiagramBuilder, LeafSystem, OutputPort
-from pydrake.systems.primitives import (Adder, ConstantVectorSource, FirstOrderLowPassFilter, Gain,
-                                        MatrixGain, RandomSource)
+from pydrake.systems.primitives import (
+    Adder,
+    ConstantVectorSource,
+    FirstOrderLowPassFilter,
+    Gain,
+    MatrixGain,
+    RandomSource,
+)
 from pydrake.systems.sensors import Accelerometer, Gyroscope
 
 from m2v2 import params as check

@@ -13,8 +13,7 @@ from shapely.ops import nearest_points
 
 from m2v2.capturability.geometry import clockwise_vertices
 from m2v2.control import planar
-from m2v2.control.stance_controller import (icp_control_inside, icp_control_outside,
-                                            virtual_toe_points)
+from m2v2.control.stance_controller import icp_control_inside, icp_control_outside, virtual_toe_points
 
 
 # ------------------------------------------------- the shapely versions (before the port)

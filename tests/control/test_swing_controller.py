@@ -118,6 +118,7 @@ def test_float_rotations_equal_drakes():
     """The swing controller's rotation helpers against the pydrake calls they replaced."""
     from pydrake.common.eigen_geometry import AngleAxis
     from pydrake.math import RollPitchYaw
+
     from m2v2.control.swing_controller import pose_error, rotation_vector, z_rotation
     rng = np.random.default_rng(7)
     for k in range(300):
@@ -131,7 +132,8 @@ def test_float_rotations_equal_drakes():
         assert interpolate_orientation(R0, R1, s) == pytest.approx(expected, abs=1e-12)
         yaw = rng.uniform(-3, 3)
         assert np.array_equal(z_rotation(yaw), RotationMatrix.MakeZRotation(yaw).matrix())
-        X0, X1 = RigidTransform(RotationMatrix(R0), rng.normal(size=3)), RigidTransform(RotationMatrix(R1), rng.normal(size=3))
+        X0 = RigidTransform(RotationMatrix(R0), rng.normal(size=3))
+        X1 = RigidTransform(RotationMatrix(R1), rng.normal(size=3))
         err = X1.rotation().multiply(X0.rotation().inverse()).ToAngleAxis()
         assert pose_error(X0, X1) == pytest.approx(
             np.concatenate([err.axis() * err.angle(), X1.translation() - X0.translation()]), abs=1e-12)

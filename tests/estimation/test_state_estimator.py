@@ -7,8 +7,16 @@ from pydrake.multibody.tree import JacobianWrtVariable
 
 from m2v2.control.support_geometry import controller_plant
 from m2v2.estimation.state_estimator import StateEstimator
-from m2v2.model import (FOOT_BODIES, NUM_JOINTS, Posture, Side, contact_reference_point_in_foot,
-                        joint_position_indices, joint_velocity_indices, standing_state)
+from m2v2.model import (
+    FOOT_BODIES,
+    NUM_JOINTS,
+    Posture,
+    Side,
+    contact_reference_point_in_foot,
+    joint_position_indices,
+    joint_velocity_indices,
+    standing_state,
+)
 
 
 def _reference(plant, instance, previous, anchors, previous_contact, quat, w, joints, contact, dt, alpha):
