@@ -352,7 +352,8 @@ class StanceController(LeafSystem):
         self._leg_v = [iv[:len(LEG_JOINTS)], iv[len(LEG_JOINTS):]]
         ctx = self._context
         total = plant.CalcTotalMass(ctx)
-        leg = sum(plant.GetJointByName(f"l_{j}").child_body().get_mass(ctx) for j in LEG_JOINTS)
+        # One leg's links (the legs mirror each other, so either side's).
+        leg = sum(plant.GetJointByName(f"{Side.LEFT.prefix}_{j}").child_body().get_mass(ctx) for j in LEG_JOINTS)
         self._weight_double = total * GRAVITY
         self._weight_single = (total - leg) * GRAVITY  # body and stance leg (Sec. 4.5.1)
         self._kp_rpy = np.asarray(params.orientation_kp, dtype=float)

@@ -38,12 +38,12 @@ class CenterOfPressureObserver(LeafSystem):
 
     def __init__(self):
         super().__init__()
-        self.DeclareAbstractInputPort("contact_results", AbstractValue.Make(ContactResults()))
+        self._results = self.DeclareAbstractInputPort("contact_results", AbstractValue.Make(ContactResults()))
         # Both outputs read one evaluation of the contact forces.
         self._cache = self.DeclareCacheEntry(
             "center_of_pressure",
             ValueProducer(allocate=lambda: AbstractValue.Make((np.full(2, np.nan), 0.0)),
-                          calc=lambda c, v: v.set_value(center_of_pressure(self.get_input_port(0).Eval(c)))),
+                          calc=lambda c, v: v.set_value(center_of_pressure(self._results.Eval(c)))),
             {self.all_input_ports_ticket()})
         only = {self._cache.ticket()}
         self.DeclareVectorOutputPort("measured_cop", 2, lambda c, o: o.SetFromVector(self._cache.Eval(c)[0]), only)
