@@ -11,10 +11,11 @@ Every figure is given twice: per wall-clock second and per CPU second of this pr
 (time.process_time). On a shared machine only the CPU figure compares versions; the wall
 figure is what a user sees on a quiet one.
 
-    python benchmarks/sim_speed.py [--runs 3] [--seconds 3] [--blocks-only] [--only NAME]
+    python benchmarks/sim_speed.py [--runs 3] [--seconds 3] [--blocks-only] [--only NAME] [--in-sim]
 """
 
 import argparse
+import inspect
 import pathlib
 import statistics
 import time
@@ -177,6 +178,61 @@ def _cost_of(system: LeafSystem, source, calls: int) -> float:
     return max(0.0, timed(call) - timed(refix))
 
 
+def in_sim_block_costs(path: pathlib.Path, seconds: float) -> tuple[float, dict[str, float]]:
+    """(CPU us per tick of the whole run, {block class: exclusive CPU us per tick}) over
+    `seconds` of the scenario, every method of every Python LeafSystem class timed while the
+    simulation runs (nested calls, e.g. an input's upstream block, are subtracted from the
+    caller). Unlike block_costs this sees the blocks as the simulator runs them, cache-cold
+    among each other: about 2-3x their cost in a tight loop."""
+    scenario = load_scenario(path)
+    classes = {type(s) for s in _leaves(build_scenario_diagram(scenario).diagram)
+               if isinstance(s, LeafSystem) and not type(s).__module__.startswith("pydrake")}
+    totals: dict[str, float] = {}
+    stack: list[list[float]] = []
+    originals = []
+
+    def timed(cls, name, f):
+        def wrapper(*args, **kwargs):
+            now = time.process_time()
+            if stack:
+                stack[-1][1] += now - stack[-1][0]
+            frame = [now, 0.0]
+            stack.append(frame)
+            try:
+                return f(*args, **kwargs)
+            finally:
+                now = time.process_time()
+                frame[1] += now - frame[0]
+                stack.pop()
+                totals[cls.__name__] = totals.get(cls.__name__, 0.0) + frame[1]
+                if stack:
+                    stack[-1][0] = now
+        return wrapper
+
+    for cls in classes:   # before building: the callbacks are bound at construction
+        for name, f in list(vars(cls).items()):
+            if inspect.isfunction(f) and name.startswith("_") and not name.startswith("__"):
+                originals.append((cls, name, f))
+                setattr(cls, name, timed(cls, name, f))
+    try:
+        built = build_scenario_diagram(scenario)
+        simulator = Simulator(built.diagram)
+        ApplySimulatorConfig(scenario.simulator, simulator)
+        context = simulator.get_mutable_context()
+        built.diagram.SetRandomContext(context, RandomGenerator(scenario.seed))
+        plant = built.station.plant
+        plant.SetPositionsAndVelocities(plant.GetMyMutableContextFromRoot(context), built.initial_state)
+        simulator.Initialize()
+        start = time.process_time()
+        simulator.AdvanceTo(seconds)
+        cpu = time.process_time() - start
+    finally:
+        for cls, name, f in originals:
+            setattr(cls, name, f)
+    ticks = seconds / scenario.control_period
+    return cpu / ticks * 1e6, {k: v / ticks * 1e6 for k, v in sorted(totals.items(), key=lambda kv: -kv[1])}
+
+
 SCENARIOS = (
     ("joint-PD test bed, discrete 1 ms", "stand_pd.yaml", None),
     ("joint-PD test bed, continuous RK3 0.1 ms", "stand_pd_continuous.yaml", None),
@@ -193,7 +249,18 @@ def main() -> None:
                         help="simulated seconds (balance: at least 3; balance_push: all 6)")
     parser.add_argument("--blocks-only", action="store_true", help="only the per-block costs")
     parser.add_argument("--only", help="only the scenarios whose file name contains this")
+    parser.add_argument("--in-sim", action="store_true",
+                        help="only the blocks' exclusive CPU per tick inside a balance_push run")
     args = parser.parse_args()
+    if args.in_sim:
+        seconds = max(args.seconds, 6.0)
+        total, costs = in_sim_block_costs(DIAGRAMS / "balance_push.yaml", seconds)
+        print(f"balance_push.yaml, {seconds:g} s: {total:.0f} CPU us per tick ({1e3 / total:.2f}x real time"
+              f" per CPU second); exclusive CPU us per tick of each Python block:")
+        for block, us in costs.items():
+            print(f"  {block:<28} {us:8.1f}")
+        print(f"  {'everything else':<28} {total - sum(costs.values()):8.1f}  (Drake C++, loggers, pybind)")
+        return
     if not args.blocks_only:
         print(f"real-time factor, median of {args.runs} runs: per wall second | per CPU second")
         print(f"{'scenario':<44} {'m2v2 (Python blocks)':>24}  {'C++ PD floor':>18}")
