@@ -12,7 +12,14 @@ import numpy as np
 from pydrake.common import RandomDistribution
 from pydrake.math import RigidTransform
 from pydrake.systems.framework import BasicVector, DiagramBuilder, LeafSystem, OutputPort
-from pydrake.systems.primitives import FirstOrderLowPassFilter, MatrixGain, RandomSource
+from pydrake.systems.primitives import (
+    Adder,
+    ConstantVectorSource,
+    FirstOrderLowPassFilter,
+    Gain,
+    MatrixGain,
+    RandomSource,
+)
 from pydrake.systems.sensors import Accelerometer, Gyroscope
 
 from m2v2 import params as check
@@ -86,14 +93,19 @@ class SensorNoise(LeafSystem):
         super().__init__()
         self._sigma, self._bias, self._quantum = (np.asarray(a, dtype=float) for a in (sigma, bias, quantum))
         n = self._sigma.size
-        self.DeclareVectorInputPort("signal", n)
-        self.DeclareVectorInputPort("noise", n)
-        self.DeclareVectorOutputPort("measurement", n, self._calc)
+        # corrupt()'s masks, made once: which channels are quantized, and by what.
+        self._rounded = self._quantum > 0
+        self._any_rounded = bool(self._rounded.any())
+        self._safe = np.where(self._rounded, self._quantum, 1.0)
+        self._signal = self.DeclareVectorInputPort("signal", n)
+        self._noise = self.DeclareVectorInputPort("noise", n)
+        self.DeclareVectorOutputPort("measurement", n, self._calc, {self.all_input_ports_ticket()})
 
     def _calc(self, context, output: BasicVector):
-        output.SetFromVector(corrupt(self.get_input_port(0).Eval(context),
-                                     self.get_input_port(1).Eval(context),
-                                     self._sigma, self._bias, self._quantum))
+        y = self._signal.Eval(context) + self._bias + self._sigma * self._noise.Eval(context)
+        if self._any_rounded:   # the same arithmetic as corrupt()
+            y = np.where(self._rounded, np.round(y / self._safe) * self._safe, y)
+        output.SetFromVector(y)
 
 
 @dataclass
@@ -163,10 +175,25 @@ def add_sensors(builder: DiagramBuilder, handles: PlantHandles, params: SensorPa
 
 
 def _add_noise(builder, name, signal_port, sigma, bias, quantum, period) -> OutputPort:
+    """signal + bias + sigma * noise (then quantized) with fresh Gaussian noise every period.
+
+    Without a quantum (the IMU) that is Drake's C++ Adder(signal, bias, Gain(sigma) noise),
+    summed in the same order as corrupt(), so bit-identical and with no Python per tick;
+    rounding to a quantum (the encoders) needs the SensorNoise LeafSystem.
+    """
     n = sigma.size
-    noise = builder.AddNamedSystem(name, SensorNoise(sigma, bias, quantum))
     source = builder.AddNamedSystem(f"{name}_source",
                                     RandomSource(RandomDistribution.kGaussian, n, period))
-    builder.Connect(signal_port, noise.get_input_port(0))
-    builder.Connect(source.get_output_port(0), noise.get_input_port(1))
-    return noise.get_output_port(0)
+    if np.any(quantum > 0):
+        noise = builder.AddNamedSystem(name, SensorNoise(sigma, bias, quantum))
+        builder.Connect(signal_port, noise.get_input_port(0))
+        builder.Connect(source.get_output_port(0), noise.get_input_port(1))
+        return noise.get_output_port(0)
+    total = builder.AddNamedSystem(name, Adder(3, n))
+    offset = builder.AddNamedSystem(f"{name}_bias", ConstantVectorSource(np.asarray(bias, dtype=float)))
+    scale = builder.AddNamedSystem(f"{name}_scale", Gain(np.asarray(sigma, dtype=float)))
+    builder.Connect(source.get_output_port(0), scale.get_input_port())
+    builder.Connect(signal_port, total.get_input_port(0))
+    builder.Connect(offset.get_output_port(), total.get_input_port(1))
+    builder.Connect(scale.get_output_port(), total.get_input_port(2))
+    return total.get_output_port()
