@@ -429,9 +429,18 @@ class SwingController(LeafSystem):
         # The height profile's kinks (take-off, cruise, landing) make its rate jump; the
         # feed-forward only takes what the foot can physically do.
         az = min(max((vz - vz_prev) / self._dt, -p.max_acceleration), p.max_acceleration)
+        # The leg's joints move the foot relative to the pelvis: the pelvis's own motion
+        # (its velocity, and its rotation about it) comes out of the foot's world velocity.
+        # Mapping the world velocity itself made the foot run ahead of its reference by the
+        # pelvis's speed: 15-20 cm long at touchdown while walking (BUILD_NOTES.md).
+        V_WP = plant.EvalBodySpatialVelocityInWorld(ctx, m.pelvis)
+        w_P = V_WP.rotational()
+        r = X_WF_des.translation() - X_WP.translation()
+        v_rel = np.array([vel[0], vel[1], vz]) - V_WP.translational() - np.cross(w_P, r)
         # Both through one factorization: the two right-hand sides as columns.
         rates = np.zeros((6, 2))
-        rates[3:] = R_PW @ np.array([[vel[0], acc[0]], [vel[1], acc[1]], [vz, az]])
+        rates[:3, 0] = R_PW @ -w_P                 # hold the foot's orientation in world
+        rates[3:] = R_PW @ np.column_stack([v_rel, [acc[0], acc[1], az]])
         qd_d, qdd_d = damped_least_squares(J, rates, p.ik_damping).T
 
         tau_id, w_comp = swing_inverse_dynamics(m, leg, qdd_d, self._forces)
