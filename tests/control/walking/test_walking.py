@@ -1,0 +1,51 @@
+"""Closed loop, walking (Sec. 5.2): from a stop, steps, speed, touchdown accuracy and a
+commanded stop, with the ground-truth state fed to the controller.
+
+With the estimator in the loop the walk does not yet last (it falls after 4-9 steps: the leg
+kinematics' error while the rear foot rolls off in loading, BUILD_NOTES.md); these tests pin
+down the controller itself so that the estimator's work can be measured against them.
+"""
+
+import pytest
+
+from m2v2.analysis.metrics import walking_metrics
+from m2v2.capturability.capture_region import omega0_of
+from m2v2.control.gait import ControllerState
+from m2v2.control.support_geometry import controller_plant
+from m2v2.experiments.runner import run_scenario
+from m2v2.experiments.scenario import load_scenario
+from m2v2.model import Posture, nominal_com_height
+
+from conftest import DIAGRAMS
+
+TRUE_STATE = "estimator: {use_ground_truth_state: true}"
+
+
+@pytest.fixture(scope="module")
+def plant_and_omega0():
+    plant = controller_plant()
+    return plant, omega0_of(nominal_com_height(plant, plant.GetModelInstanceByName("m2v2"), Posture()))
+
+
+def test_walks_from_a_stop_and_lands_where_it_aims(plant_and_omega0):
+    result = run_scenario(load_scenario(DIAGRAMS / "walk.yaml", data=["duration: 9.0", TRUE_STATE]))
+    assert result.stood, result.summary()
+    m = walking_metrics(result.logs, *plant_and_omega0)
+    print(f"walking, true state: {m.steps} steps, {m.average_speed:.3f} m/s, heading {m.heading_change:+.3f} rad, "
+          f"lateral {m.lateral_drift:+.3f} m, touchdown error max {m.touchdown_error_max * 100:.1f} cm")
+    assert m.steps >= 7
+    assert m.average_speed > 0.25
+    assert m.touchdown_error_max < 0.03
+    assert abs(m.heading_change) < 0.2 and abs(m.lateral_drift) < 0.1
+
+
+def test_a_commanded_stop_ends_in_double_support():
+    stop = ("controller: !WalkingController {commands: {keyframes: [{time: 0, speed: 0}, {time: 1.0, speed: 0}, "
+            "{time: 1.01, speed: 0.35}, {time: 4.0, speed: 0.35}, {time: 4.01, speed: 0}]}}")
+    result = run_scenario(load_scenario(DIAGRAMS / "walk.yaml", data=["duration: 7.0", TRUE_STATE, stop]))
+    assert result.stood, result.summary()
+    states = result.logs["controller_state"][:, 0]
+    assert result.steps_taken >= 3
+    assert states[-1] == ControllerState.STOP_IN_DOUBLE_SUPPORT
+    t = result.logs.t("controller_state")
+    assert (states[t > 6.0] == ControllerState.STOP_IN_DOUBLE_SUPPORT).all()   # and stays stopped
