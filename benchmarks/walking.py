@@ -52,7 +52,8 @@ def main() -> None:
           f"{m.lateral_drift:+.3f} m")
     errors = [d.error for d in m.touchdowns]
     if errors:
-        print(f"  touchdown error            max {max(errors) * 100:.1f} cm, mean {sum(errors) / len(errors) * 100:.1f} cm")
+        mean = sum(errors) / len(errors)
+        print(f"  touchdown error            max {max(errors) * 100:.1f} cm, mean {mean * 100:.1f} cm")
     print(f"  estimated vs true ICP      {m.icp_error_rms * 100:.2f} cm RMS while walking")
     print(f"  real-time factor           {result.realtime_factor:.2f}")
 

@@ -16,11 +16,11 @@ from pydrake.systems.primitives import Adder, ConstantVectorSource
 from m2v2 import params as check
 from m2v2.capturability.capture_region import CaptureRegionCalculator, CaptureRegionParams
 from m2v2.control.balance.footstep_calculator import FootstepCalculator, FootstepParams
-from m2v2.model import NUM_JOINTS, Posture, nominal_com_height, standing_state
-from m2v2.control.stance_controller import StanceController, StanceParams
 from m2v2.control.balance.state_machine import BalanceTaskParams, StateMachine
+from m2v2.control.stance_controller import StanceController, StanceParams
 from m2v2.control.support_geometry import SupportGeometry
 from m2v2.control.swing_controller import SwingController, SwingParams
+from m2v2.model import NUM_JOINTS, Posture, nominal_com_height, standing_state
 
 
 @dataclass

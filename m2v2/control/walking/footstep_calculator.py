@@ -29,8 +29,9 @@ def wrap_angle(a: float) -> float:
 @dataclass
 class WalkingStepParams:
     """Sec. 4.3.2 and Eq. 3. step_time_gain [s]: initial step length = gain x desired speed
-    (0.30 m steps at 0.35 m/s with 0.85 s: the step period we measured is about 0.9 s); max_step_length [m]; step_width [m]: between
-    the two feet's contact reference points, constant; max_turn [rad]: the largest change of
+    (0.30 m steps at 0.35 m/s with 0.85 s: the step period we measured is about 0.9 s);
+    max_step_length [m]; step_width [m]: between the two feet's contact reference points,
+    constant; max_turn [rad]: the largest change of
     foot yaw from one step to the next (a turn is spread over several steps); region_margin
     [m]: how far inside the capture region the step is kept once it has to be moved;
     guide_kxx [s], guide_kxy [s]: Eq. 3's gains, the guide point is k_xx v ahead of and

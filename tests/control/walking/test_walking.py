@@ -7,6 +7,7 @@ down the controller itself so that the estimator's work can be measured against 
 """
 
 import pytest
+from conftest import DIAGRAMS
 
 from m2v2.analysis.metrics import walking_metrics
 from m2v2.capturability.capture_region import omega0_of
@@ -15,8 +16,6 @@ from m2v2.control.support_geometry import controller_plant
 from m2v2.experiments.runner import run_scenario
 from m2v2.experiments.scenario import load_scenario
 from m2v2.model import Posture, nominal_com_height
-
-from conftest import DIAGRAMS
 
 TRUE_STATE = "estimator: {use_ground_truth_state: true}"
 
