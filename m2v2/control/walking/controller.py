@@ -1,26 +1,24 @@
 """The walking controller as a sub-Diagram (Fig. 2, the walking task): the walking state
 machine and footstep calculator, with the capture region calculator and the swing and stance
-sub-controllers the balancing task uses too.
+sub-controllers the balancing task uses too (m2v2.control.capture_point_controller).
 
-Every block is its own LeafSystem; this module only wires them.
+Every block is its own LeafSystem; this module only wires what walking adds.
 """
 
-import dataclasses
 from dataclasses import dataclass, field
 
-import numpy as np
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.systems.framework import Diagram, DiagramBuilder
-from pydrake.systems.primitives import Adder, ConstantVectorSource, TrajectorySource
+from pydrake.systems.primitives import TrajectorySource
 
-from m2v2.capturability.capture_region import CaptureRegionCalculator, CaptureRegionParams
-from m2v2.control.stance_controller import StanceController, StanceParams
-from m2v2.control.support_geometry import SupportGeometry
-from m2v2.control.swing_controller import SwingController, SwingParams
+from m2v2.capturability.capture_region import CaptureRegionParams
+from m2v2.control.capture_point_controller import add_capture_point_blocks, finish
+from m2v2.control.stance_controller import StanceParams
+from m2v2.control.swing_controller import SwingParams
 from m2v2.control.walking.commands import WalkSchedule
 from m2v2.control.walking.footstep_calculator import WalkingFootstepCalculator, WalkingStepParams
 from m2v2.control.walking.state_machine import WalkingStateMachine, WalkingTaskParams
-from m2v2.model import NUM_JOINTS, Posture, nominal_com_height, standing_pelvis_height
+from m2v2.model import Posture
 
 
 def _walking_swing() -> SwingParams:
@@ -61,75 +59,22 @@ def build_walking_controller(plant: MultibodyPlant, period: float, posture: Post
     desired pelvis height and (unless given) the 3D-LIPM's z0.
 
     Inputs: `estimated_state`, `com` (3), `com_velocity` (3).
-    Outputs: `desired_torque` (12) [N m]; `legs_in_stance` (2, the estimator's feet in
-    contact); and for logging `controller_state`, `walking_command` (2), `icp`, `desired_icp`,
-    `desired_cop`, `capturability_margin`, `capture_region_vertices`, `virtual_toe_points`,
-    `leg_support_fractions`, `fz`, `body_torque`, `foot_reference_points`, `step_target`,
-    `planned_step`, `swing_foot_desired`, `w_comp`, `steps_taken`, `estimate_valid`.
+    Outputs: those of m2v2.control.capture_point_controller.finish (`desired_torque`,
+    `legs_in_stance`, ...), and `walking_command` (2: speed [m/s], heading [rad]) and
+    `planned_step` (3: the initial step's contact reference point and yaw).
     """
-    instance = plant.GetModelInstanceByName("m2v2")
-    if params.capture_region.z0 is None:
-        params = dataclasses.replace(params, capture_region=dataclasses.replace(
-            params.capture_region, z0=nominal_com_height(plant, instance, posture)))
-    b = DiagramBuilder()
+    blocks = add_capture_point_blocks(
+        DiagramBuilder(), plant, period, posture, WalkingStateMachine(period, params.walking),
+        WalkingFootstepCalculator(period, params.footstep), params.stance, params.swing,
+        params.capture_region)
+    b, machine, footstep = blocks.builder, blocks.machine, blocks.footstep
     command = b.AddNamedSystem("walking_command", TrajectorySource(params.commands.trajectory()))
-    geometry = b.AddNamedSystem("support_geometry", SupportGeometry(plant))
-    machine = b.AddNamedSystem("state_machine", WalkingStateMachine(period, params.walking))
-    capture = b.AddNamedSystem("capture_region_calculator", CaptureRegionCalculator(params.capture_region))
-    stance = b.AddNamedSystem("stance_controller", StanceController(plant, params.stance))
-    swing = b.AddNamedSystem("swing_controller", SwingController(plant, period, params.swing))
-    footstep = b.AddNamedSystem("footstep_calculator", WalkingFootstepCalculator(period, params.footstep))
-    total = b.AddNamedSystem("torque_sum", Adder(2, NUM_JOINTS))
-    height = b.AddNamedSystem("desired_pelvis_height", ConstantVectorSource(
-        np.array([standing_pelvis_height(plant, instance, posture)])))
-
-    b.ExportInput(geometry.GetInputPort("estimated_state"), "estimated_state")
-    b.ConnectInput("estimated_state", stance.GetInputPort("estimated_state"))
-    b.ConnectInput("estimated_state", swing.GetInputPort("estimated_state"))
-    b.ExportInput(capture.GetInputPort("com"), "com")
-    b.ExportInput(capture.GetInputPort("com_velocity"), "com_velocity")
-
-    for system in (machine, stance, footstep):
-        b.Connect(geometry.GetOutputPort("feet"), system.GetInputPort("feet"))
-    for system in (machine, stance):
-        b.Connect(capture.GetOutputPort("icp"), system.GetInputPort("icp"))
     for system in (machine, footstep):
         b.Connect(command.get_output_port(), system.GetInputPort("walking_command"))
-    b.Connect(machine.GetOutputPort("support_polygon"), capture.GetInputPort("support_polygon"))
-    b.Connect(machine.GetOutputPort("stance_reference_point"), capture.GetInputPort("contact_reference_point"))
-    b.Connect(machine.GetOutputPort("time_to_step"), capture.GetInputPort("time_to_step"))
-    b.Connect(machine.GetOutputPort("allowable_cop_regions"), capture.GetInputPort("allowable_cop_regions"))
-    for system in (stance, swing):
-        b.Connect(machine.GetOutputPort("legs_in_stance"), system.GetInputPort("legs_in_stance"))
-    b.Connect(machine.GetOutputPort("swing_mode"), swing.GetInputPort("swing_mode"))
-    b.Connect(swing.GetOutputPort("trajectory_done"), machine.GetInputPort("trajectory_done"))
-    b.Connect(machine.GetOutputPort("support_side"), footstep.GetInputPort("support_side"))
-    b.Connect(machine.GetOutputPort("stepping"), footstep.GetInputPort("stepping"))
-    b.Connect(capture.GetOutputPort("capture_region"), footstep.GetInputPort("capture_region"))
-    b.Connect(footstep.GetOutputPort("step_target"), swing.GetInputPort("step_target"))
+    # The desired ICP leads toward the planned step, the body turns with it (Sec. 4.5.2-3).
     b.Connect(footstep.GetOutputPort("step_target"), machine.GetInputPort("step_target"))
-    b.Connect(footstep.GetOutputPort("guide_point"), stance.GetInputPort("guide_point"))
     b.Connect(footstep.GetOutputPort("guide_point"), machine.GetInputPort("guide_point"))
-    b.Connect(machine.GetOutputPort("desired_icp"), stance.GetInputPort("desired_icp"))
-    b.Connect(machine.GetOutputPort("desired_pelvis_rpy"), stance.GetInputPort("desired_pelvis_rpy"))
-    b.Connect(height.get_output_port(), stance.GetInputPort("desired_pelvis_height"))
-    b.Connect(swing.GetOutputPort("w_comp"), stance.GetInputPort("w_comp"))
-
-    b.Connect(stance.GetOutputPort("stance_torque"), total.get_input_port(0))
-    b.Connect(swing.GetOutputPort("swing_torque"), total.get_input_port(1))
-    b.ExportOutput(total.get_output_port(), "desired_torque")
+    b.Connect(machine.GetOutputPort("desired_pelvis_rpy"), blocks.stance.GetInputPort("desired_pelvis_rpy"))
     b.ExportOutput(command.get_output_port(), "walking_command")
-    for name in ("legs_in_stance", "controller_state", "desired_icp", "steps_taken"):
-        b.ExportOutput(machine.GetOutputPort(name), name)
-    for name in ("icp", "capturability_margin", "capture_region_vertices", "estimate_valid"):
-        b.ExportOutput(capture.GetOutputPort(name), name)
-    for name in ("desired_cop", "virtual_toe_points", "leg_support_fractions", "fz", "body_torque"):
-        b.ExportOutput(stance.GetOutputPort(name), name)
-    b.ExportOutput(geometry.GetOutputPort("foot_reference_points"), "foot_reference_points")
-    for name in ("step_target", "planned_step"):
-        b.ExportOutput(footstep.GetOutputPort(name), name)
-    for name in ("swing_foot_desired", "w_comp"):
-        b.ExportOutput(swing.GetOutputPort(name), name)
-    diagram = b.Build()
-    diagram.set_name("walking_controller")
-    return diagram
+    b.ExportOutput(footstep.GetOutputPort("planned_step"), "planned_step")
+    return finish(blocks, "walking_controller")
