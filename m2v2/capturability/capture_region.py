@@ -664,7 +664,7 @@ def capturability_margin(C: BaseGeometry) -> float:
     return float(C.area)
 
 
-def support_polygon(foot: Polygon, A: list[Polygon] | None = None) -> Polygon:
+def foot_support_polygon(foot: Polygon, A: list[Polygon] | None = None) -> Polygon:
     """The support polygon of one foot that may be only partly on the allowable regions A:
     the convex hull of foot ∩ (union A) (Sec. 4.2's note). Always a Polygon: empty if the
     foot is off A or touches it only along a line or at a point."""

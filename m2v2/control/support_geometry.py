@@ -10,6 +10,7 @@ from pydrake.multibody.plant import MultibodyPlant
 from pydrake.systems.framework import LeafSystem, ValueProducer
 from shapely.geometry import Polygon
 
+from m2v2.capturability.capture_region import foot_support_polygon
 from m2v2.control.planar import ccw
 from m2v2.model import (
     DEFAULT_MODEL_URL,
@@ -94,12 +95,15 @@ def feet_state(plant: MultibodyPlant, context, bodies: FeetBodies | None = None)
     return FeetState(list(shapely.polygons(soles)), refs, vels, rots, corners)
 
 
-def support_polygon(feet_polygons: list[Polygon], legs_in_stance) -> Polygon:
-    """The support polygon: the one stance foot's sole, or the convex hull of both soles."""
-    legs = [i for i in range(2) if legs_in_stance[i]]
-    if len(legs) == 1:
-        return feet_polygons[legs[0]]
-    return feet_polygons[0].union(feet_polygons[1]).convex_hull
+def support_polygon(feet_polygons: list[Polygon], legs_in_stance, allowable: list[Polygon] | None = None) -> Polygon:
+    """The support polygon S (Sec. 4.2): the one stance foot's sole, or the convex hull of both
+    soles; with `allowable` regions (stepping stones), each sole cut to them first
+    (capture_region.foot_support_polygon, the note of Sec. 4.2)."""
+    soles = [feet_polygons[i] if allowable is None else foot_support_polygon(feet_polygons[i], allowable)
+             for i in range(2) if legs_in_stance[i]]
+    if len(soles) == 1:
+        return soles[0]
+    return soles[0].union(soles[1]).convex_hull
 
 
 class SupportGeometry(LeafSystem):

@@ -17,9 +17,9 @@ from m2v2.capturability.capture_region import (
     capturability_margin,
     capture_polygons,
     capture_region,
+    foot_support_polygon,
     instantaneous_capture_point,
     omega0_of,
-    support_polygon,
     vertices_vector,
     visible_vertices,
 )
@@ -155,9 +155,9 @@ def test_unusable_polygons_are_named(bad, why):
 def test_support_polygon_of_a_foot_partly_on_stones():
     foot = box(0, 0, 0.2, 0.1)
     stones = [box(-1, -1, 0.05, 1), box(0.15, -1, 1, 1)]
-    S = support_polygon(foot, stones)
+    S = foot_support_polygon(foot, stones)
     assert S.equals(foot)  # the convex hull bridges the gap between the two contacts
-    assert support_polygon(foot, [box(0.1, -1, 1, 1)]).equals(box(0.1, 0, 0.2, 0.1))
+    assert foot_support_polygon(foot, [box(0.1, -1, 1, 1)]).equals(box(0.1, 0, 0.2, 0.1))
 
 
 def test_r_max_of_our_sole():
@@ -309,15 +309,15 @@ def test_a_tiny_foot_does_not_contain_everything():
 
 def test_support_polygon_is_always_a_polygon():
     foot = box(0, 0, 0.2, 0.1)
-    assert isinstance(support_polygon(foot, [box(0.2, -1, 1, 1)]), Polygon)   # touches along a line
-    assert support_polygon(foot, [box(0.2, -1, 1, 1)]).is_empty
-    assert support_polygon(foot, [box(0.2, 0.1, 1, 1)]).is_empty              # at a point
-    assert support_polygon(foot, [box(5, 5, 6, 6)]).is_empty                  # off A
-    assert support_polygon(foot, []).is_empty
+    assert isinstance(foot_support_polygon(foot, [box(0.2, -1, 1, 1)]), Polygon)   # touches along a line
+    assert foot_support_polygon(foot, [box(0.2, -1, 1, 1)]).is_empty
+    assert foot_support_polygon(foot, [box(0.2, 0.1, 1, 1)]).is_empty              # at a point
+    assert foot_support_polygon(foot, [box(5, 5, 6, 6)]).is_empty                  # off A
+    assert foot_support_polygon(foot, []).is_empty
     with pytest.raises(ValueError, match="foot"):
-        support_polygon(Polygon([(0, 0), (1, 1), (1, 0), (0, 1)]), None)
+        foot_support_polygon(Polygon([(0, 0), (1, 1), (1, 0), (0, 1)]), None)
     with pytest.raises(ValueError, match=r"A\[0\]"):
-        support_polygon(foot, [Polygon([(0, 0), (1, 1), (1, 0), (0, 1)])])
+        foot_support_polygon(foot, [Polygon([(0, 0), (1, 1), (1, 0), (0, 1)])])
 
 
 def test_params_validate_names_the_field():

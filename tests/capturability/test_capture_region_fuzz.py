@@ -28,7 +28,7 @@ from m2v2.capturability.capture_region import (
     capturability_margin,
     capture_polygons,
     capture_region,
-    support_polygon,
+    foot_support_polygon,
     vertices_vector,
 )
 from m2v2.capturability.geometry import MIN_LENGTH, MIN_RESOLUTION, disk
@@ -315,10 +315,10 @@ def check_region(ex: Example) -> str:
 
 
 def check_helpers(ex: Example) -> str:
-    """support_polygon and vertices_vector on the same inputs: a Polygon / a fixed-size
+    """foot_support_polygon and vertices_vector on the same inputs: a Polygon / a fixed-size
     vector, or ValueError."""
     try:
-        S = support_polygon(ex.S, ex.A)
+        S = foot_support_polygon(ex.S, ex.A)
     except ValueError:
         return "refused"
     assert isinstance(S, Polygon) and (S.is_empty or S.area > 0)
