@@ -31,7 +31,8 @@ def build_estimator(plant: MultibodyPlant, period: float, initial_state: np.ndar
     Inputs: `gyro` (3) [rad/s], `accel` (3) [m/s^2] (pelvis frame), `joint_state` (24),
       `feet_in_contact` (2: left, right; > 0.5 in contact, from the controller's state machine).
     Outputs: `estimated_state` ([q; v] of the plant layout), `com` (3) [m], `com_velocity`
-      (3) [m/s] in world, `pelvis_orientation` (4, quaternion [w, x, y, z]) and
+      (3) [m/s] in world, `estimate_valid` (1: 0 once the estimate is not to be believed),
+      `pelvis_orientation` (4, quaternion [w, x, y, z]) and
       `pelvis_angular_velocity` (3) [rad/s, world] of the IMU filter.
     """
     instance = plant.GetModelInstanceByName("m2v2")
@@ -48,7 +49,7 @@ def build_estimator(plant: MultibodyPlant, period: float, initial_state: np.ndar
     b.ExportInput(imu.GetInputPort("accel"), "accel")
     b.ExportInput(state.GetInputPort("joint_state"), "joint_state")
     b.ExportInput(state.GetInputPort("feet_in_contact"), "feet_in_contact")
-    for name in ("estimated_state", "com", "com_velocity"):
+    for name in ("estimated_state", "com", "com_velocity", "estimate_valid"):
         b.ExportOutput(state.GetOutputPort(name), name)
     diagram = b.Build()
     diagram.set_name("estimator")

@@ -77,7 +77,9 @@ class StateEstimator(LeafSystem):
              `pelvis_angular_velocity` (3, rad/s, world), `joint_state` (24: q rad, v rad/s,
              joint order m2v2.model.JOINT_NAMES), `feet_in_contact` (2: left, right; > 0.5 means
              in contact, e.g. from the state machine).
-    Outputs: `estimated_state` (nq + nv, the plant's [q; v] layout), `com` (3, m, world),
+    Outputs: `estimate_valid` (1: 1 until an input or the estimate is not finite, then 0 for
+             good, the other outputs holding their last finite values),
+             `estimated_state` (nq + nv, the plant's [q; v] layout), `com` (3, m, world),
              `com_velocity` (3, m/s, world). All are discrete state updated every `period` s
              (state output ports of their own groups; the foot anchors (2 x 3) [m], the
              last contact flags (2) and the contact start times (2) [s] are three more).
@@ -125,6 +127,11 @@ class StateEstimator(LeafSystem):
         self.DeclareStateOutputPort("estimated_state", self._state)
         self.DeclareStateOutputPort("com", self._com)
         self.DeclareStateOutputPort("com_velocity", self._com_velocity)
+        # Latched: once an input or the estimate is not finite, the outputs hold their last
+        # finite values (no NaN reaches the controller, whose plant would refuse it) and this
+        # says the estimate is no longer to be believed.
+        self._valid = self.DeclareDiscreteState(np.ones(1))
+        self.DeclareStateOutputPort("estimate_valid", self._valid)
 
     def _update(self, context, discrete_state):
         xd = context.get_discrete_state()
@@ -133,6 +140,10 @@ class StateEstimator(LeafSystem):
         w_world = self._angular_velocity_in.Eval(context)
         joints = self._joints_in.Eval(context)
         contact = self._contact_in.Eval(context) > 0.5
+        if xd.value(self._valid)[0] < 0.5 or not (np.all(np.isfinite(quat)) and np.all(np.isfinite(w_world))
+                                                  and np.all(np.isfinite(joints))):
+            discrete_state.set_value(self._valid, np.zeros(1))
+            return
         anchors = xd.value(self._anchors).reshape(2, 3).copy()
         previous_contact = xd.value(self._contact) > 0.5
         previous_pelvis = previous[self._position]
@@ -173,6 +184,9 @@ class StateEstimator(LeafSystem):
         pelvis_v = previous_pelvis_v + self._alpha * (pelvis_v_raw - previous_pelvis_v)
         x[self._position] = pelvis_p
         x[self._nq:][self._linear] = pelvis_v
+        if not (np.all(np.isfinite(x)) and np.all(np.isfinite(com_rel)) and np.all(np.isfinite(com_v_rel))):
+            discrete_state.set_value(self._valid, np.zeros(1))
+            return
         discrete_state.set_value(self._state, x)
         # Moving the floating base by p (at velocity v) moves every body, so the CoM, by p (v):
         # no second kinematics pass.

@@ -237,7 +237,7 @@ class _Monitor:
         plant = built.station.plant
         self._plant = plant
         self._pelvis = plant.GetBodyByName(PELVIS, built.station.instance)
-        self._estimate = built.estimator.GetOutputPort("estimated_state")
+        self._estimate_valid = built.estimator.GetOutputPort("estimate_valid")
         self._valid = (built.controller.GetOutputPort("estimate_valid")
                        if built.controller.HasOutputPort("estimate_valid") else None)
         self._fall = built.scenario.fall
@@ -259,9 +259,9 @@ class _Monitor:
         up_z = X.rotation().matrix()[2, 2]   # the pelvis z-axis's world z component
         if X.translation()[2] < self._fall.pelvis_height_min or up_z < math.cos(self._fall.tilt_max):
             return self._stop(root_context, Outcome.FELL, "the robot fell")
-        estimate = self._estimate.Eval(self.built.estimator.GetMyContextFromRoot(root_context))
-        if not np.all(np.isfinite(estimate)):
-            return self._stop(root_context, Outcome.ESTIMATOR_FAILED, "the state estimate is not finite")
+        if self._estimate_valid.Eval(self.built.estimator.GetMyContextFromRoot(root_context))[0] < 0.5:
+            return self._stop(root_context, Outcome.ESTIMATOR_FAILED,
+                              "the state estimator's inputs or estimate became non-finite")
         if self._valid is not None and self._valid.Eval(
                 self.built.controller.GetMyContextFromRoot(root_context))[0] < 0.5:
             return self._stop(root_context, Outcome.ESTIMATOR_FAILED,

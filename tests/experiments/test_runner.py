@@ -6,7 +6,7 @@ import pytest
 from conftest import DIAGRAMS
 from pydrake.geometry import Meshcat, MeshcatParams
 from pydrake.systems.analysis import Simulator
-from pydrake.systems.framework import EventStatus, PortDataType
+from pydrake.systems.framework import PortDataType
 
 from m2v2.experiments.runner import Outcome, _Monitor, build_scenario_diagram, safe_name
 from m2v2.experiments.scenario import load_scenario
@@ -47,17 +47,24 @@ def test_the_controller_reads_only_the_estimate_and_the_sensors(built):
 
 
 def test_a_non_finite_estimate_stops_the_run_as_an_estimator_failure(built):
+    """A NaN out of the IMU filter (as a broken gyro would give): the state estimator holds its
+    last finite estimate and flags it, the controller never sees a NaN, and the run stops as
+    an estimator failure at that tick, not with an exception from inside Drake."""
     simulator, context = _context(built)
-    simulator.AdvanceTo(0.05)
     monitor = _Monitor(built)
-    assert monitor.check_state(context).severity() == EventStatus.Severity.kSucceeded  # all well
-    estimator = built.diagram.GetSubsystemByName("estimator").GetSubsystemByName("state_estimator")
-    state = estimator.GetMyMutableContextFromRoot(context).get_mutable_discrete_state(0)
-    state.SetFromVector(np.full(state.size(), np.nan))
-    status = monitor.check_state(context)
-    assert status.severity() == EventStatus.Severity.kReachedTermination
+    simulator.set_monitor(monitor.check_state)
+    simulator.AdvanceTo(0.05)
+    assert monitor.outcome == Outcome.STOOD
+    imu = built.estimator.GetSubsystemByName("imu_estimator").GetMyMutableContextFromRoot(context)
+    for i in range(imu.num_discrete_state_groups()):
+        group = imu.get_mutable_discrete_state(i)
+        group.SetFromVector(np.full(group.size(), np.nan))
+    simulator.AdvanceTo(0.2)
     assert monitor.outcome == Outcome.ESTIMATOR_FAILED
-    assert monitor.time == pytest.approx(0.05)
+    assert monitor.time == pytest.approx(0.051)
+    estimate = built.estimator.GetOutputPort("estimated_state").Eval(
+        built.estimator.GetMyContextFromRoot(context))
+    assert np.all(np.isfinite(estimate))
 
 
 def test_a_runaway_plant_state_is_a_divergence(built):
