@@ -91,6 +91,18 @@ def swing_mode_of(state: ControllerState, memory: BalanceMemory) -> SwingMode:
     return SwingMode.HOLD if math.isnan(memory.step_start) else SwingMode.STEP
 
 
+def stance_for_a_step(feet_polygons: list[Polygon], icp: np.ndarray) -> Side:
+    """Which foot to stand on when the ICP has left the double-support polygon: the one
+    nearer the ICP among those that leave it on the other (swing) leg's side, so the step
+    goes outward and never crosses over (a push to the left is a step with the left leg)."""
+    centres = [np.array(f.centroid.coords[0]) for f in feet_polygons]
+    left = centres[Side.LEFT] - centres[Side.RIGHT]
+    left /= max(float(np.linalg.norm(left)), 1e-9)
+    p = Point(icp)
+    candidates = [s for s in Side if float((np.asarray(icp) - centres[s]) @ left) * s.other.sign >= 0.0]
+    return min(candidates or list(Side), key=lambda s: feet_polygons[s].distance(p))
+
+
 def balance_transition(state: ControllerState, time_in_state: float, t: float, icp: np.ndarray,
                        feet_polygons: list[Polygon], memory: BalanceMemory, params: BalanceTaskParams,
                        swing_sole_height: float = math.inf, trajectory_done: bool = False
@@ -98,8 +110,15 @@ def balance_transition(state: ControllerState, time_in_state: float, t: float, i
     """The balancing task's next state (Fig. 3 with the balancing transitions, Sec. 5.1):
     stop -> transfer -> one-leg balance (mid stance, swing leg held) -> a step once the ICP
     leaves the stance foot (mid swing) -> terminal swing once the swing trajectory is done ->
-    stop in double support at touchdown. Returns (next state, updated memory)."""
+    stop in double support at touchdown. A push that takes the ICP out of the double-support
+    polygon (standing or transferring) starts a step at once (stance_for_a_step). Returns
+    (next state, updated memory)."""
     m = BalanceMemory(memory.settled_since, memory.step_start, memory.steps_taken)
+    if not state.single_support and not support_polygon_of(state, feet_polygons).covers(Point(icp)):
+        # Pushed out of double support (standing or transferring): step now (Sec. 4.2: the
+        # robot is not 0-step capturable), onto the foot that lets the other step outward.
+        m.settled_since, m.step_start = math.nan, t
+        return single_support_state(stance_for_a_step(feet_polygons, icp)), m
     if state == ControllerState.STOP_IN_DOUBLE_SUPPORT:
         if (params.balance_side != "none" and m.steps_taken == 0 and t >= params.balance_start
                 and time_in_state > 0):

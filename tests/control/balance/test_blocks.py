@@ -158,7 +158,8 @@ def test_state_machine_steps_when_the_icp_leaves_the_foot_and_stops_at_touchdown
     assert ControllerState(int(out("controller_state")[0])) == \
         ControllerState.LEFT_TERMINAL_STANCE_RIGHT_TERMINAL_SWING
     assert out("swing_mode")[0] == SwingMode.TERMINAL
-    machine.GetInputPort("feet").FixValue(sim.get_context(), AbstractValue.Make(feet))  # landed
+    machine.GetInputPort("feet").FixValue(sim.get_context(), AbstractValue.Make(feet))  # landed,
+    machine.GetInputPort("icp").FixValue(sim.get_context(), feet.reference[:, :2].mean(axis=0))  # captured
     sim.AdvanceTo(0.15)
     assert ControllerState(int(out("controller_state")[0])) == ControllerState.STOP_IN_DOUBLE_SUPPORT
     assert out("steps_taken")[0] == 1.0 and out("legs_in_stance") == pytest.approx([1, 1])
@@ -245,3 +246,21 @@ def test_pre_swing_applies_only_the_constant_hip_torque(plant, x0):
     expected = np.zeros(12)
     expected[8] = -8.0
     assert tau == pytest.approx(expected)
+
+
+def test_a_push_out_of_double_support_steps_outward_at_once(plant, x0):
+    from m2v2.control.balance.state_machine import BalanceMemory, balance_transition, stance_for_a_step
+    feet = _feet(plant, x0)
+    left, right = (np.array(feet.polygons[s].centroid.coords[0]) for s in Side)
+    # Forward: either leg can step; the nearer foot stands. Sideways: the leg on the push's side steps.
+    assert stance_for_a_step(feet.polygons, left + [0.3, 0.0]) == Side.LEFT
+    assert stance_for_a_step(feet.polygons, left + [0.0, 0.2]) == Side.RIGHT
+    assert stance_for_a_step(feet.polygons, right + [0.0, -0.2]) == Side.LEFT
+    params = BalanceTaskParams(balance_side="left")
+    for state in (ControllerState.STOP_IN_DOUBLE_SUPPORT, ControllerState.TRANSFER_TO_LEFT):
+        nxt, m = balance_transition(state, 0.5, 2.0, left + [0.0, 0.2], feet.polygons, BalanceMemory(), params)
+        assert nxt == ControllerState.RIGHT_MID_STANCE_LEFT_MID_SWING and m.step_start == 2.0
+    # Inside the polygon nothing changes.
+    nxt, _ = balance_transition(ControllerState.STOP_IN_DOUBLE_SUPPORT, 0.5, 0.2, 0.5 * (left + right),
+                                feet.polygons, BalanceMemory(), params)
+    assert nxt == ControllerState.STOP_IN_DOUBLE_SUPPORT
