@@ -15,7 +15,8 @@ from pydrake.multibody.tree import ModelInstanceIndex
 from pydrake.systems.framework import DiagramBuilder
 
 from m2v2 import params as check
-from m2v2.model import DEFAULT_MODEL_URL, FOOT_BODIES, Side, add_m2v2
+from m2v2.model import DEFAULT_MODEL_URL, FOOT_BODIES, Side
+from m2v2.robot.model_error import ModelErrorParams, add_m2v2_with_error
 
 FOOT_CONTACT_CHOICES = ("points", "box")
 
@@ -57,17 +58,20 @@ class PlantHandles:
 
 def add_plant(builder: DiagramBuilder, config: MultibodyPlantConfig,
               model: str = DEFAULT_MODEL_URL, foot_contact: str = "points",
-              ground: GroundParams | None = GroundParams(), gravity: bool = True) -> PlantHandles:
+              ground: GroundParams | None = GroundParams(), gravity: bool = True,
+              model_error: ModelErrorParams | None = None) -> PlantHandles:
     """Adds a finalized M2V2 plant and its SceneGraph to `builder`.
 
     foot_contact: "points" uses the four sole-corner spheres (point contact), "box" the
     compliant hydroelastic sole pad; the other set is filtered out of contact.
     ground: None for no ground at all (e.g. floating tests); gravity: False for zero gravity.
+    model_error: the simulated robot's inertial error (m2v2.robot.model_error), applied to the
+    parsed model before Finalize; None is the nominal model.
     """
     if foot_contact not in FOOT_CONTACT_CHOICES:
         raise ValueError(f"foot_contact '{foot_contact}' must be one of {FOOT_CONTACT_CHOICES}")
     plant, scene_graph = AddMultibodyPlant(config, builder)
-    instance = add_m2v2(plant, model)
+    instance = add_m2v2_with_error(plant, model, model_error)
     ground_id = None
     if ground is not None:
         props = ProximityProperties()

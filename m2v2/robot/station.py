@@ -15,6 +15,7 @@ from pydrake.systems.framework import Diagram, DiagramBuilder
 from m2v2.model import DEFAULT_MODEL_URL, HIP_MIDPOINT_IN_PELVIS, PELVIS
 from m2v2.robot.contact_observer import CenterOfPressureObserver
 from m2v2.robot.ground_truth import GroundTruthObserver
+from m2v2.robot.model_error import ModelErrorParams
 from m2v2.robot.plant import GroundParams, add_plant
 from m2v2.robot.push_disturbance import Push, PushDisturbance
 from m2v2.robot.sea_actuators import SeaActuators, SeaParams
@@ -34,7 +35,8 @@ class SimulatedRobot:
     """The station's description: the model, the plant, and the hardware around it.
 
     plant: Drake's own config (time_step 0 makes the plant continuous). foot_contact:
-    "points" (sole-corner spheres) or "box" (hydroelastic sole pad).
+    "points" (sole-corner spheres) or "box" (hydroelastic sole pad). model_error: how the
+    simulated robot's masses and inertias differ from the nominal model the controller keeps.
     """
 
     model: str = DEFAULT_MODEL_URL
@@ -43,6 +45,7 @@ class SimulatedRobot:
     ground: GroundParams = field(default_factory=GroundParams)
     actuators: SeaParams = field(default_factory=SeaParams)
     sensors: SensorParams = field(default_factory=SensorParams)
+    model_error: ModelErrorParams = field(default_factory=ModelErrorParams)
 
 
 @dataclass
@@ -72,8 +75,11 @@ def make_simulated_robot(robot: SimulatedRobot, pushes: list[Push], sample_perio
       `com_velocity_true` (3) [m/s], `push_force` (3) [N], the force plate's `measured_cop`
       (2) [m] and `normal_force` (1) [N], and `query_object` for visualizers.
     """
+    # Scenario.validate does not know this field yet; checked here, before anything is built.
+    robot.model_error.validate("robot.model_error")
     builder = DiagramBuilder()
-    handles = add_plant(builder, robot.plant, robot.model, robot.foot_contact, robot.ground)
+    handles = add_plant(builder, robot.plant, robot.model, robot.foot_contact, robot.ground,
+                        model_error=robot.model_error)
     plant = handles.plant
     sea = builder.AddNamedSystem("sea_actuators", SeaActuators(robot.actuators))
     builder.Connect(sea.get_output_port(), plant.get_actuation_input_port())
