@@ -1,10 +1,12 @@
 """Command line: `m2v2 simulate SCENARIO.yaml [--set YAML]... [--out DIR] [--meshcat-html]`,
 `m2v2 diagram SCENARIO.yaml [--set YAML]... [--out FILE.svg]`,
-`m2v2 plot LOGS.npz [--signals a,b,...] [--out DIR]` (re-plot a saved run).
+`m2v2 plot LOGS.npz [--signals a,b,...] [--out DIR]` (re-plot a saved run),
+`m2v2 sweep SPEC.yaml [--workers N | --dask ADDRESS] [--out DIR] [--table results.csv]`.
 
 Exit status: 0 the robot stayed up (recovered from every push), 3 it fell, 4 the simulation
 diverged, 5 the estimator failed, 1 bad input (scenario, model or output folder), 2 a usage
-error on the command line.
+error on the command line. `m2v2 sweep` returns 0 when every case ran (falls are results),
+1 for a bad spec, and 6 when some case raised (an `error` row; its traceback is kept).
 """
 
 import argparse
@@ -17,6 +19,7 @@ from m2v2.experiments.scenario import ScenarioError, load_scenario
 from m2v2.model import ModelError
 
 EXIT_BAD_INPUT = 1
+EXIT_SWEEP_ERRORS = 6
 
 
 def _load(args):
@@ -88,6 +91,19 @@ def _plot(args) -> int:
     return 0
 
 
+def _sweep(args) -> int:
+    from m2v2.experiments.sweep import ERROR, SpecError, run_sweep
+    if args.workers is not None and args.workers < 1:
+        raise SpecError(f"--workers: expected a positive number of processes, got {args.workers}")
+    try:
+        result = run_sweep(args.spec, out_dir=args.out, workers=args.workers, dask=args.dask,
+                           table=args.table, progress=not args.no_progress, retry_errors=args.retry_errors)
+    except SpecError as e:
+        raise ScenarioError(str(e)) from None
+    print(result.summary())
+    return EXIT_SWEEP_ERRORS if (result.table["outcome"] == ERROR).any() else 0
+
+
 def main(argv=None) -> int:
     """Entry point; returns the process exit code (see the module docstring)."""
     parser = argparse.ArgumentParser(prog="m2v2", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -113,6 +129,19 @@ def main(argv=None) -> int:
                                         "(default: the standard figures)")
     plot.add_argument("--out", help="output folder (default: beside the logs)")
     plot.set_defaults(run=_plot)
+    sweep = sub.add_parser("sweep", help="run a sweep spec (grid or random overrides of a scenario) in parallel "
+                                         "into one table")
+    sweep.add_argument("spec", help="sweep spec YAML, e.g. sweeps/balance_directions.yaml")
+    where = sweep.add_mutually_exclusive_group()
+    where.add_argument("--workers", type=int, help="local worker processes (default: all cores)")
+    where.add_argument("--dask", metavar="ADDRESS", help="run on an existing Dask cluster, e.g. tcp://host:8786")
+    sweep.add_argument("--out", help="output folder (default: out/sweeps/<spec name>); a rerun skips "
+                                     "the cases already finished there")
+    sweep.add_argument("--table", default="results.csv", help="table file name in the output folder, "
+                                                               ".csv or .parquet (default: results.csv)")
+    sweep.add_argument("--retry-errors", action="store_true", help="run again the cases that raised")
+    sweep.add_argument("--no-progress", action="store_true", help="no progress bar")
+    sweep.set_defaults(run=_sweep)
     args = parser.parse_args(argv)
     try:
         return args.run(args)
