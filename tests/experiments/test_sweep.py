@@ -1,0 +1,134 @@
+"""Sweeps end to end: a tiny spec (one case stands, one is pushed and stands, one falls, one
+raises) on 2 local spawn processes and on a Dask LocalCluster; reruns skip finished cases."""
+
+import json
+
+import numpy as np
+import pytest
+from conftest import DIAGRAMS
+
+from m2v2.cli import main
+from m2v2.experiments.sweep import (
+    SpecError,
+    interpolate_envelope,
+    load_spec,
+    make_cases,
+    read_table,
+    run_sweep,
+    spec_from_dict,
+)
+
+TINY = """\
+name: tiny
+base: {base}
+overrides: ["duration: 0.6"]
+cases:
+  - {{}}
+  - {{push.impulse: 5, push.start: 0.1}}
+  - {{push.impulse: 100, push.start: 0.1}}
+  - {{robot.model: {broken}}}
+"""
+
+
+@pytest.fixture
+def tiny(tmp_path):
+    broken = tmp_path / "broken.urdf"
+    broken.write_text("<robot name='m2v2'><link name='pelvis'>")   # exists, does not parse
+    spec = tmp_path / "tiny.yaml"
+    spec.write_text(TINY.format(base=DIAGRAMS / "stand_pd.yaml", broken=broken))
+    return spec
+
+
+def _check_table(table):
+    assert list(table["case"].astype(str)) == ["0", "1", "2", "3"]
+    assert list(table["outcome"]) == ["stood", "stood", "fell", "error"]
+    assert list(table["recovered"]) == [True, True, False, False]
+    assert np.isnan(table["fall_time"][0]) and 0.1 < table["fall_time"][2] < 0.6
+    assert "XML" in table["error"][3]
+    assert (table["wall_time"] > 0).all()
+    assert {"push.impulse", "push.start", "robot.model", "scenario", "overrides"} <= set(table.columns)
+
+
+def test_two_local_workers_then_a_rerun_that_skips_every_finished_case(tiny, tmp_path):
+    out = tmp_path / "out"
+    assert main(["sweep", str(tiny), "--workers", "2", "--out", str(out), "--no-progress"]) == 6  # one raised
+    table = read_table(out / "results.csv")
+    _check_table(table)
+    # Cases that did not stay up keep what it takes to look at them again.
+    assert {p.name for p in (out / "cases" / "2").iterdir()} == {"scenario.yaml", "logs.npz"}
+    assert "Traceback" in (out / "cases" / "3" / "error.txt").read_text()
+    # Each row carries the exact scenario it ran.
+    from m2v2.experiments.scenario import load_scenario
+    assert load_scenario(data=table["scenario"][2]).pushes[0].impulse == 100
+    # A rerun finds everything done; a changed case alone runs again.
+    again = run_sweep(tiny, out_dir=out, workers=2, progress=False)
+    assert (again.ran, again.skipped) == (0, 4)
+    tiny.write_text(tiny.read_text().replace("push.impulse: 5,", "push.impulse: 6,"))
+    changed = run_sweep(tiny, out_dir=out, workers=2, progress=False)
+    assert (changed.ran, changed.skipped) == (1, 3)
+    assert len(changed.table) == 4 and changed.table["push.impulse"][1] == 6
+    assert len((out / "cases.jsonl").read_text().splitlines()) == 5
+
+
+def test_a_dask_local_cluster_runs_the_same_sweep(tiny, tmp_path):
+    from distributed import Client, LocalCluster
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cluster, \
+            Client(cluster) as client:
+        result = run_sweep(tiny, out_dir=tmp_path / "dask", dask=client, progress=False)
+    _check_table(result.table)
+    assert result.ran == 4
+
+
+def test_grid_and_random_cases_and_their_overrides():
+    spec = spec_from_dict({"base": str(DIAGRAMS / "balance_push.yaml"), "settle": 2.0,
+                           "grid": {"push.impulse": [10, 20], "push.direction_deg": [0, -90]}})
+    cases = make_cases(spec)
+    assert [c.case_id for c in cases] == ["0", "1", "2", "3"]
+    from m2v2.experiments.scenario import load_scenario
+    s = load_scenario(data=cases[3].scenario)
+    assert s.pushes[0].impulse == 20 and np.allclose(s.pushes[0].direction, [0, -1, 0], atol=1e-12)
+    assert s.duration == pytest.approx(3.5 + 0.1 + 2.0)
+    assert s.controller.balance.balance_side == "left"        # the base's controller kept
+    random = {"base": str(DIAGRAMS / "balance_push.yaml"), "phase_clock": {"start": 0.5, "period": 3.0},
+              "random": {"cases": 3, "seed": 4, "draws": {"push.phase": {"uniform": [0, 1]},
+                                                          "robot.ground.friction": {"uniform": [0.6, 1.0]},
+                                                          "robot.model_error.seed": {"integers": [0, 100]}}}}
+    a = make_cases(spec_from_dict(random))
+    random["random"]["cases"] = 5
+    b = make_cases(spec_from_dict(random))
+    assert [c.key for c in a] == [c.key for c in b[:3]]      # more draws keep the earlier cases
+    for c in a:
+        s = load_scenario(data=c.scenario)
+        assert 0.5 <= s.pushes[0].start <= 3.5 and 0.6 <= s.robot.ground.friction <= 1.0
+
+
+def test_envelope_interpolation_is_linear_and_periodic():
+    assert interpolate_envelope([0, -90], [26, 30], -45) == pytest.approx(28)
+    assert interpolate_envelope([0, 90, 180, 270], [1, 2, 3, 4], 315) == pytest.approx(2.5)
+    assert interpolate_envelope([10], [7], 200) == 7
+
+
+@pytest.mark.parametrize("text, message", [
+    ("cases: [{{}}]", "base: expected the base scenario file"),
+    ("base: {base}\ngrid: {{push.force: [1]}}", "grid.push.force: unknown push knob 'force'"),
+    ("base: {base}\ngrid: {{robot.ground.friction: [0.5]}}\ncases: [{{}}]", "exactly one of grid, random, cases"),
+    ("base: {base}\nrandom: {{cases: 2, seed: 0, draws: {{seed: {{normal: [0, 1]}}}}}}", "random.draws.seed: expected"),
+    ("base: {base}\ngrid: {{robot.ground.frixion: [0.5]}}", r"case 0 \(robot.ground.frixion=0.5\): .*frixion"),
+    ("base: {base}\ngrid: {{push.phase: [0.5]}}", "push.phase needs the spec's phase_clock"),
+])
+def test_a_bad_spec_is_one_line_naming_the_file_and_key(tmp_path, capsys, text, message):
+    spec = tmp_path / "bad.yaml"
+    spec.write_text(text.format(base=DIAGRAMS / "stand_pd.yaml"))
+    with pytest.raises(SpecError, match=message):
+        make_cases(load_spec(spec))
+    assert main(["sweep", str(spec), "--out", str(tmp_path / "o")]) == 1
+    err = capsys.readouterr().err.strip()
+    assert err.startswith(f"error: {spec}: ") and "\n" not in err
+
+
+def test_the_journal_survives_a_torn_last_line(tiny, tmp_path):
+    from m2v2.experiments.sweep import read_journal
+    out = tmp_path / "j"
+    out.mkdir()
+    (out / "cases.jsonl").write_text(json.dumps({"case": "0", "key": "k", "outcome": "stood"}) + "\n{\"case\": ")
+    assert list(read_journal(out)) == ["0"]
