@@ -574,18 +574,25 @@ class _DaskPool:
             self.client.close()
 
 
+def open_pool(workers: int | None = None, dask=None):
+    """A pool to hand to several run_cases calls (e.g. the steps of a bisection), so worker
+    processes start once: local spawn processes (default: all cores) or the Dask cluster
+    `dask` (an address or a Client). Close it with .close()."""
+    import os
+    return _DaskPool(dask) if dask is not None else _LocalPool(workers or os.cpu_count() or 1)
+
+
 def run_cases(cases: list[Case], out_dir: str | pathlib.Path, workers: int | None = None, dask=None,
               table: str = "results.csv", progress: bool = True, retry_errors: bool = False,
-              description: str = "sweep") -> SweepResult:
+              description: str = "sweep", pool=None) -> SweepResult:
     """Runs `cases` (those not already in out_dir's journal with the same scenario), in
     `workers` local processes (default: all cores) or on the Dask cluster `dask` (a scheduler
     address or a distributed.Client), and writes the table `out_dir/table`.
 
     A progress bar shows cases done, recovered so far and the time left. Cases that did not
     stay up keep their files in out_dir/cases/<id>/. retry_errors: run `error` cases again.
+    pool: one from open_pool, used (and left open) instead of workers and dask.
     """
-    import os
-
     from tqdm import tqdm
 
     from m2v2.experiments.runner import prepare_out_dir
@@ -604,10 +611,11 @@ def run_cases(cases: list[Case], out_dir: str | pathlib.Path, workers: int | Non
                dynamic_ncols=True, smoothing=0.1)
     bar.set_postfix_str(f"recovered {recovered}/{skipped}")
     n_done = skipped
-    pool = None
+    own_pool = pool is None
     try:
         if todo:
-            pool = _DaskPool(dask) if dask is not None else _LocalPool(workers or os.cpu_count() or 1)
+            if pool is None:
+                pool = open_pool(workers, dask)
             futures = {pool.submit(c): c for c in todo}
             with open(out / JOURNAL, "a") as journal:
                 for future in pool.as_completed(list(futures)):
@@ -641,7 +649,7 @@ def run_cases(cases: list[Case], out_dir: str | pathlib.Path, workers: int | Non
                     bar.update(1)
     finally:
         bar.close()
-        if pool is not None:
+        if own_pool and pool is not None:
             pool.close()
     ordered = [rows[c.case_id] for c in cases if c.case_id in rows]
     inputs = list(dict.fromkeys(k for c in cases for k in c.values))
@@ -673,5 +681,5 @@ def run_sweep(spec: SweepSpec | str | pathlib.Path, out_dir: str | pathlib.Path 
                      retry_errors=retry_errors, description=spec.name)
 
 
-__all__ = ["Case", "CaseOutput", "SpecError", "SweepResult", "SweepSpec", "load_spec", "make_cases",
+__all__ = ["Case", "CaseOutput", "SpecError", "SweepResult", "SweepSpec", "load_spec", "make_cases", "open_pool",
            "read_table", "run_case", "run_cases", "run_sweep", "spec_from_dict"]

@@ -132,3 +132,19 @@ def test_the_journal_survives_a_torn_last_line(tiny, tmp_path):
     out.mkdir()
     (out / "cases.jsonl").write_text(json.dumps({"case": "0", "key": "k", "outcome": "stood"}) + "\n{\"case\": ")
     assert list(read_journal(out)) == ["0"]
+
+
+def test_bisection_narrows_to_the_edge_of_a_monotonic_outcome():
+    from m2v2.experiments.envelope import Search, envelope_rows, success_rate_grid
+    s = Search("fwd", 0.0, 0.1, high=40.0)
+    for _ in range(6):
+        j = s.next_impulse()
+        s.record(j, recovered=j <= 26.2)
+    (row,) = envelope_rows([s])
+    assert row["recovered"] <= 26.2 < row["fell"] and row["resolution"] == pytest.approx(40 / 32)
+    never = Search("weak", 0.0, 0.1, high=10.0)
+    never.record(10.0, recovered=True)
+    assert never.unbounded and envelope_rows([never])[0]["recovered"] == float("inf")
+    rate, count = success_rate_grid(np.array([0.5, 0.5, 1.5]), np.array([0.5, 0.5, 0.5]),
+                                    np.array([True, False, True]), np.array([0, 1, 2]), np.array([0, 1]))
+    assert rate.tolist() == [[0.5, 1.0]] and count.tolist() == [[2, 1]]
