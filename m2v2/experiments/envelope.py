@@ -92,8 +92,8 @@ def envelope_rows(searches: list[Search]) -> list[dict]:
 
 def lipm_one_step_bound(scenario) -> tuple[float, dict]:
     """m omega0 d_1 [N s], the 3D-LIPM's largest impulse from which one step captures, with
-    d_1 = r_max + l_max exp(-omega0 t_s) from the balance controller's capture-region
-    parameters and minimum swing time, on the controller's own (nominal) model; and those
+    d_1 = r_max + l_max exp(-omega0 t_s) from the balance or walking controller's
+    capture-region parameters and minimum swing time, on the controller's own (nominal) model; and those
     parameters."""
     from m2v2.capturability.capture_region import omega0_of
     from m2v2.capturability.n_step import capture_radius
@@ -104,7 +104,8 @@ def lipm_one_step_bound(scenario) -> tuple[float, dict]:
     z0 = p.z0 if p.z0 is not None else nominal_com_height(
         plant, plant.GetModelInstanceByName("m2v2"), scenario.initial.posture)
     w = omega0_of(z0)
-    t_s = scenario.controller.balance.min_swing_time
+    task = getattr(scenario.controller, "balance", None) or scenario.controller.walking
+    t_s = task.min_swing_time
     d1 = capture_radius(1, p.r_max, p.l_max, w, t_s)
     m = plant.CalcTotalMass(plant.CreateDefaultContext())
     return m * w * d1, {"m": m, "omega0": w, "r_max": p.r_max, "l_max": p.l_max, "t_s": t_s, "d1": d1}
@@ -141,6 +142,8 @@ def plot_envelope_polar(rows: list[dict], bound: float, path: str | pathlib.Path
         if len(sel) > 2:
             a, j = np.r_[a, a[:1]], np.r_[j, j[:1]]
         ax.plot(a, np.where(np.isinf(j), bound * 1.5, j), "o-", label=f"recovered, {duration:g} s pulse")
+    finite = [r["recovered"] for r in rows if math.isfinite(r["recovered"])]
+    ax.set_rmax(1.15 * max([bound, *finite]) if math.isfinite(bound) else 1.15 * max(finite, default=1.0))
     ax.set_theta_zero_location("N")   # forward (+x) up, the robot's left (+y) to the left
     ax.set_title(title or "push-recovery envelope [N s] (0° forward, 90° left)")
     ax.legend(loc="lower left", bbox_to_anchor=(-0.1, -0.15), fontsize=8)

@@ -48,6 +48,7 @@ import pathlib
 import tempfile
 import time
 import traceback
+import uuid
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
 
@@ -563,7 +564,9 @@ class _DaskPool:
         self.client = Client(dask) if self.own else dask
 
     def submit(self, case):
-        return self.client.submit(run_case, case, pure=False, key=f"m2v2-case-{case.case_id}-{case.key}")
+        # A fresh key per submission: a retried case must not get back a result the scheduler
+        # still holds under its old key.
+        return self.client.submit(run_case, case, pure=False, key=f"m2v2-case-{case.case_id}-{uuid.uuid4().hex[:12]}")
 
     def as_completed(self, futures):
         from distributed import as_completed
