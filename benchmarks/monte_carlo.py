@@ -91,23 +91,29 @@ def main(argv=None) -> None:
     out = pathlib.Path(args.out or ROOT / "out" / f"monte_carlo_{args.task}")
     result = run_sweep(spec, out_dir=out, workers=args.workers, dask=args.dask)
     t = result.table
-    t["push.impulse"] = [float(yaml.safe_load(s)["pushes"][0]["impulse"]) for s in t["scenario"]]
+    if "push_impulse" not in t or t["push_impulse"].isna().any():
+        # Rows from before the sweep recorded the applied push: read it from each row's scenario.
+        from m2v2.experiments.scenario import load_scenario
+        from m2v2.experiments.sweep import push_columns
+        applied = [push_columns(load_scenario(data=s)) for s in t["scenario"]]
+        for name in applied[0]:
+            t[name] = [a[name] for a in applied]
     print(result.summary())
     n, k = len(t), int(t["recovered"].sum())
     lo, hi = wilson_interval(k, n)
     print(f"\nrecovered {k} of {n} = {k / n:.1%} (95 % interval {lo:.1%}..{hi:.1%}); goal >= 95 %")
     failures = t[~t["recovered"].astype(bool)]
-    cols = ["case", "outcome", "fall_time", "push.direction_deg", "push.impulse", "push.envelope_fraction",
+    cols = ["case", "outcome", "fall_time", "push_direction_deg", "push_impulse", "push.envelope_fraction",
             "push.start", "robot.ground.friction", "seed", "robot.model_error.seed", "steps", "margin_min", "logs",
             "error"]
     failures[[c for c in cols if c in failures]].to_csv(out / "failures.csv", index=False)
     print(f"failures ({len(failures)}), with their seeds, in {out / 'failures.csv'}")
-    inputs = ["push.direction_deg", "push.impulse", "push.envelope_fraction", "push.start", "robot.ground.friction"]
+    inputs = ["push_direction_deg", "push_impulse", "push.envelope_fraction", "push_start", "robot.ground.friction"]
     print("what the failures have in common:")
     print("\n".join(common_features(t, [c for c in inputs if c in t])) or "  (no failures)")
-    maps = [plot_success_map(t, "push.direction_deg", "push.impulse", out / "success_direction_impulse.png",
+    maps = [plot_success_map(t, "push_direction_deg", "push_impulse", out / "success_direction_impulse.png",
                              x_bins=6, y_bins=6),
-            plot_success_map(t, "push.start", "push.impulse", out / "success_start_impulse.png", x_bins=6, y_bins=6)]
+            plot_success_map(t, "push_start", "push_impulse", out / "success_start_impulse.png", x_bins=6, y_bins=6)]
     print("wrote " + ", ".join(str(m) for m in maps))
 
 

@@ -418,6 +418,7 @@ def run_case(case: Case) -> CaseOutput:
         scenario = load_scenario(data=case.scenario)
         result = run_scenario(scenario, plots=False)
         first_push = min((p.start for p in scenario.pushes), default=0.0)
+        row.update(push_columns(scenario))
         row.update(outcome=result.outcome.name.lower(), recovered=result.stood,
                    fall_time=_num(result.fall_time), end_time=_num(result.sim_time),
                    steps=_num(result.steps_taken), **_margins(result.logs, first_push), error="")
@@ -434,6 +435,17 @@ def run_case(case: Case) -> CaseOutput:
     row["overrides"] = "\n".join(case.overrides)
     row["scenario"] = case.scenario
     return CaseOutput(row, files)
+
+
+def push_columns(scenario) -> dict:
+    """The first push as it was applied (whatever knobs made it): push_impulse [N s],
+    push_direction_deg (0 forward, 90 left), push_start [s]; NaN without a push."""
+    if not scenario.pushes:
+        return {"push_impulse": math.nan, "push_direction_deg": math.nan, "push_start": math.nan}
+    p = scenario.pushes[0]
+    j = p.impulse_vector()
+    return {"push_impulse": float(np.linalg.norm(j)), "push_direction_deg": math.degrees(math.atan2(j[1], j[0])),
+            "push_start": float(p.start)}
 
 
 def _num(v) -> float:
