@@ -688,6 +688,10 @@ def run_sweep(spec: SweepSpec | str | pathlib.Path, out_dir: str | pathlib.Path 
     from m2v2.experiments.runner import safe_name
     if pathlib.Path(table).name != table or pathlib.Path(table).suffix not in (".csv", ".parquet"):
         raise SpecError(f"table: expected a file name ending in .csv or .parquet, got '{table}'")
+    if table.endswith(".parquet"):
+        import importlib.util
+        if importlib.util.find_spec("pyarrow") is None:   # found out before the runs, not after
+            raise SpecError(f"table: '{table}' needs pyarrow ('pip install m2v2[parquet]'), or use a .csv table")
     if not isinstance(spec, SweepSpec):
         spec = load_spec(spec)
     cases = make_cases(spec)

@@ -126,6 +126,12 @@ def test_a_bad_spec_is_one_line_naming_the_file_and_key(tmp_path, capsys, text, 
     assert err.startswith(f"error: {spec}: ") and "\n" not in err
 
 
+def test_a_table_that_cannot_be_written_fails_before_any_run(tiny, tmp_path, capsys):
+    assert main(["sweep", str(tiny), "--out", str(tmp_path / "t"), "--table", "results.txt"]) == 1
+    assert "table: expected a file name ending in .csv or .parquet" in capsys.readouterr().err
+    assert not (tmp_path / "t").exists()
+
+
 def test_the_journal_survives_a_torn_last_line(tiny, tmp_path):
     from m2v2.experiments.sweep import read_journal
     out = tmp_path / "j"
