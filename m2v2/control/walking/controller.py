@@ -111,7 +111,7 @@ def build_walking_controller(plant: MultibodyPlant, period: float, posture: Post
     b.ExportOutput(command.get_output_port(), "walking_command")
     for name in ("legs_in_stance", "controller_state", "desired_icp", "steps_taken"):
         b.ExportOutput(machine.GetOutputPort(name), name)
-    for name in ("icp", "capturability_margin", "capture_region_vertices"):
+    for name in ("icp", "capturability_margin", "capture_region_vertices", "estimate_valid"):
         b.ExportOutput(capture.GetOutputPort(name), name)
     for name in ("desired_cop", "virtual_toe_points", "leg_support_fractions", "fz", "body_torque"):
         b.ExportOutput(stance.GetOutputPort(name), name)
