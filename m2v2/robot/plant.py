@@ -5,12 +5,17 @@ import logging
 from dataclasses import dataclass
 
 import numpy as np
-from pydrake.geometry import (AddContactMaterial, AddRigidHydroelasticProperties,
-                              CollisionFilterDeclaration, GeometrySet, HalfSpace,
-                              ProximityProperties, SceneGraph)
-from pydrake.multibody.plant import (AddMultibodyPlant, CoulombFriction, MultibodyPlant,
-                                     MultibodyPlantConfig)
+from pydrake.geometry import (
+    AddContactMaterial,
+    AddRigidHydroelasticProperties,
+    CollisionFilterDeclaration,
+    GeometrySet,
+    HalfSpace,
+    ProximityProperties,
+    SceneGraph,
+)
 from pydrake.math import RigidTransform
+from pydrake.multibody.plant import AddMultibodyPlant, CoulombFriction, MultibodyPlant, MultibodyPlantConfig
 from pydrake.multibody.tree import ModelInstanceIndex
 from pydrake.systems.framework import DiagramBuilder
 
