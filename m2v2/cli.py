@@ -101,6 +101,14 @@ def _sweep(args) -> int:
     except SpecError as e:
         raise ScenarioError(str(e)) from None
     print(result.summary())
+    for pair in args.map or ():
+        from m2v2.experiments.envelope import plot_success_map
+        x, _, y = pair.partition(",")
+        missing = [c for c in (x, y) if c not in result.table]
+        if missing:
+            raise ScenarioError(f"--map {pair}: no column {missing[0]!r} in the table; inputs: "
+                                f"{', '.join(c for c in result.table.columns if '.' in c or c.startswith('push_'))}")
+        print(f"wrote {plot_success_map(result.table, x, y, result.out_dir / f'success_{x}_{y}.png')}")
     return EXIT_SWEEP_ERRORS if (result.table["outcome"] == ERROR).any() else 0
 
 
@@ -139,6 +147,9 @@ def main(argv=None) -> int:
                                      "the cases already finished there")
     sweep.add_argument("--table", default="results.csv", help="table file name in the output folder, "
                                                                ".csv or .parquet (default: results.csv)")
+    sweep.add_argument("--map", action="append", metavar="X,Y",
+                       help="also plot the success rate over two table columns (repeatable), e.g. "
+                            "--map push_direction_deg,push_impulse or --map push.phase,push.impulse")
     sweep.add_argument("--retry-errors", action="store_true", help="run again the cases that raised")
     sweep.add_argument("--no-progress", action="store_true", help="no progress bar")
     sweep.set_defaults(run=_sweep)

@@ -111,6 +111,18 @@ def lipm_one_step_bound(scenario) -> tuple[float, dict]:
     return m * w * d1, {"m": m, "omega0": w, "r_max": p.r_max, "l_max": p.l_max, "t_s": t_s, "d1": d1}
 
 
+def bin_edges(values: np.ndarray, bins: int) -> np.ndarray:
+    """Bin edges for a success map: one bin per distinct value, centred on it, when there are
+    at most 2 * bins of them (a grid sweep); else `bins` equal bins over the range."""
+    distinct = np.unique(values)
+    if len(distinct) <= 2 * bins:
+        if len(distinct) == 1:
+            return np.array([distinct[0] - 0.5, distinct[0] + 0.5])
+        mid = 0.5 * (distinct[1:] + distinct[:-1])
+        return np.r_[2 * distinct[0] - mid[0], mid, 2 * distinct[-1] - mid[-1]]
+    return np.linspace(distinct[0], distinct[-1] + 1e-9 * max(1.0, abs(distinct[-1])), bins + 1)
+
+
 def success_rate_grid(x: np.ndarray, y: np.ndarray, ok: np.ndarray, x_edges: np.ndarray, y_edges: np.ndarray
                       ) -> tuple[np.ndarray, np.ndarray]:
     """Per-bin success rate (NaN where a bin is empty) and counts, shape (len(y_edges) - 1,
@@ -162,8 +174,11 @@ def plot_success_map(table, x: str, y: str, path: str | pathlib.Path, x_bins: in
     import matplotlib.pyplot as plt
     xs, ys = table[x].astype(float).to_numpy(), table[y].astype(float).to_numpy()
     ok = table["recovered"].astype(bool).to_numpy()
-    x_edges = np.linspace(xs.min(), xs.max() + 1e-9, x_bins + 1)
-    y_edges = np.linspace(ys.min(), ys.max() + 1e-9, y_bins + 1)
+    keep = np.isfinite(xs) & np.isfinite(ys)          # cases that did not set x or y
+    xs, ys, ok = xs[keep], ys[keep], ok[keep]
+    if len(xs) == 0:
+        raise ValueError(f"no case sets both {x} and {y}")
+    x_edges, y_edges = bin_edges(xs, x_bins), bin_edges(ys, y_bins)
     rate, count = success_rate_grid(xs, ys, ok, x_edges, y_edges)
     fig, ax = plt.subplots(figsize=(7, 5))
     mesh = ax.pcolormesh(x_edges, y_edges, rate, vmin=0, vmax=1, cmap="RdYlGn")

@@ -51,7 +51,9 @@ def _check_table(table):
 
 def test_two_local_workers_then_a_rerun_that_skips_every_finished_case(tiny, tmp_path):
     out = tmp_path / "out"
-    assert main(["sweep", str(tiny), "--workers", "2", "--out", str(out), "--no-progress"]) == 6  # one raised
+    assert main(["sweep", str(tiny), "--workers", "2", "--out", str(out), "--no-progress",
+                 "--map", "push_start,push_impulse"]) == 6  # one raised
+    assert (out / "success_push_start_push_impulse.png").stat().st_size > 0
     table = read_table(out / "results.csv")
     _check_table(table)
     # Cases that did not stay up keep what it takes to look at them again.
