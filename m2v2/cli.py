@@ -94,7 +94,7 @@ def _plot(args) -> int:
 def _sweep(args) -> int:
     from m2v2.experiments.sweep import ERROR, SpecError, run_sweep
     if args.workers is not None and args.workers < 1:
-        raise SpecError(f"--workers: expected a positive number of processes, got {args.workers}")
+        raise ScenarioError(f"--workers: expected a positive number of processes, got {args.workers}")
     try:
         result = run_sweep(args.spec, out_dir=args.out, workers=args.workers, dask=args.dask,
                            table=args.table, progress=not args.no_progress, retry_errors=args.retry_errors)
@@ -108,7 +108,10 @@ def _sweep(args) -> int:
         if missing:
             raise ScenarioError(f"--map {pair}: no column {missing[0]!r} in the table; inputs: "
                                 f"{', '.join(c for c in result.table.columns if '.' in c or c.startswith('push_'))}")
-        print(f"wrote {plot_success_map(result.table, x, y, result.out_dir / f'success_{x}_{y}.png')}")
+        try:
+            print(f"wrote {plot_success_map(result.table, x, y, result.out_dir / f'success_{x}_{y}.png')}")
+        except ValueError as e:
+            raise ScenarioError(f"--map {pair}: {e}") from None
     return EXIT_SWEEP_ERRORS if (result.table["outcome"] == ERROR).any() else 0
 
 
@@ -139,7 +142,7 @@ def main(argv=None) -> int:
     plot.set_defaults(run=_plot)
     sweep = sub.add_parser("sweep", help="run a sweep spec (grid or random overrides of a scenario) in parallel "
                                          "into one table")
-    sweep.add_argument("spec", help="sweep spec YAML, e.g. sweeps/balance_directions.yaml")
+    sweep.add_argument("spec", help="sweep spec YAML, e.g. sweeps/balance_grid.yaml")
     where = sweep.add_mutually_exclusive_group()
     where.add_argument("--workers", type=int, help="local worker processes (default: all cores)")
     where.add_argument("--dask", metavar="ADDRESS", help="run on an existing Dask cluster, e.g. tcp://host:8786")

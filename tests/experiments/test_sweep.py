@@ -132,6 +132,8 @@ def test_a_table_that_cannot_be_written_fails_before_any_run(tiny, tmp_path, cap
     assert main(["sweep", str(tiny), "--out", str(tmp_path / "t"), "--table", "results.txt"]) == 1
     assert "table: expected a file name ending in .csv or .parquet" in capsys.readouterr().err
     assert not (tmp_path / "t").exists()
+    assert main(["sweep", str(tiny), "--workers", "0"]) == 1
+    assert capsys.readouterr().err.startswith("error: --workers: expected a positive number")
 
 
 def test_the_journal_survives_a_torn_last_line(tiny, tmp_path):
