@@ -133,6 +133,7 @@ class Scenario:
         r.ground.validate("robot.ground")
         r.actuators.validate("robot.actuators")
         r.sensors.validate("robot.sensors")
+        r.model_error.validate("robot.model_error")
         try:
             # Drake checks its own config's names (contact_model, discrete approximation, ...)
             # when it builds a plant; an empty one costs a millisecond.

@@ -3,7 +3,6 @@ step, and one-leg balance on each leg; SEA model and sensor noise on, estimator 
 
 import numpy as np
 import pytest
-from conftest import DIAGRAMS, push
 
 from m2v2.capturability.capture_region import omega0_of
 from m2v2.control.gait import ControllerState
@@ -11,6 +10,8 @@ from m2v2.control.support_geometry import controller_plant
 from m2v2.experiments.runner import run_scenario
 from m2v2.experiments.scenario import load_scenario
 from m2v2.model import Posture, Side, nominal_com_height
+
+from conftest import DIAGRAMS, push
 
 
 def test_stands_ten_seconds():
