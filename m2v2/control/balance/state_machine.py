@@ -37,7 +37,10 @@ class BalanceTaskParams:
     contacts), touchdown_timeout [s]: terminal swing ends at the latest after this long;
     min_step_width [m]: the swing foot's reference point keeps at least this far to its own
     side of the stance foot's (Sec. 4.2: the allowable CoP regions exclude cross-over steps,
-    and leave room between the feet); the capture region, and so the step, is cut to it."""
+    and leave room between the feet); the capture region, and so the step, is cut to it;
+    transfer_timeout [s]: after this long in the transfer the other foot lifts once the ICP
+    is inside the support foot at all (on a robot off its nominal model the biased, noisy
+    estimate may never stay within transfer_tolerance for transfer_settle_time unbroken)."""
 
     balance_side: str = "none"
     balance_start: float = 0.5
@@ -48,13 +51,14 @@ class BalanceTaskParams:
     touchdown_height: float = 0.008
     touchdown_timeout: float = 0.4
     min_step_width: float = 0.15
+    transfer_timeout: float = 2.5
 
     def validate(self, where: str = "balance") -> None:
         """Raises ValueError naming the bad field by its YAML path."""
         check.choice(where, "balance_side", self.balance_side, ("left", "right", "none"))
         for name in ("balance_start", "transfer_tolerance", "transfer_min_time",
                      "transfer_settle_time", "min_swing_time", "touchdown_height",
-                     "touchdown_timeout", "min_step_width"):
+                     "touchdown_timeout", "min_step_width", "transfer_timeout"):
             check.nonnegative(where, name, getattr(self, name))
 
 
@@ -126,6 +130,9 @@ def balance_transition(state: ControllerState, time_in_state: float, t: float, i
         return state, m
     if state in (ControllerState.TRANSFER_TO_LEFT, ControllerState.TRANSFER_TO_RIGHT):
         target = desired_icp_for_balancing(state, feet_polygons)
+        if time_in_state >= params.transfer_timeout and feet_polygons[state.support_side].covers(Point(icp)):
+            m.settled_since = math.nan
+            return single_support_state(state.support_side), m
         if np.linalg.norm(icp - target) > params.transfer_tolerance:
             m.settled_since = math.nan
             return state, m

@@ -264,3 +264,14 @@ def test_a_push_out_of_double_support_steps_outward_at_once(plant, x0):
     nxt, _ = balance_transition(ControllerState.STOP_IN_DOUBLE_SUPPORT, 0.5, 0.2, 0.5 * (left + right),
                                 feet.polygons, BalanceMemory(), params)
     assert nxt == ControllerState.STOP_IN_DOUBLE_SUPPORT
+
+
+def test_the_transfer_times_out_onto_the_foot_once_the_icp_is_in_it(plant, x0):
+    from m2v2.control.balance.state_machine import BalanceMemory, balance_transition
+    feet = _feet(plant, x0)
+    params = BalanceTaskParams(balance_side="left", transfer_tolerance=0.01, transfer_timeout=2.0)
+    off_target = np.array(feet.polygons[Side.LEFT].centroid.coords[0]) + [0.03, 0.0]   # in the foot, 3 cm off
+    state = ControllerState.TRANSFER_TO_LEFT
+    assert balance_transition(state, 1.9, 2.4, off_target, feet.polygons, BalanceMemory(), params)[0] == state
+    assert balance_transition(state, 2.0, 2.5, off_target, feet.polygons, BalanceMemory(), params)[0] == \
+        ControllerState.LEFT_MID_STANCE_RIGHT_MID_SWING
