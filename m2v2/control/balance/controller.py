@@ -59,8 +59,10 @@ def build_balance_controller(plant: MultibodyPlant, period: float, posture: Post
     `swing_foot_desired`, `w_comp`, `steps_taken`.
     """
     blocks = add_capture_point_blocks(
-        DiagramBuilder(), plant, period, posture, StateMachine(period, params.balance),
-        FootstepCalculator(period, params.footstep), params.stance, params.swing, params.capture_region)
+        DiagramBuilder(), plant, period, posture,
+        StateMachine(period, params.balance, allowable_margin=params.footstep.region_margin),
+        FootstepCalculator(period, params.footstep, min_step_width=params.balance.min_step_width),
+        params.stance, params.swing, params.capture_region)
     b = blocks.builder
     # Eq. 1 steps toward the ICP; the body's attitude is a constant.
     b.Connect(blocks.capture.GetOutputPort("icp"), blocks.footstep.GetInputPort("icp"))

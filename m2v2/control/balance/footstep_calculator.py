@@ -16,7 +16,7 @@ from pydrake.systems.framework import LeafSystem
 from shapely.geometry import Polygon
 
 from m2v2 import params as check
-from m2v2.control.footsteps import keep_in_region, reference_offset
+from m2v2.control.footsteps import keep_in_region, no_cross_over_region, reference_offset
 from m2v2.model import Side
 
 
@@ -33,9 +33,7 @@ def balancing_step(stance_ankle: np.ndarray, icp: np.ndarray, step_length: float
 class FootstepParams:
     """step_length [m]: Eq. 1's l_step; adjust_time [s]: how long after the ICP leaves the
     foot Eq. 1 keeps being recomputed (0.1 s in the paper); region_margin [m]: how far inside
-    the capture region the step is kept. (The capture region comes already cut to the
-    allowable CoP regions, which keep the step on the swing leg's own side: see
-    BalanceTaskParams.min_step_width.)"""
+    the capture region the step is kept."""
 
     step_length: float = 0.30
     adjust_time: float = 0.1
@@ -60,18 +58,20 @@ class FootstepCalculator(LeafSystem):
 
     Inputs: `feet` (abstract FeetState), `support_side` (1: Side value, -1 none),
       `icp` (2) [m], `capture_region` (abstract shapely geometry, for the contact reference
-      point, already cut to the allowable CoP regions), `stepping` (1: > 0.5 once the state
-      machine has started the step).
+      point), `stepping` (1: > 0.5 once the state machine has started the step).
+    min_step_width [m]: the step's reference point keeps at least this far to the swing
+      leg's side of the stance foot's (BalanceTaskParams.min_step_width).
     Outputs: `step_target` (3: swing ankle x, y [m], yaw [rad]) and `guide_point` (2: the
       planned step's contact reference point, for the stance controller's guide line; NaN
       before a step is planned).
     State: StepState.
     """
 
-    def __init__(self, period: float, params: FootstepParams = FootstepParams()):
+    def __init__(self, period: float, params: FootstepParams = FootstepParams(), min_step_width: float = 0.15):
         super().__init__()
         params.validate()
         self._params = params
+        self._min_width = min_step_width
         self._feet = self.DeclareAbstractInputPort("feet", AbstractValue.Make(None))
         self._side = self.DeclareVectorInputPort("support_side", 1)
         self._icp = self.DeclareVectorInputPort("icp", 2)
@@ -113,8 +113,11 @@ class FootstepCalculator(LeafSystem):
         ankle = feet.reference[side, :2] - offset
         if t - x.since <= p.adjust_time or math.isnan(x.init_x):
             x.init_x, x.init_y = balancing_step(ankle, self._icp.Eval(context), p.step_length)
-        # Keep the step's reference point inside the capture region (it is computed for it).
-        ref = keep_in_region(np.array([x.init_x, x.init_y]) + offset, self._region.Eval(context),
-                             p.region_margin)
+        # Keep the step's reference point inside the capture region (it is computed for it),
+        # on the swing leg's own side: the region is the allowable CoP region offset by r_max,
+        # which reaches back toward the stance foot, so it is cut to the step's own rule.
+        own_side = no_cross_over_region(feet.reference[side, :2], x.yaw, side.other, self._min_width, 2.0)
+        ref = keep_in_region(np.array([x.init_x, x.init_y]) + offset,
+                             self._region.Eval(context).intersection(own_side), p.region_margin)
         x.x, x.y = ref - offset
         discrete_state.set_value(self._xd, x[:])

@@ -36,8 +36,10 @@ class BalanceTaskParams:
     height below which it has landed (the robot's own sensing, never the simulator's
     contacts), touchdown_timeout [s]: terminal swing ends at the latest after this long;
     min_step_width [m]: the swing foot's reference point keeps at least this far to its own
-    side of the stance foot's (Sec. 4.2: the allowable CoP regions exclude cross-over steps,
-    and leave room between the feet); the capture region, and so the step, is cut to it;
+    side of the stance foot's (no cross-over steps, room between the feet); the allowable
+    CoP region of Sec. 4.2 leaves out the strip up to min_step_width minus the footstep
+    calculator's region margin, since a step is always kept that margin inside the capture
+    region (StateMachine's allowable_margin);
     transfer_timeout [s]: after this long in the transfer the other foot lifts once the ICP
     is inside the support foot at all (on a robot off its nominal model the biased, noisy
     estimate may never stay within transfer_tolerance for transfer_settle_time unbroken)."""
@@ -181,11 +183,12 @@ class StateMachine(LeafSystem):
     """
 
     def __init__(self, period: float, params: BalanceTaskParams = BalanceTaskParams(),
-                 allowable_size: float = 1.0):
+                 allowable_size: float = 1.0, allowable_margin: float = 0.0):
         super().__init__()
         params.validate()
         self._params = params
         self._size = allowable_size
+        self._allowable_width = params.min_step_width - allowable_margin
         self._feet = self.DeclareAbstractInputPort("feet", AbstractValue.Make(None))
         self._icp = self.DeclareVectorInputPort("icp", 2)
         self._done = self.DeclareVectorInputPort("trajectory_done", 1)
@@ -244,7 +247,7 @@ class StateMachine(LeafSystem):
         if not state.single_support:
             return unbounded_ground(centre, self._size)
         yaw = RollPitchYaw(RotationMatrix(feet.rotation[side])).yaw_angle()
-        return [no_cross_over_region(centre, yaw, side.other, self._params.min_step_width, self._size)]
+        return [no_cross_over_region(centre, yaw, side.other, self._allowable_width, self._size)]
 
     def _stance_reference(self, context, output):
         feet = self._feet.Eval(context)
