@@ -42,7 +42,13 @@ class BalanceTaskParams:
     region (StateMachine's allowable_margin);
     transfer_timeout [s]: after this long in the transfer the other foot lifts once the ICP
     is inside the support foot at all (on a robot off its nominal model the biased, noisy
-    estimate may never stay within transfer_tolerance for transfer_settle_time unbroken)."""
+    estimate may never stay within transfer_tolerance for transfer_settle_time unbroken);
+    double_support_step_delay [s], double_support_step_margin [m]: in double support (standing
+    or transferring, before any step) the robot steps once the ICP is more than the margin
+    outside the support polygon, after the delay into the state. Not after a recovery step:
+    then the estimated ICP is off by centimetres for a while (the recovery step's foot roll
+    and the body's yaw, see "Balancing push recovery"), and stepping again on it fell where
+    standing recovered (25 N s forward, 0.05 s)."""
 
     balance_side: str = "none"
     balance_start: float = 0.5
@@ -54,13 +60,16 @@ class BalanceTaskParams:
     touchdown_timeout: float = 0.4
     min_step_width: float = 0.15
     transfer_timeout: float = 2.5
+    double_support_step_delay: float = 0.2
+    double_support_step_margin: float = 0.01
 
     def validate(self, where: str = "balance") -> None:
         """Raises ValueError naming the bad field by its YAML path."""
         check.choice(where, "balance_side", self.balance_side, ("left", "right", "none"))
         for name in ("balance_start", "transfer_tolerance", "transfer_min_time",
                      "transfer_settle_time", "min_swing_time", "touchdown_height",
-                     "touchdown_timeout", "min_step_width", "transfer_timeout"):
+                     "touchdown_timeout", "min_step_width", "transfer_timeout",
+                     "double_support_step_delay", "double_support_step_margin"):
             check.nonnegative(where, name, getattr(self, name))
 
 
@@ -120,7 +129,8 @@ def balance_transition(state: ControllerState, time_in_state: float, t: float, i
     polygon (standing or transferring) starts a step at once (stance_for_a_step). Returns
     (next state, updated memory)."""
     m = BalanceMemory(memory.settled_since, memory.step_start, memory.steps_taken)
-    if not state.single_support and not support_polygon_of(state, feet_polygons).covers(Point(icp)):
+    if (not state.single_support and m.steps_taken == 0 and time_in_state >= params.double_support_step_delay
+            and support_polygon_of(state, feet_polygons).distance(Point(icp)) > params.double_support_step_margin):
         # Pushed out of double support (standing or transferring): step now (Sec. 4.2: the
         # robot is not 0-step capturable), onto the foot that lets the other step outward.
         m.settled_since, m.step_start = math.nan, t
