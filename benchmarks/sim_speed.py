@@ -18,8 +18,11 @@ import argparse
 import inspect
 import pathlib
 import statistics
+import sys
 import time
 from dataclasses import dataclass
+
+sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent.parent))  # from any directory
 
 import numpy as np
 from pydrake.common import RandomGenerator
