@@ -1,12 +1,15 @@
 """Footstep geometry shared by every task's footstep calculator (Sec. 4.3): keeping a step in
 the capture region, the ankle-to-reference offset, the no-cross-over allowable region."""
 
+import math
+
 import numpy as np
 from pydrake.math import RotationMatrix
 from shapely.geometry import Point, Polygon
 from shapely.geometry.base import BaseGeometry
 from shapely.ops import nearest_points
 
+from m2v2.capturability.geometry import unbounded_ground
 from m2v2.model import Side, contact_reference_point_in_foot
 
 
@@ -40,3 +43,16 @@ def no_cross_over_region(stance_reference: np.ndarray, yaw: float, swing_side: S
     lo, hi = (min_width, size) if sign > 0 else (-size, -min_width)
     corners = np.array([[-size, lo], [size, lo], [size, hi], [-size, hi]])
     return Polygon(stance_reference + corners @ R.T)
+
+
+def allowable_cop_regions(reference: np.ndarray, rotation: np.ndarray, stance: Side | None, width: float,
+                          size: float) -> list[Polygon]:
+    """The allowable CoP regions A of Sec. 4.2 for the state machines: in double support
+    (`stance` None) the ground around the feet's mean reference point; on one foot, the
+    no-cross-over region `width` [m] to the swing side of the stance foot, in its heading.
+    reference (2, 3) [m] and rotation (2, 3, 3) are FeetState's."""
+    if stance is None:
+        return unbounded_ground(reference[:, :2].mean(axis=0), size)
+    R = rotation[stance]
+    yaw = math.atan2(R[1, 0], R[0, 0])
+    return [no_cross_over_region(reference[stance, :2], yaw, stance.other, width, size)]

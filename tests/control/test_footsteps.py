@@ -25,3 +25,13 @@ def test_no_cross_over_region_is_on_the_swing_side():
     assert right_swing.covers(Point(0.2, -0.1)) and not right_swing.covers(Point(0.2, 0.0))
     left_swing = no_cross_over_region(np.array([0.0, -0.1]), math.pi / 2, Side.LEFT, 0.15, 1.0)
     assert left_swing.covers(Point(-0.2, -0.1)) and not left_swing.covers(Point(0.2, -0.1))
+
+
+def test_allowable_regions_in_double_and_single_support():
+    from m2v2.control.footsteps import allowable_cop_regions
+    reference = np.array([[0.0, 0.1, 0.0], [0.0, -0.1, 0.0]])
+    rotation = np.stack([np.eye(3), np.eye(3)])
+    (ground,) = allowable_cop_regions(reference, rotation, None, 0.15, 1.0)
+    assert ground.covers(Point(0.5, 0.5)) and ground.covers(Point(-0.5, -0.5))
+    (right_swing,) = allowable_cop_regions(reference, rotation, Side.LEFT, 0.15, 1.0)
+    assert right_swing.covers(Point(0.2, -0.1)) and not right_swing.covers(Point(0.2, 0.0))

@@ -13,13 +13,11 @@ from dataclasses import dataclass
 import numpy as np
 from pydrake.common.containers import namedview
 from pydrake.common.value import AbstractValue
-from pydrake.math import RollPitchYaw, RotationMatrix
 from pydrake.systems.framework import LeafSystem
 from shapely.geometry import Point, Polygon
 
 from m2v2 import params as check
-from m2v2.capturability.geometry import unbounded_ground
-from m2v2.control.footsteps import no_cross_over_region
+from m2v2.control.footsteps import allowable_cop_regions
 from m2v2.control.gait import ControllerState, SwingMode, single_support_state, terminal_state, transfer_state
 from m2v2.control.support_geometry import support_polygon
 from m2v2.model import Side
@@ -250,14 +248,10 @@ class StateMachine(LeafSystem):
         return max(0.0, step_start + self._params.min_swing_time - context.get_time())
 
     def _allowable(self, context) -> list[Polygon]:
-        state = self._state(context)
-        feet = self._feet.Eval(context)
-        side = state.support_side
-        centre = feet.reference[:, :2].mean(axis=0) if side is None else feet.reference[side, :2]
-        if not state.single_support:
-            return unbounded_ground(centre, self._size)
-        yaw = RollPitchYaw(RotationMatrix(feet.rotation[side])).yaw_angle()
-        return [no_cross_over_region(centre, yaw, side.other, self._allowable_width, self._size)]
+        state, feet = self._state(context), self._feet.Eval(context)
+        return allowable_cop_regions(feet.reference, feet.rotation,
+                                     state.support_side if state.single_support else None,
+                                     self._allowable_width, self._size)
 
     def _stance_reference(self, context, output):
         feet = self._feet.Eval(context)

@@ -29,8 +29,7 @@ from pydrake.systems.framework import LeafSystem
 from shapely.geometry import Polygon
 
 from m2v2 import params as check
-from m2v2.capturability.geometry import unbounded_ground
-from m2v2.control.footsteps import no_cross_over_region
+from m2v2.control.footsteps import allowable_cop_regions
 from m2v2.control.gait import ControllerState, SwingMode, single_support_state, terminal_state, transfer_state
 from m2v2.control.support_geometry import FeetState, support_polygon
 from m2v2.control.walking.footstep_calculator import wrap_angle
@@ -335,14 +334,10 @@ class WalkingStateMachine(LeafSystem):
         return state, state.support_side, single
 
     def _allowable(self, context) -> list[Polygon]:
-        state, side, single = self._support(context)
+        _, side, single = self._support(context)
         feet = self._feet.Eval(context)
-        centre = feet.reference[:, :2].mean(axis=0) if side is None else feet.reference[side, :2]
-        if not single:
-            return unbounded_ground(centre, self._size)
-        R = feet.rotation[side]
-        yaw = math.atan2(R[1, 0], R[0, 0])
-        return [no_cross_over_region(centre, yaw, side.other, self._params.min_step_width, self._size)]
+        return allowable_cop_regions(feet.reference, feet.rotation, side if single else None,
+                                     self._params.min_step_width, self._size)
 
     def _stance_reference(self, context) -> np.ndarray:
         feet = self._feet.Eval(context)
