@@ -1,10 +1,12 @@
 """Floating-base and CoM state from the IMU estimate and leg kinematics (Sec. 4, Sec. 6.4).
 
-Each foot in contact is assumed not to move: its contact reference point is anchored in the
-world when it touches down, and the pelvis position (velocity) is that anchor minus (the
-rate of) the pelvis-to-foot vector from the encoders and the estimated orientation. With
-both feet down the two answers are averaged. The CoM and its velocity then come from the
-controller's own MultibodyPlant at the estimated state.
+Each foot in contact is assumed not to slip: the point of it that touches the ground is
+anchored in the world, and the pelvis position (velocity) is that anchor minus (the rate of)
+the pelvis-to-point vector from the encoders and the estimated orientation. A foot that
+rolls -- heel strike, the rear foot rising onto its toes -- turns about the edge or corner
+it stands on, so that point is the sole's lowest (`rolling_contact_point`), not a fixed
+point of the foot. With both feet down the two answers are averaged. The CoM and its
+velocity then come from the controller's own MultibodyPlant at the estimated state.
 """
 
 
@@ -20,10 +22,12 @@ from m2v2.model import (
     FOOT_BODIES,
     NUM_JOINTS,
     PELVIS,
+    SOLE_DEPTH,
     Side,
     contact_reference_point_in_foot,
     joint_position_indices,
     joint_velocity_indices,
+    sole_polygon_in_foot,
 )
 
 
@@ -38,35 +42,79 @@ class StateEstimatorParams:
     to wherever the other stance foot's estimate puts it and counts for nothing, then its
     weight ramps to that of the other feet over the blend time. Averaged in at once, a
     walking robot's landing foot put 0.3 m/s spikes into the CoM velocity and 10 cm into
-    the ICP at every touchdown (BUILD_NOTES.md)."""
+    the ICP at every touchdown (BUILD_NOTES.md).
+
+    rolling_contact [m]: the height scale of `rolling_contact_point` -- sole corners more
+    than a few of it above the lowest are not taken to touch the ground. 0: the foot is taken
+    to stand on its contact reference point however it is tilted (the first version; a
+    walking robot's feet roll by up to 0.3 rad and that point then moves by up to 4 cm,
+    which read as the pelvis moving the other way: BUILD_NOTES.md).
+
+    feet_on_ground: the point a foot stands on is on the ground, z = 0 (the world frame is
+    defined on the flat ground the robot starts on), so its anchor's height is set to 0 rather
+    than carried over from step to step. Carried over, small errors at each touchdown added
+    up: the pelvis read 1 cm too high after 8 walking steps, the swing foot then swung 1 cm
+    lower than planned, scuffed, and the robot fell (BUILD_NOTES.md). False: heights carried
+    over (uneven ground of unknown height).
+    """
 
     velocity_cutoff: float = 25.0
     touchdown_settle_time: float = 0.03
     touchdown_blend_time: float = 0.05
+    rolling_contact: float = 0.0002
+    feet_on_ground: bool = True
 
     def validate(self, where: str = "estimator.state") -> None:
         """Raises ValueError naming the bad field by its YAML path."""
         check.nonnegative(where, "velocity_cutoff", self.velocity_cutoff)
+        check.nonnegative(where, "rolling_contact", self.rolling_contact)
         check.nonnegative(where, "touchdown_settle_time", self.touchdown_settle_time)
         check.nonnegative(where, "touchdown_blend_time", self.touchdown_blend_time)
 
 
-def leg_kinematics(plant: MultibodyPlant, context, feet, point: np.ndarray
-                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """At `context` (the pelvis at the origin, not translating): the contact reference points
-    (2, 3) [m] and their velocities (2, 3) [m/s] relative to the pelvis, in world axes, and
-    the CoM (3) [m] and its velocity (3) [m/s] likewise. One kinematics pass: the feet from
-    the plant's cached body poses and spatial velocities (v_F + w_F x r equals the
-    translational Jacobian times v to rounding)."""
-    rel_p, rel_v = np.empty((2, 3)), np.empty((2, 3))
+#: The sole's corners (4, 3) in the foot frame [m].
+SOLE_CORNERS = np.column_stack([sole_polygon_in_foot(), -SOLE_DEPTH * np.ones(4)])
+
+
+def rolling_contact_point(R_world_foot: np.ndarray, scale: float) -> np.ndarray:
+    """The point of the sole (3,) [m, foot frame] a foot standing on flat ground turns about:
+    the mean of its corners weighted by exp(-(height above the lowest corner) / scale), with
+    heights from the foot's world orientation `R_world_foot` (3, 3). Flat: the sole's
+    centroid (the contact reference point); pitched onto its toes or heel: the middle of that
+    edge; rolled onto a corner: the corner. scale = 0: the contact reference point always.
+
+    Where the foot really is flat any of its points is as good (none moves); where it rolls,
+    the points of the edge it rolls on are the ones that stay put."""
+    if scale <= 0:
+        return contact_reference_point_in_foot()
+    z = SOLE_CORNERS @ R_world_foot[2]
+    w = np.exp(-(z - z.min()) / scale)
+    return w @ SOLE_CORNERS / w.sum()
+
+
+def leg_kinematics(plant: MultibodyPlant, context, feet, points: np.ndarray | None = None,
+                   rolling_scale: float = 0.0
+                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """At `context` (the pelvis at the origin, not translating): each foot's contact point
+    (`points` (2, 3) [m, foot frame], or the rolling contact point at `rolling_scale` when
+    None), those points (2, 3) [m] and their velocities (2, 3) [m/s] relative to the pelvis,
+    in world axes, the feet's world orientations (2, 3, 3), and the CoM (3) [m] and its
+    velocity (3) [m/s] likewise. One kinematics pass: the feet from the plant's cached body
+    poses and spatial velocities (v_F + w_F x r equals the translational Jacobian times v to
+    rounding)."""
+    rel_p, rel_v, R_feet = np.empty((2, 3)), np.empty((2, 3)), np.empty((2, 3, 3))
+    points = np.empty((2, 3)) if points is None else np.array(points, dtype=float)
     for i, body in enumerate(feet):
         X = plant.EvalBodyPoseInWorld(context, body)
         V = plant.EvalBodySpatialVelocityInWorld(context, body)
-        r = X.rotation().matrix() @ point
+        R = R_feet[i] = X.rotation().matrix()
+        if rolling_scale > 0:
+            points[i] = rolling_contact_point(R, rolling_scale)
+        r = R @ points[i]
         rel_p[i] = X.translation() + r
         (wx, wy, wz), (rx, ry, rz) = V.rotational().tolist(), r.tolist()
         rel_v[i] = V.translational() + (wy * rz - wz * ry, wz * rx - wx * rz, wx * ry - wy * rx)
-    return (rel_p, rel_v, plant.CalcCenterOfMassPositionInWorld(context),
+    return (points, rel_p, rel_v, R_feet, plant.CalcCenterOfMassPositionInWorld(context),
             plant.CalcCenterOfMassTranslationalVelocityInWorld(context))
 
 
@@ -81,8 +129,9 @@ class StateEstimator(LeafSystem):
              good, the other outputs holding their last finite values),
              `estimated_state` (nq + nv, the plant's [q; v] layout), `com` (3, m, world),
              `com_velocity` (3, m/s, world). All are discrete state updated every `period` s
-             (state output ports of their own groups; the foot anchors (2 x 3) [m], the
-             last contact flags (2) and the contact start times (2) [s] are three more).
+             (state output ports of their own groups; the foot anchors (2 x 3) [m, world],
+             the points of the feet they anchor (2 x 3) [m, foot frames], the last contact
+             flags (2) and the contact start times (2) [s] are four more).
     `initial_state` ([q; v]): the known starting configuration, which defines the world frame
     (where the feet are anchored) and is the output until the first update.
     """
@@ -106,6 +155,8 @@ class StateEstimator(LeafSystem):
         self._angular, self._linear = slice(vs, vs + 3), slice(vs + 3, vs + 6)
         self._feet = [plant.GetBodyByName(FOOT_BODIES[s], instance) for s in Side]
         self._point = contact_reference_point_in_foot()
+        self._rolling = params.rolling_contact
+        self._on_ground = params.feet_on_ground
         self._nq, self._nv = plant.num_positions(), plant.num_velocities()
 
         self._orientation_in = self.DeclareVectorInputPort("pelvis_orientation", 4)
@@ -120,6 +171,7 @@ class StateEstimator(LeafSystem):
         self._com = self.DeclareDiscreteState(plant.CalcCenterOfMassPositionInWorld(ctx))
         self._com_velocity = self.DeclareDiscreteState(plant.CalcCenterOfMassTranslationalVelocityInWorld(ctx))
         self._anchors = self.DeclareDiscreteState(anchors.reshape(6))
+        self._pivots = self.DeclareDiscreteState(np.tile(self._point, 2))   # standing flat
         self._contact = self.DeclareDiscreteState(np.ones(2))
         self._since = self.DeclareDiscreteState(np.full(2, -np.inf))   # standing since forever: settled
         self._settle, self._blend = params.touchdown_settle_time, params.touchdown_blend_time
@@ -159,13 +211,24 @@ class StateEstimator(LeafSystem):
         plant, ctx = self._plant, self._context
         x = np.concatenate([q, v])
         plant.SetPositionsAndVelocities(ctx, x)
-        rel_p, rel_v, com_rel, com_v_rel = leg_kinematics(plant, ctx, self._feet, self._point)
+        if self._rolling > 0:
+            pivots, rel_p, rel_v, R_feet, com_rel, com_v_rel = leg_kinematics(
+                plant, ctx, self._feet, rolling_scale=self._rolling)
+            # A foot standing still that rolls onto another point of its sole: the new point
+            # is where the old one is plus the sole between them (the foot has not moved).
+            shift = np.einsum("fij,fj->fi", R_feet, pivots - xd.value(self._pivots).reshape(2, 3))
+            anchors += np.where((contact & previous_contact)[:, None], shift, 0.0)
+        else:
+            pivots, rel_p, rel_v, _, com_rel, com_v_rel = leg_kinematics(
+                plant, ctx, self._feet, np.tile(self._point, (2, 1)))
         t = context.get_time()
         since = xd.value(self._since).copy()
         for i in Side:
             if contact[i] and not previous_contact[i]:
                 anchors[i] = previous_pelvis + rel_p[i]   # touchdown: the foot is here now
                 since[i] = t
+        if self._on_ground:
+            anchors[:, 2] = 0.0
         if contact.any():
             # Each contact foot's weight: 0 while it settles, then ramping to 1.
             age = t - since - self._settle
@@ -193,5 +256,6 @@ class StateEstimator(LeafSystem):
         discrete_state.set_value(self._com, com_rel + pelvis_p)
         discrete_state.set_value(self._com_velocity, com_v_rel + pelvis_v)
         discrete_state.set_value(self._anchors, anchors.reshape(6))
+        discrete_state.set_value(self._pivots, pivots.reshape(6))
         discrete_state.set_value(self._contact, contact.astype(float))
         discrete_state.set_value(self._since, since)

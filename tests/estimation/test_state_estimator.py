@@ -1,4 +1,5 @@
-"""StateEstimator through its ports against the two-pass Jacobian computation it replaced."""
+"""StateEstimator through its ports: against the two-pass Jacobian computation it replaced
+(feet on their fixed contact reference points), and on a foot that rolls onto its toes."""
 
 import numpy as np
 import pytest
@@ -6,9 +7,15 @@ from pydrake.math import RollPitchYaw
 from pydrake.multibody.tree import JacobianWrtVariable
 
 from m2v2.control.support_geometry import controller_plant
-from m2v2.estimation.state_estimator import StateEstimator
+from m2v2.estimation.state_estimator import (
+    SOLE_CORNERS,
+    StateEstimator,
+    StateEstimatorParams,
+    rolling_contact_point,
+)
 from m2v2.model import (
     FOOT_BODIES,
+    JOINT_NAMES,
     NUM_JOINTS,
     Posture,
     Side,
@@ -55,7 +62,7 @@ def test_update_equals_the_two_pass_jacobian_computation(contact):
     plant = controller_plant()
     instance = plant.GetModelInstanceByName("m2v2")
     x0 = standing_state(plant, instance, Posture())
-    est = StateEstimator(plant, instance, 0.001, x0)
+    est = StateEstimator(plant, instance, 0.001, x0, StateEstimatorParams(rolling_contact=0.0, feet_on_ground=False))
     ctx = est.CreateDefaultContext()
     rng = np.random.default_rng(1)
     q = RollPitchYaw(0.05, -0.08, 0.3).ToQuaternion()
@@ -86,3 +93,64 @@ def test_update_equals_the_two_pass_jacobian_computation(contact):
         assert est.GetOutputPort("com").Eval(ctx) == pytest.approx(com, abs=1e-12)
         assert est.GetOutputPort("com_velocity").Eval(ctx) == pytest.approx(com_v, abs=1e-12)
     assert not est.HasAnyDirectFeedthrough()
+
+
+def test_rolling_contact_point_is_the_edge_or_corner_the_sole_stands_on():
+    flat = np.eye(3)
+    assert rolling_contact_point(flat, 0.0002) == pytest.approx(contact_reference_point_in_foot(), abs=1e-12)
+    toes_down = RollPitchYaw(0, 0.2, 0.4).ToRotationMatrix().matrix()   # +pitch lowers +x
+    toe_edge = SOLE_CORNERS[SOLE_CORNERS[:, 0] == SOLE_CORNERS[:, 0].max()].mean(axis=0)
+    assert rolling_contact_point(toes_down, 0.0002) == pytest.approx(toe_edge, abs=1e-9)
+    heel_down = RollPitchYaw(0, -0.1, 0).ToRotationMatrix().matrix()
+    heel_edge = SOLE_CORNERS[SOLE_CORNERS[:, 0] == SOLE_CORNERS[:, 0].min()].mean(axis=0)
+    assert rolling_contact_point(heel_down, 0.0002) == pytest.approx(heel_edge, abs=1e-9)
+    on_a_corner = RollPitchYaw(0.1, 0.1, 0).ToRotationMatrix().matrix()
+    z = SOLE_CORNERS @ on_a_corner[2]
+    assert rolling_contact_point(on_a_corner, 0.0002) == pytest.approx(SOLE_CORNERS[np.argmin(z)], abs=1e-9)
+    assert rolling_contact_point(toes_down, 0.0) == pytest.approx(contact_reference_point_in_foot())
+
+
+def test_a_foot_rolling_on_its_toes_gives_the_velocity_of_its_toe_edge():
+    """The left foot stands pitched onto its toes and the ankle keeps pitching it: the pelvis
+    moves as the toe edge (which stays put) says, not as the sole's centroid (which rises and
+    moves back) would."""
+    plant = controller_plant()
+    instance = plant.GetModelInstanceByName("m2v2")
+    x0 = standing_state(plant, instance, Posture())
+    est = StateEstimator(plant, instance, 0.001, x0, StateEstimatorParams(velocity_cutoff=0.0))
+    ctx = est.CreateDefaultContext()
+    iq, iv = joint_position_indices(plant, instance), joint_velocity_indices(plant, instance)
+    joints_q = Posture().joint_positions().copy()
+    joints_v = np.zeros(NUM_JOINTS)
+    # Pitch the left ankle so that the foot's toes point down, and keep pitching it.
+    pitch = JOINT_NAMES.index("l_ankle_pitch")
+    joints_q[pitch] += 0.25
+    joints_v[pitch] = 1.0
+    quat = np.array([1.0, 0, 0, 0])
+    est.GetInputPort("pelvis_orientation").FixValue(ctx, quat)
+    est.GetInputPort("pelvis_angular_velocity").FixValue(ctx, np.zeros(3))
+    est.GetInputPort("joint_state").FixValue(ctx, np.concatenate([joints_q, joints_v]))
+    est.GetInputPort("feet_in_contact").FixValue(ctx, np.array([1.0, 0.0]))
+    ctx.SetDiscreteState(est.EvalUniquePeriodicDiscreteUpdate(ctx))
+    v_est = est.GetOutputPort("estimated_state").Eval(ctx)[plant.num_positions():][3:6]
+
+    # The truth by Jacobians, pelvis at the origin: the toe edge that is lowest.
+    c = plant.CreateDefaultContext()
+    q, v = np.zeros(plant.num_positions()), np.zeros(plant.num_velocities())
+    q[:4], q[iq], v[iv] = quat, joints_q, joints_v
+    plant.SetPositions(c, q)
+    plant.SetVelocities(c, v)
+    foot = plant.GetBodyByName(FOOT_BODIES[Side.LEFT]).body_frame()
+    R = plant.CalcRelativeTransform(c, plant.world_frame(), foot).rotation().matrix()
+    z = SOLE_CORNERS @ R[2]
+    edge = SOLE_CORNERS[np.argsort(z)[:2]].mean(axis=0)
+    assert edge[0] == pytest.approx(SOLE_CORNERS[:, 0].max())        # it is the toe edge
+    W = plant.world_frame()
+
+    def point_velocity(p):
+        J = plant.CalcJacobianTranslationalVelocity(c, JacobianWrtVariable.kV, foot, p.reshape(3, 1), W, W)
+        return J @ v
+
+    assert v_est == pytest.approx(-point_velocity(edge), abs=1e-9)
+    centroid = -point_velocity(contact_reference_point_in_foot())
+    assert np.linalg.norm(centroid - v_est) > 0.05     # the fixed point would be 5+ cm/s off
