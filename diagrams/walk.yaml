@@ -1,7 +1,6 @@
 # Walking on flat ground (Sec. 4.1, 4.3.2, 4.5, 5.2; Fig. 16): start from a stop, walk, stop in
-# double support. SEA model, sensor noise and the estimator in the loop. (Work in progress: with
-# the estimator in the loop the robot falls after 4-9 steps; with the ground-truth debug switch,
-# --set 'estimator: {use_ground_truth_state: true}', it walks. See BUILD_NOTES.md.)
+# double support. SEA model, sensor noise and the estimator in the loop.
+# 30 steps start to stop (BUILD_NOTES.md, "Walking on flat ground").
 name: walk
 description: >
   Stand, start walking at 1 s at 0.35 m/s (0.30 m steps 0.20 m wide), stop at 25 s.

@@ -92,6 +92,12 @@ def sole_polygon_in_foot() -> np.ndarray:
     return np.array([[x1, w], [x0, w], [x0, -w], [x1, -w]])
 
 
+def sole_corners_in_foot() -> np.ndarray:
+    """Sole rectangle corners (4, 3) in the foot frame, metres: sole_polygon_in_foot's
+    order, at the sole's height (-SOLE_DEPTH)."""
+    return np.column_stack([sole_polygon_in_foot(), -SOLE_DEPTH * np.ones(4)])
+
+
 def sole_r_max() -> float:
     """r_max [m] of Sec. 4.2: the largest distance from the contact reference point to the
     sole's edge (its farthest corner), for a foot whose orientation may be chosen freely."""

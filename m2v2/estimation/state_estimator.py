@@ -22,12 +22,11 @@ from m2v2.model import (
     FOOT_BODIES,
     NUM_JOINTS,
     PELVIS,
-    SOLE_DEPTH,
     Side,
     contact_reference_point_in_foot,
     joint_position_indices,
     joint_velocity_indices,
-    sole_polygon_in_foot,
+    sole_corners_in_foot,
 )
 
 
@@ -73,7 +72,7 @@ class StateEstimatorParams:
 
 
 #: The sole's corners (4, 3) in the foot frame [m].
-SOLE_CORNERS = np.column_stack([sole_polygon_in_foot(), -SOLE_DEPTH * np.ones(4)])
+SOLE_CORNERS = sole_corners_in_foot()
 
 
 def rolling_contact_point(R_world_foot: np.ndarray, scale: float) -> np.ndarray:

@@ -18,6 +18,7 @@ from m2v2.control.swing_controller import SwingParams
 from m2v2.control.walking.commands import WalkSchedule
 from m2v2.control.walking.footstep_calculator import WalkingFootstepCalculator, WalkingStepParams
 from m2v2.control.walking.state_machine import WalkingStateMachine, WalkingTaskParams
+from m2v2.control.walking.toe_off import ToeOffSupport
 from m2v2.model import Posture
 
 
@@ -75,6 +76,15 @@ def build_walking_controller(plant: MultibodyPlant, period: float, posture: Post
     b.Connect(footstep.GetOutputPort("step_target"), machine.GetInputPort("step_target"))
     b.Connect(footstep.GetOutputPort("guide_point"), machine.GetInputPort("guide_point"))
     b.Connect(machine.GetOutputPort("desired_pelvis_rpy"), blocks.stance.GetInputPort("desired_pelvis_rpy"))
+    # Terminal stance: the stance controller sees the stance foot cut to its toe strip, so
+    # the CoP goes to the front edge and the heel may rise (Sec. 4.1).
+    toe_off = b.AddNamedSystem("toe_off_support", ToeOffSupport(params.walking.toe_off_depth))
+    feet = blocks.geometry.GetOutputPort("feet")
+    b.Disconnect(feet, blocks.stance.GetInputPort("feet"))
+    b.Connect(feet, toe_off.GetInputPort("feet"))
+    for name in ("toe_off", "support_side"):
+        b.Connect(machine.GetOutputPort(name), toe_off.GetInputPort(name))
+    b.Connect(toe_off.GetOutputPort("feet"), blocks.stance.GetInputPort("feet"))
     b.ExportOutput(command.get_output_port(), "walking_command")
     b.ExportOutput(footstep.GetOutputPort("planned_step"), "planned_step")
     return finish(blocks, "walking_controller")

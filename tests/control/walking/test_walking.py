@@ -1,10 +1,7 @@
-"""Closed loop, walking (Sec. 5.2): from a stop, steps, speed, touchdown accuracy and a
-commanded stop, with the ground-truth state fed to the controller.
-
-With the estimator in the loop the walk does not yet last (it falls after 4-9 steps: the leg
-kinematics' error while the rear foot rolls off in loading, BUILD_NOTES.md); these tests pin
-down the controller itself so that the estimator's work can be measured against them.
-"""
+"""Closed loop, walking (Sec. 5.2): from a stop, steps, speed, touchdown accuracy, the
+estimate's ICP error and a commanded stop, with the SEA model, sensor noise and the estimator
+in the loop (diagrams/walk.yaml as it is), and once on the ground-truth state so that the
+controller's own figures stay pinned down apart from the estimator's."""
 
 import pytest
 
@@ -27,22 +24,26 @@ def plant_and_omega0():
     return plant, omega0_of(nominal_com_height(plant, plant.GetModelInstanceByName("m2v2"), Posture()))
 
 
-def test_walks_from_a_stop_and_lands_where_it_aims(plant_and_omega0):
-    result = run_scenario(load_scenario(DIAGRAMS / "walk.yaml", data=["duration: 9.0", TRUE_STATE]))
+@pytest.mark.parametrize("state", ["estimated", "true"])
+def test_walks_from_a_stop_and_lands_where_it_aims(plant_and_omega0, state):
+    data = ["duration: 9.0"] + ([TRUE_STATE] if state == "true" else [])
+    result = run_scenario(load_scenario(DIAGRAMS / "walk.yaml", data=data))
     assert result.stood, result.summary()
     m = walking_metrics(result.logs, *plant_and_omega0)
-    print(f"walking, true state: {m.steps} steps, {m.average_speed:.3f} m/s, heading {m.heading_change:+.3f} rad, "
-          f"lateral {m.lateral_drift:+.3f} m, touchdown error max {m.touchdown_error_max * 100:.1f} cm")
+    print(f"walking, {state} state: {m.steps} steps, {m.average_speed:.3f} m/s, heading {m.heading_change:+.3f} rad, "
+          f"lateral {m.lateral_drift:+.3f} m, touchdown error max {m.touchdown_error_max * 100:.1f} cm, "
+          f"ICP estimate error {m.icp_error_rms * 100:.2f} cm RMS")
     assert m.steps >= 7
     assert m.average_speed > 0.25
     assert m.touchdown_error_max < 0.03
     assert abs(m.heading_change) < 0.2 and abs(m.lateral_drift) < 0.1
+    assert m.icp_error_rms < 0.02      # the estimate, logged beside the truth either way
 
 
 def test_a_commanded_stop_ends_in_double_support():
     stop = ("controller: !WalkingController {commands: {keyframes: [{time: 0, speed: 0}, {time: 1.0, speed: 0}, "
             "{time: 1.01, speed: 0.35}, {time: 4.0, speed: 0.35}, {time: 4.01, speed: 0}]}}")
-    result = run_scenario(load_scenario(DIAGRAMS / "walk.yaml", data=["duration: 7.0", TRUE_STATE, stop]))
+    result = run_scenario(load_scenario(DIAGRAMS / "walk.yaml", data=["duration: 7.0", stop]))
     assert result.stood, result.summary()
     states = result.logs["controller_state"][:, 0]
     assert result.steps_taken >= 3

@@ -5,6 +5,7 @@ import math
 
 import numpy as np
 import pytest
+import shapely
 from pydrake.common.value import AbstractValue
 from pydrake.systems.analysis import Simulator
 from shapely.geometry import Point, box
@@ -26,6 +27,7 @@ from m2v2.control.walking.state_machine import (
     swing_mode,
     walking_transition,
 )
+from m2v2.control.walking.toe_off import ToeOffSupport, toe_strip
 from m2v2.model import Posture, Side, standing_state
 
 
@@ -188,3 +190,33 @@ def test_state_machine_ports_from_a_stop(feet):
     assert d[0] > feet.reference[Side.LEFT, 0] and d[1] < feet.reference[Side.LEFT, 1]
     assert out("legs_in_stance") == pytest.approx([1.0, 1.0]) and out("toe_off")[0] == 0.0
     assert out("desired_pelvis_rpy") == pytest.approx([0.0, 0.0, 0.0])
+
+
+def test_toe_strip_is_the_front_of_the_sole(feet):
+    from m2v2.model import SOLE_X
+    sole = feet.corners[Side.LEFT]
+    strip = toe_strip(sole, 0.04)
+    full = shapely.Polygon(sole)
+    cut = shapely.Polygon(strip)
+    assert cut.is_valid and shapely.Polygon(strip).exterior.is_ccw
+    assert cut.area == pytest.approx(full.area * 0.04 / (SOLE_X[1] - SOLE_X[0]), rel=1e-9)
+    assert full.buffer(1e-9).contains(cut)
+    # Its far edge is the toe edge: the two toe corners are kept.
+    assert strip[0] == pytest.approx(sole[0]) and strip[3] == pytest.approx(sole[3])
+    assert toe_strip(sole, 1.0) == pytest.approx(sole)
+
+
+def test_toe_off_support_cuts_only_the_stance_foot_in_terminal_stance(feet):
+    block = ToeOffSupport(0.04)
+    ctx = block.CreateDefaultContext()
+    block.GetInputPort("feet").FixValue(ctx, AbstractValue.Make(feet))
+    block.GetInputPort("support_side").FixValue(ctx, [float(Side.RIGHT)])
+    block.GetInputPort("toe_off").FixValue(ctx, [0.0])
+    same = block.GetOutputPort("feet").Eval(ctx)                      # not in terminal stance
+    assert all(a.equals(b) for a, b in zip(same.polygons, feet.polygons))
+    block.GetInputPort("toe_off").FixValue(ctx, [1.0])
+    out = block.GetOutputPort("feet").Eval(ctx)
+    assert out.polygons[Side.LEFT].equals(feet.polygons[Side.LEFT])
+    assert out.polygons[Side.RIGHT].area == pytest.approx(feet.polygons[Side.RIGHT].area * 0.04 / 0.22)
+    assert out.vertices(Side.RIGHT) == [tuple(c) for c in toe_strip(feet.corners[Side.RIGHT], 0.04).tolist()]
+    assert feet.polygons[Side.RIGHT].area == pytest.approx(0.22 * 0.11)   # the input is untouched
