@@ -30,7 +30,7 @@ from pydrake.systems.framework import BasicVector, DiagramBuilder, LeafSystem
 from pydrake.systems.primitives import VectorLogSink
 
 from m2v2.analysis.signal_logs import SignalLogs
-from m2v2.control.support_geometry import controller_plant
+from m2v2.control.support_geometry import controller_plant, feet_state
 from m2v2.estimation.estimator import build_estimator
 from m2v2.experiments.scenario import load_scenario
 from m2v2.model import GRAVITY, standing_state
@@ -122,6 +122,22 @@ def main() -> int:
     print(f"  RMS double support {rms(double) * 100:.2f} cm, single support {rms(~double) * 100:.2f} cm, "
           f"0.1 s after touchdown {rms(after_td) * 100:.2f} cm ({len(touchdown_t)} touchdowns)")
     print(f"CoM velocity error RMS {np.sqrt(np.mean(verr[w] ** 2)):.3f} m/s, max {verr[w].max():.3f} m/s")
+    # What the controller acts on is the ICP relative to the feet it stands on: a drift of the
+    # whole estimate in the world (feet included) changes nothing it does.
+    plant = controller_plant(load_scenario(args.run_dir / "scenario.yaml").robot.model)
+    ctx = plant.CreateDefaultContext()
+    icp_e = icp(out["com"][:n], out["com_velocity"][:n], z0)
+    icp_t = icp(logs["com_true"][:n], logs["com_velocity_true"][:n], z0)
+    rel = []
+    for k in np.where(w & stance.any(axis=1))[0][::5]:
+        feet = []
+        for x in (out["estimated_state"][k], logs["plant_state"][k]):
+            plant.SetPositionsAndVelocities(ctx, x)
+            feet.append(feet_state(plant, ctx).reference[stance[k], :2].mean(axis=0))
+        rel.append(np.linalg.norm((icp_e[k] - feet[0]) - (icp_t[k] - feet[1])))
+    rel = np.array(rel)
+    print(f"ICP relative to the stance feet: error RMS {np.sqrt(np.mean(rel ** 2)) * 100:.2f} cm, "
+          f"max {rel.max() * 100:.2f} cm")
     zerr = np.abs(out["com"][:n, 2] - logs["com_true"][:n, 2])[w]
     print(f"CoM height error max {zerr.max() * 100:.2f} cm, at the end {zerr[-1] * 100:.2f} cm")
     return 0

@@ -3,7 +3,8 @@
 # 30 steps start to stop (BUILD_NOTES.md, "Walking on flat ground").
 name: walk
 description: >
-  Stand, start walking at 1 s at 0.35 m/s (0.30 m steps 0.20 m wide), stop at 25 s.
+  Stand, start walking at 1 s at 0.35 m/s in the paper's gait (0.35 m steps 0.20 m wide),
+  stop at 25 s.
 duration: 30.0
 control_period: 0.001
 robot:
@@ -13,6 +14,7 @@ robot:
     discrete_contact_approximation: lagged
   foot_contact: points
 controller: !WalkingController
+  footstep: {step_time_gain: 1.0}   # 0.35 m steps at 0.35 m/s (the paper's gait)
   commands:
     keyframes:
       - {time: 0.0, speed: 0.0, heading: 0.0}

@@ -153,6 +153,14 @@ class WalkingFootstepCalculator(LeafSystem):
                                       heading, p)
             x.init_x, x.init_y, x.speed = ref[0], ref[1], max(speed, 0.0)
         # Fig. 20: moved only when the initial step leaves the capture region or nears its edge.
-        ref = keep_in_region(np.array([x.init_x, x.init_y]), self._region.Eval(context), p.region_margin)
+        region = self._region.Eval(context)
+        if region.is_empty and not math.isnan(x.x):
+            # Nothing is capturable in one step just now (after a push the region can vanish
+            # for a few ticks while the stance foot rolls): hold the step where the region last
+            # put it. Falling back to the initial step instead threw a pushed step back to
+            # the undisturbed plan, 15 cm from where it was going (walk_push.yaml).
+            discrete_state.set_value(self._xd, x[:])
+            return
+        ref = keep_in_region(np.array([x.init_x, x.init_y]), region, p.region_margin)
         x.x, x.y = ref - reference_offset(x.yaw)
         discrete_state.set_value(self._xd, x[:])
