@@ -1,6 +1,7 @@
 """Command line: `m2v2 simulate SCENARIO.yaml [--set YAML]... [--out DIR] [--meshcat-html]`,
 `m2v2 diagram SCENARIO.yaml [--set YAML]... [--out FILE.svg]`,
 `m2v2 plot LOGS.npz [--signals a,b,...] [--out DIR]` (re-plot a saved run),
+`m2v2 interactive SCENARIO.yaml [--set YAML]... [--duration S]` (push it yourself, in Meshcat),
 `m2v2 sweep SPEC.yaml [--workers N | --dask ADDRESS] [--out DIR] [--table results.csv]`.
 
 Exit status: 0 the robot stayed up (recovered from every push), 3 it fell, 4 the simulation
@@ -91,6 +92,17 @@ def _plot(args) -> int:
     return 0
 
 
+def _interactive(args) -> int:
+    from m2v2.experiments.interactive import run_interactive
+    scenario = _load(args)
+    print(f"'{scenario.name}' paced at real time (Ctrl-C or the Stop button ends it) ...", flush=True)
+    try:
+        run_interactive(scenario, duration=args.duration)
+    except KeyboardInterrupt:
+        print("interrupted")
+    return 0
+
+
 def _sweep(args) -> int:
     from m2v2.experiments.sweep import ERROR, SpecError, run_sweep
     if args.workers is not None and args.workers < 1:
@@ -135,6 +147,13 @@ def main(argv=None) -> int:
     dia.add_argument("--set", **overrides)
     dia.add_argument("--out", help="output .svg path (default: out/<name>_diagram.svg)")
     dia.set_defaults(run=_diagram)
+    live = sub.add_parser("interactive", help="run a scenario at real time in Meshcat with a push button "
+                                              "(and walking sliders) and the overlays drawn live")
+    live.add_argument("scenario")
+    live.add_argument("--set", **overrides)
+    live.add_argument("--duration", type=float, help="stop after this much simulated time [s] "
+                                                     "(default: run until the Stop button)")
+    live.set_defaults(run=_interactive)
     plot = sub.add_parser("plot", help="re-plot a saved run's logs.npz without simulating")
     plot.add_argument("logs", help="a run's logs.npz, e.g. out/balance_push/logs.npz")
     plot.add_argument("--signals", help="comma-separated signal names to plot against time "

@@ -32,12 +32,15 @@ from m2v2.model import Posture
 @dataclass(frozen=True)
 class ControllerSetup:
     """What every controller builder is given besides its own parameters: the controller's
-    own MultibodyPlant of M2V2 (never the simulated one), its tick [s] and the nominal
-    standing posture."""
+    own MultibodyPlant of M2V2 (never the simulated one), its tick [s], the nominal
+    standing posture, and whether commands come from input ports."""
 
     plant: MultibodyPlant
     period: float
     posture: Posture
+    #: Commands come in through input ports (`walking_command`) instead of the params'
+    #: schedule: an interactive run's sliders drive them.
+    command_inputs: bool = False
 
 
 Builder = Callable[[typing.Any, ControllerSetup], System]
@@ -46,7 +49,8 @@ Builder = Callable[[typing.Any, ControllerSetup], System]
 CONTROLLERS: dict[type, Builder] = {
     JointPd: lambda p, s: JointPdController(s.posture.joint_positions(), s.period, p),
     BalanceController: lambda p, s: build_balance_controller(s.plant, s.period, s.posture, p),
-    WalkingController: lambda p, s: build_walking_controller(s.plant, s.period, s.posture, p),
+    WalkingController: lambda p, s: build_walking_controller(s.plant, s.period, s.posture, p,
+                                                             command_input=s.command_inputs),
 }
 
 #: The scenario's `controller` field: one of the registered types, chosen by YAML tag.

@@ -42,6 +42,7 @@ class ScenarioDiagram:
     initial_state: np.ndarray
     scenario: Scenario
     meshcat: Meshcat | None = None
+    overlay: System | None = None
 
 
 def _vector_outputs(system: System):
@@ -49,7 +50,8 @@ def _vector_outputs(system: System):
             if system.get_output_port(i).get_data_type() == PortDataType.kVectorValued]
 
 
-def build_scenario_diagram(scenario: Scenario, meshcat: Meshcat | None = None) -> ScenarioDiagram:
+def build_scenario_diagram(scenario: Scenario, meshcat: Meshcat | None = None,
+                           controls=None) -> ScenarioDiagram:
     """Wires the scenario's Diagram: the simulated robot (m2v2.robot.station), the estimator
     and the scenario's controller (Fig. 2 of the paper around the simulated robot).
 
@@ -58,6 +60,10 @@ def build_scenario_diagram(scenario: Scenario, meshcat: Meshcat | None = None) -
     vector output of the controller under its port name, every vector output of the station
     under its name (ground truth: `plant_state`, `com_true`, ...), and the estimator's outputs
     as `estimated_state`, `com_estimated`, `com_velocity_estimated`, ... (name + '_estimated').
+
+    `controls(builder)`, if given, adds command sources (m2v2.experiments.interactive) and
+    returns their output ports by name: `push_force_command` feeds the station's push input,
+    `walking_command` the controller's (which then takes commands from that input).
     """
     scenario.validate()
     period = scenario.control_period
@@ -72,8 +78,11 @@ def build_scenario_diagram(scenario: Scenario, meshcat: Meshcat | None = None) -
     estimator = builder.AddSystem(build_estimator(ctrl_plant, period, x0, scenario.estimator))
     for name in SENSOR_OUTPUTS:
         builder.Connect(station.diagram.GetOutputPort(name), estimator.GetInputPort(name))
-    controller = builder.AddSystem(build_controller(
-        scenario.controller, ControllerSetup(ctrl_plant, period, scenario.initial.posture)))
+    commands = controls(builder) if controls is not None else {}
+    controller = builder.AddSystem(build_controller(scenario.controller, ControllerSetup(
+        ctrl_plant, period, scenario.initial.posture, command_inputs="walking_command" in commands)))
+    if "push_force_command" in commands:
+        builder.Connect(commands["push_force_command"], station.diagram.GetInputPort("push_force_command"))
 
     if scenario.estimator.use_ground_truth_state:
         state_source = {"estimated_state": station.diagram.GetOutputPort("plant_state"),
@@ -88,6 +97,8 @@ def build_scenario_diagram(scenario: Scenario, meshcat: Meshcat | None = None) -
             builder.Connect(state_source[name], port)
         elif name in SENSOR_OUTPUTS:
             builder.Connect(station.diagram.GetOutputPort(name), port)
+        elif name in commands:
+            builder.Connect(commands[name], port)
         else:
             raise ValueError(f"controller input '{name}' is none of the signals a controller is given: "
                              f"{', '.join([*state_source, *SENSOR_OUTPUTS])}")
@@ -107,12 +118,18 @@ def build_scenario_diagram(scenario: Scenario, meshcat: Meshcat | None = None) -
     for port in _vector_outputs(controller):
         logger.log(port.get_name(), port)
 
+    overlay = None
     if meshcat is not None:
         MeshcatVisualizer.AddToBuilder(builder, station.diagram.GetOutputPort("query_object"), meshcat,
                                        MeshcatVisualizerParams(publish_period=1 / 32))
+        if scenario.visualization.enabled:
+            from m2v2.analysis.meshcat_overlay import add_meshcat_overlay
+            sources = {**state_source, **{p.get_name(): p for p in _vector_outputs(controller)},
+                       **{n: station.diagram.GetOutputPort(n) for n in ("measured_cop", "push_force")}}
+            overlay = add_meshcat_overlay(builder, meshcat, ctrl_plant, scenario.visualization, sources)
     diagram = builder.Build()
     diagram.set_name(f"m2v2_{scenario.name}")
-    return ScenarioDiagram(diagram, station, estimator, controller, logger, x0, scenario, meshcat)
+    return ScenarioDiagram(diagram, station, estimator, controller, logger, x0, scenario, meshcat, overlay)
 
 
 class Outcome(enum.Enum):
@@ -298,6 +315,8 @@ def run_scenario(scenario: Scenario, out_dir: str | pathlib.Path | None = None,
     simulator.set_monitor(monitor.check_state)
     if meshcat is not None and meshcat_html:
         meshcat.StartRecording(set_visualizations_while_recording=False)
+        if built.overlay is not None:
+            built.overlay.set_recording(True)
     simulator.Initialize()
     start = time.perf_counter()
     try:

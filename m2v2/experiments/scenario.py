@@ -20,6 +20,7 @@ from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource
 
 from m2v2 import params as check
+from m2v2.analysis.meshcat_overlay import OverlayParams
 from m2v2.control.controllers import CONTROLLERS, ControllerParams
 from m2v2.control.joint_pd import JointPd
 from m2v2.estimation.estimator import EstimatorParams
@@ -74,7 +75,9 @@ class Scenario:
     the controller's and estimator's tick, also the sensors' sample period; log_period: how
     often every signal is logged; seed: the sensor noise's random seed; estimator: the IMU
     and state estimators (and the ground-truth debug switch); controller: one controller type,
-    chosen by YAML tag (m2v2.control.controllers); pushes: at the hip midpoint (Sec. 5).
+    chosen by YAML tag (m2v2.control.controllers); pushes: at the hip midpoint (Sec. 5);
+    visualization: the Meshcat overlays (ICP, CoP, regions, steps, push) on or off, and their
+    rate, for runs with a Meshcat.
     """
 
     name: str = "stand"
@@ -90,6 +93,7 @@ class Scenario:
     controller: ControllerParams = field(default_factory=JointPd)
     pushes: list[Push] = field(default_factory=list)
     fall: FallParams = field(default_factory=FallParams)
+    visualization: OverlayParams = field(default_factory=OverlayParams)
 
     def validate(self) -> None:
         """Raises ScenarioError naming the first bad value by its YAML path."""
@@ -121,6 +125,7 @@ class Scenario:
         for i, p in enumerate(self.pushes):
             p.validate(f"pushes[{i}]")
         self.fall.validate("fall")
+        self.visualization.validate("visualization")
 
     def _validate_robot(self) -> None:
         r = self.robot

@@ -64,6 +64,8 @@ def push_force_at(pushes: list[Push], t: float) -> np.ndarray:
 class PushDisturbance(LeafSystem):
     """Applies a schedule of pushes to one body at a fixed point (Sec. 5).
 
+    Input `commanded_force` (3, N, world; optional): a force added to the schedule's, e.g.
+    from `m2v2 interactive`'s push button; unconnected, only the schedule pushes.
     Outputs `spatial_forces` (abstract list of ExternallyAppliedSpatialForce, for the plant's
     applied_spatial_force input) and `push_force` (3, N, world) for logging. The force is a
     discrete state sampled every `period` s, so a pulse whose start and duration are multiples
@@ -79,6 +81,7 @@ class PushDisturbance(LeafSystem):
         self._body_index = body_index
         self._point = np.asarray(point_in_body, dtype=float)
         self._state = self.DeclareDiscreteState(3)
+        self._commanded = self.DeclareVectorInputPort("commanded_force", 3)
         self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._update)
         self.DeclareAbstractOutputPort(
             "spatial_forces", lambda: AbstractValue.Make([ExternallyAppliedSpatialForce()]),
@@ -89,7 +92,10 @@ class PushDisturbance(LeafSystem):
 
     def _update(self, context, discrete_state):
         # Evaluated at event time t: the force that holds over [t, t + period).
-        discrete_state.set_value(self._state, push_force_at(self._pushes, context.get_time() + 1e-9))
+        force = push_force_at(self._pushes, context.get_time() + 1e-9)
+        if self._commanded.HasValue(context):
+            force += self._commanded.Eval(context)
+        discrete_state.set_value(self._state, force)
 
     def _spatial_forces(self, context, output):
         f = ExternallyAppliedSpatialForce()

@@ -65,7 +65,8 @@ def make_simulated_robot(robot: SimulatedRobot, pushes: list[Push], sample_perio
     sample_period [s]: the sensors draw fresh noise, and the pushes are sampled, once per
     period (the controller's tick).
 
-    Input: `desired_torque` (12) [N m], joint order of m2v2.model.JOINT_NAMES, to the SEAs.
+    Input: `desired_torque` (12) [N m], joint order of m2v2.model.JOINT_NAMES, to the SEAs;
+    `push_force_command` (3) [N, world; optional]: a push on top of `pushes` (interactive runs).
     Outputs, what the robot measures: `gyro` (3) [rad/s] and `accel` (3) [m/s^2] in the pelvis
       frame, `joint_state` (24: q [rad], v [rad/s] of the encoders);
     and what only the experimenter sees (logged, never wired to a controller unless a
@@ -95,6 +96,7 @@ def make_simulated_robot(robot: SimulatedRobot, pushes: list[Push], sample_perio
     builder.Connect(plant.get_contact_results_output_port(), plate.get_input_port())
 
     builder.ExportInput(sea.get_input_port(), "desired_torque")
+    builder.ExportInput(push.GetInputPort("commanded_force"), "push_force_command")
     builder.ExportOutput(sensors.gyro, "gyro")
     builder.ExportOutput(sensors.accel, "accel")
     builder.ExportOutput(sensors.joint_state, "joint_state")

@@ -9,7 +9,7 @@ from dataclasses import dataclass, field
 
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.systems.framework import Diagram, DiagramBuilder
-from pydrake.systems.primitives import TrajectorySource
+from pydrake.systems.primitives import PassThrough, TrajectorySource
 
 from m2v2.capturability.capture_region import CaptureRegionParams
 from m2v2.control.capture_point_controller import add_capture_point_blocks, finish
@@ -54,11 +54,14 @@ class WalkingController:
 
 
 def build_walking_controller(plant: MultibodyPlant, period: float, posture: Posture = Posture(),
-                             params: WalkingController = WalkingController()) -> Diagram:
+                             params: WalkingController = WalkingController(),
+                             command_input: bool = False) -> Diagram:
     """The walking controller Diagram on the controller's own `plant`; `posture` sets the
     desired pelvis height and (unless given) the 3D-LIPM's z0.
 
-    Inputs: `estimated_state`, `com` (3), `com_velocity` (3).
+    Inputs: `estimated_state`, `com` (3), `com_velocity` (3); with `command_input`, also
+    `walking_command` (2: speed [m/s], heading [rad]) in place of `params.commands`'s
+    schedule (e.g. `m2v2 interactive`'s sliders).
     Outputs: those of m2v2.control.capture_point_controller.finish (`desired_torque`,
     `legs_in_stance`, ...), and `walking_command` (2: speed [m/s], heading [rad]) and
     `planned_step` (3: the initial step's contact reference point and yaw).
@@ -68,9 +71,15 @@ def build_walking_controller(plant: MultibodyPlant, period: float, posture: Post
         WalkingFootstepCalculator(period, params.footstep), params.stance, params.swing,
         params.capture_region)
     b, machine, footstep = blocks.builder, blocks.machine, blocks.footstep
-    command = b.AddNamedSystem("walking_command", TrajectorySource(params.commands.trajectory()))
-    for system in (machine, footstep):
-        b.Connect(command.get_output_port(), system.GetInputPort("walking_command"))
+    if command_input:
+        b.ExportInput(machine.GetInputPort("walking_command"), "walking_command")
+        b.ConnectInput("walking_command", footstep.GetInputPort("walking_command"))
+        command = b.AddNamedSystem("walking_command_passthrough", PassThrough(2))
+        b.ConnectInput("walking_command", command.get_input_port())
+    else:
+        command = b.AddNamedSystem("walking_command", TrajectorySource(params.commands.trajectory()))
+        for system in (machine, footstep):
+            b.Connect(command.get_output_port(), system.GetInputPort("walking_command"))
     # The desired ICP leads toward the planned step, the body turns with it (Sec. 4.5.2-3).
     b.Connect(footstep.GetOutputPort("step_target"), machine.GetInputPort("step_target"))
     b.Connect(footstep.GetOutputPort("guide_point"), machine.GetInputPort("guide_point"))
