@@ -208,6 +208,7 @@ class MeshcatOverlay(LeafSystem):
         }
         self.DeclarePeriodicPublishEvent(1.0 / params.rate, 0.0, self._publish)
         self.DeclareInitializationPublishEvent(self._initialize)
+        self.DeclareForcedPublishEvent(self._publish)   # ForcedPublish draws now, e.g. after a reset
         self._region = _Shape(meshcat, f"{ROOT}/capture_region", Rgba(0.9, 0.2, 0.2, 0.35))
         # Filled too: WebGL draws lines one pixel wide whatever width is asked.
         self._support = _Shape(meshcat, f"{ROOT}/support_polygon", Rgba(0.2, 0.45, 1.0, 0.45))
