@@ -143,8 +143,8 @@ def run_interactive(scenario, meshcat: Meshcat | None = None, duration: float | 
     """Runs `scenario` paced at real time (Simulator.set_target_realtime_rate(1)) with the
     Meshcat controls and overlays, until `duration` [s] of simulated time (default: until the
     Stop button). A fall stops the robot's clock; Reset starts the run again from the initial
-    state. Says so, every `report_period` s of wall time, when the simulation cannot keep up
-    with real time.
+    state. Says so after `report_period` s of wall time when the simulation cannot keep up
+    with real time, then every 10 s at most.
     """
     from pydrake.common import RandomGenerator
 
@@ -200,5 +200,6 @@ def run_interactive(scenario, meshcat: Meshcat | None = None, duration: float | 
             rate = (context.get_time() - sim0) / wall
             if rate < 0.9:
                 print_fn(f"cannot keep up with real time: running at {rate:.2f}x at t = {context.get_time():.1f} s")
+                report_period = max(report_period, 10.0)   # said once; then now and then
             wall0, sim0 = time.monotonic(), context.get_time()
     print_fn(f"stopped at t = {context.get_time():.2f} s")
