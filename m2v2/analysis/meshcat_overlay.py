@@ -17,6 +17,7 @@ from dataclasses import dataclass
 
 import numpy as np
 import shapely
+from pydrake.common.eigen_geometry import AngleAxis
 from pydrake.geometry import Cylinder, Meshcat, Rgba, Sphere
 from pydrake.math import RigidTransform, RollPitchYaw, RotationMatrix
 from pydrake.multibody.plant import MultibodyPlant
@@ -94,13 +95,6 @@ def triangulate(pieces: list[np.ndarray], z: float) -> tuple[np.ndarray, np.ndar
     return vertices, faces
 
 
-def foot_outline_at(x: float, y: float, yaw: float) -> np.ndarray:
-    """The sole's corners (4, 2) [m] for a foot whose ankle is at (x, y) with `yaw` [rad]
-    (a step target, m2v2.control.*.footstep_calculator's `step_target`)."""
-    c, s = np.cos(yaw), np.sin(yaw)
-    return sole_polygon_in_foot() @ np.array([[c, s], [-s, c]]) + (x, y)
-
-
 def same_shape(a: np.ndarray | None, b: np.ndarray | None, tol: float = _SHAPE_TOLERANCE) -> bool:
     """Whether two vertex arrays describe the same drawing to within `tol` [m]."""
     if a is None or b is None:
@@ -109,17 +103,15 @@ def same_shape(a: np.ndarray | None, b: np.ndarray | None, tol: float = _SHAPE_T
 
 
 def arrow_pose(tail: np.ndarray, direction: np.ndarray) -> RigidTransform:
-    """The pose of an arrow drawn along +z of its frame, pointing along `direction` (3) and
-    ending at `tail` + length: a push drawn toward the point it pushes is posed at the point
-    minus the arrow, so its tip touches the hips."""
+    """The pose, in world, of an arrow modelled along its frame's +z from the origin: at
+    `tail` [m] (3), its +z along `direction` (3, any length but zero)."""
     d = direction / np.linalg.norm(direction)
     z = np.array([0.0, 0.0, 1.0])
     axis = np.cross(z, d)
     s, c = np.linalg.norm(axis), float(z @ d)
-    if s < 1e-9:
+    if s < 1e-9:   # along +z or -z: no unique axis
         R = RotationMatrix() if c > 0 else RotationMatrix.MakeXRotation(np.pi)
     else:
-        from pydrake.common.eigen_geometry import AngleAxis
         R = RotationMatrix(AngleAxis(np.arctan2(s, c), axis / s))
     return RigidTransform(R, tail)
 
@@ -178,7 +170,7 @@ class MeshcatOverlay(LeafSystem):
       `legs_in_stance` (2: left, right, 1 = stance): the support polygon (Sec. 4.2) and a
         footprint at each touchdown;
       `step_target` (3: swing ankle x, y [m], yaw [rad]; NaN for none): the planned step,
-        drawn as the sole outline there;
+        drawn as the sole there (filled);
       `push_force` (3) [N, world]: an arrow into the hip midpoint while nonzero.
     All positions are world frame, drawn on the ground plane (z = 0).
 

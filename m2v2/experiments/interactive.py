@@ -13,7 +13,7 @@ import time
 from dataclasses import dataclass
 
 import numpy as np
-from pydrake.geometry import Meshcat
+from pydrake.geometry import Meshcat, MeshcatParams
 from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
 from pydrake.systems.framework import LeafSystem
 
@@ -98,18 +98,27 @@ class PushButton(LeafSystem):
         output.SetFromVector(x[2:] if context.get_time() < x[1] - 1e-9 else np.zeros(3))
 
 
+def toward(current: float, target: float, max_step: float) -> float:
+    """`current` moved toward `target` by at most `max_step` (>= 0)."""
+    return current + min(max(target - current, -max_step), max_step)
+
+
 class WalkSliders(LeafSystem):
     """Meshcat sliders for the walking command (Sec. 4.3.2's v_des and walking direction).
 
-    Every `period` s it samples the sliders into its state. Output `walking_command` (2:
+    Every `period` s it samples the sliders into its state: the speed as set, the heading
+    turned toward the slider's at most `heading_rate` [rad/s] (a slider jumps; the walking
+    scenarios turn at 0.3 rad/s, diagrams/walk_turn.yaml). Output `walking_command` (2:
     speed [m/s], heading [rad], world yaw), for the walking controller's `walking_command`
     input (m2v2.control.walking.controller, built with command_input=True).
     """
 
-    def __init__(self, meshcat: Meshcat, period: float, speed_max: float = 0.5):
+    def __init__(self, meshcat: Meshcat, period: float, speed_max: float = 0.5, heading_rate: float = 0.3):
         super().__init__()
         check.positive("walk_sliders", "speed_max", speed_max)
+        check.positive("walk_sliders", "heading_rate", heading_rate)
         self._meshcat = meshcat
+        self._max_turn = heading_rate * period
         meshcat.AddSlider(WALK_SPEED, 0.0, speed_max, 0.01, 0.0)
         meshcat.AddSlider(WALK_HEADING, -180.0, 180.0, 5.0, 0.0)
         self._xd = self.DeclareDiscreteState(2)
@@ -118,8 +127,10 @@ class WalkSliders(LeafSystem):
             c.get_discrete_state(self._xd).value()), prerequisites_of_calc={self.xd_ticket()})
 
     def _update(self, context, discrete_state):
+        heading = context.get_discrete_state(self._xd).value()[1]
+        target = math.radians(self._meshcat.GetSliderValue(WALK_HEADING))
         discrete_state.set_value(self._xd, [self._meshcat.GetSliderValue(WALK_SPEED),
-                                            math.radians(self._meshcat.GetSliderValue(WALK_HEADING))])
+                                            toward(heading, target, self._max_turn)])
 
 
 def interactive_controls(meshcat: Meshcat, scenario, push: PushControlParams = PushControlParams()):
@@ -150,7 +161,7 @@ def run_interactive(scenario, meshcat: Meshcat | None = None, duration: float | 
 
     from m2v2.experiments.runner import Outcome, _Monitor, build_scenario_diagram
 
-    meshcat = meshcat or Meshcat()
+    meshcat = meshcat or Meshcat(MeshcatParams(host="localhost"))   # as the replays: this machine only
     built = build_scenario_diagram(scenario, meshcat, controls=interactive_controls(meshcat, scenario))
     meshcat.AddButton(STOP_BUTTON)
     meshcat.AddButton(RESET_BUTTON)

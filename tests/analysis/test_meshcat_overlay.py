@@ -11,14 +11,13 @@ from m2v2.analysis.meshcat_overlay import (
     MeshcatOverlay,
     OverlayParams,
     arrow_pose,
-    foot_outline_at,
     region_pieces,
     replay_contents,
     triangulate,
 )
 from m2v2.capturability.capture_region import vertices_vector
 from m2v2.control.support_geometry import controller_plant
-from m2v2.model import Posture, sole_polygon_in_foot, standing_state
+from m2v2.model import Posture, standing_state
 
 from conftest import DIAGRAMS, push
 
@@ -43,13 +42,12 @@ def test_a_non_convex_region_is_filled_exactly_not_by_its_hull():
     assert np.all(vertices[2] == 0.01)
 
 
-def test_foot_outline_and_arrow_pose():
-    np.testing.assert_allclose(foot_outline_at(1.0, 2.0, 0.0), sole_polygon_in_foot() + (1.0, 2.0))
-    turned = foot_outline_at(0.0, 0.0, np.pi / 2)
-    np.testing.assert_allclose(turned[:, 0], -sole_polygon_in_foot()[:, 1], atol=1e-12)
+def test_arrow_pose_points_along_the_push():
     X = arrow_pose(np.array([0.0, 0.0, 1.0]), np.array([0.0, -3.0, 0.0]))
     np.testing.assert_allclose(X.rotation().matrix()[:, 2], [0, -1, 0], atol=1e-12)   # +z along the push
     np.testing.assert_allclose(X.translation(), [0, 0, 1])
+    down = arrow_pose(np.zeros(3), np.array([0.0, 0.0, -2.0]))
+    np.testing.assert_allclose(down.rotation().matrix()[:, 2], [0, 0, -1], atol=1e-12)
 
 
 def test_params_are_checked():

@@ -25,6 +25,7 @@ from m2v2.experiments.interactive import (
     interactive_controls,
     push_force,
     run_interactive,
+    toward,
 )
 from m2v2.experiments.runner import build_scenario_diagram
 from m2v2.experiments.scenario import load_scenario
@@ -89,8 +90,11 @@ def test_walk_sliders_port(meshcat):
     context = sliders.GetMyContextFromRoot(simulator.get_context())
     meshcat.SetSliderValue(WALK_SPEED, 0.25)
     meshcat.SetSliderValue(WALK_HEADING, 45.0)
-    simulator.AdvanceTo(0.01)
+    simulator.AdvanceTo(1.0)     # the speed at once, the heading at 0.3 rad/s
+    np.testing.assert_allclose(sliders.get_output_port().Eval(context), [0.25, 0.3], atol=1e-3)
+    simulator.AdvanceTo(3.0)
     np.testing.assert_allclose(sliders.get_output_port().Eval(context), [0.25, math.pi / 4])
+    assert toward(0.0, -1.0, 0.25) == -0.25 and toward(0.9, 1.0, 0.25) == 1.0
 
 
 def test_the_push_and_the_walking_command_reach_the_walking_diagram(meshcat):
@@ -113,7 +117,10 @@ def test_the_push_and_the_walking_command_reach_the_walking_diagram(meshcat):
     command = logs["walking_command"]
     t = logs.t("walking_command")
     np.testing.assert_allclose(command[t < 0.1], 0.0)
-    np.testing.assert_allclose(command[t > 0.11], np.tile([0.3, math.radians(30.0)], ((t > 0.11).sum(), 1)))
+    after = t > 0.11
+    np.testing.assert_allclose(command[after, 0], 0.3)                   # the speed slider's
+    turning = np.diff(command[after, 1]) / np.diff(t[after])
+    np.testing.assert_allclose(turning, 0.3, rtol=1e-6)                   # toward 30 deg at 0.3 rad/s
     force = logs["push_force"]                          # what the plant was pushed with
     pushed = np.linalg.norm(force, axis=1) > 0
     assert pushed.any()
