@@ -7,14 +7,14 @@
   fig14_push_recovery_overhead.png  cf. Fig. 14: the recovery step seen from above (simulated)
   fig15_balance_push.png       Fig. 15: push force and 1-step capturability margin
   fig16_walking.png            Fig. 16: flat-ground walking in Meshcat (frames)
-  fig16_walking_overhead.png   cf. Fig. 16: flat-ground walking from above (ground-truth state)
+  fig16_walking_overhead.png   cf. Fig. 16: flat-ground walking from above
 
 The Meshcat frames need Node.js with playwright-core and Chromium (scripts/snapshots.js);
 without them those two files are skipped, and the script says why.
 
 Figs. 5-6 are computed directly (no simulation); 14-15 rerun diagrams/balance_push.yaml
-(5.5 s) and 16 runs diagrams/walk.yaml for 9 s on the ground-truth state (walking with the
-estimator in the loop is work in progress, BUILD_NOTES.md). Runs from any working directory.
+(5.5 s) and 16 runs diagrams/walk.yaml for 9 s (estimator in the loop, as every scenario).
+Runs from any working directory.
 """
 
 import argparse
@@ -183,8 +183,7 @@ def fig16(out: pathlib.Path) -> pathlib.Path:
     from m2v2.experiments.scenario import load_scenario
     from m2v2.model import Side
 
-    scenario = load_scenario(ROOT / "diagrams" / "walk.yaml", data=[
-        "duration: 9.0", "estimator: {use_ground_truth_state: true}"])
+    scenario = load_scenario(ROOT / "diagrams" / "walk.yaml", data=["duration: 9.0"])
     missing = _snapshot_tools()
     html_dir = pathlib.Path(tempfile.mkdtemp()) if missing is None else None
     result = _run(scenario, html_dir)
@@ -209,7 +208,7 @@ def fig16(out: pathlib.Path) -> pathlib.Path:
     ax.legend(fontsize=8, loc="upper left")
     ax.set_xlabel("x [m]")
     ax.set_ylabel("y [m]")
-    ax.set_title(f"cf. Fig. 16 (simulated, ground-truth state): {result.steps_taken} steps in "
+    ax.set_title(f"cf. Fig. 16 (simulated): {result.steps_taken} steps in "
                  f"{t[-1] - 1.0:.0f} s, {speed:.2f} m/s average")
     fig.tight_layout()
     files = [_save(fig, out / "fig16_walking_overhead.png")]
@@ -221,7 +220,7 @@ def fig16(out: pathlib.Path) -> pathlib.Path:
         x = float(np.interp(tk, t, com[:, 0]))
         shots.append({"t": tk, "camera": [x + 0.6, 1.7, 1.2], "target": [x, 0.0, 0.45]})
     files.append(snapshot_strip(html_dir / "replay.html", shots, out / "fig16_walking.png",
-                                "Fig. 16 (simulated, ground-truth state): walking on flat ground, every 1.5 s"))
+                                "Fig. 16 (simulated): walking on flat ground, every 1.5 s"))
     return files
 
 

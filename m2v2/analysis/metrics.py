@@ -36,7 +36,10 @@ def estimator_errors(logs: SignalLogs, t_start: float = 0.01, t_end: float = np.
 @dataclass
 class Touchdown:
     """One landing: when [s], which foot (Side value), where its ankle truly was (x, y) [m] and
-    the step target it was aimed at (x, y) [m]; error [m] is their distance."""
+    the step target it was aimed at (x, y) [m], both in the stance foot's frame (its ankle,
+    its yaw) -- the landing from the true state, the target from the estimate the controller
+    planned it in -- so that the estimate's drift in the world, which the robot cannot see
+    and which does not move it, is not counted; error [m] is their distance."""
 
     time: float
     side: int
@@ -55,9 +58,11 @@ class WalkingMetrics:
 
     steps: touchdowns counted; walking_time [s]: from the first lift-off to the last touchdown;
     distance [m]: of the CoM over that time; average_speed [m/s] = distance / walking_time;
-    heading_change [rad]: of the pelvis from start to end; lateral_drift [m]: the CoM's final
-    offset from the start's walking line (for a straight walk); touchdowns: every landing with
-    its error; icp_error_rms [m]: estimated vs true ICP, RMS while walking."""
+    heading_change [rad]: of the pelvis from start to end; heading_drift_max [rad]: its largest
+    change from the start while walking, up to the touchdown before the last (for a straight
+    walk); lateral_drift [m]: the CoM's final offset from the start's walking line (for a
+    straight walk); touchdowns: every landing with its error; icp_error_rms [m]: estimated vs
+    true ICP relative to the feet in stance (each from its own state), RMS while walking."""
 
     steps: int
     walking_time: float
@@ -67,6 +72,7 @@ class WalkingMetrics:
     lateral_drift: float
     touchdowns: list[Touchdown]
     icp_error_rms: float
+    heading_drift_max: float = 0.0
 
     @property
     def touchdown_error_max(self) -> float:
@@ -89,12 +95,26 @@ def walking_metrics(logs: SignalLogs, plant, omega0: float) -> WalkingMetrics:
     feet = [plant.GetBodyByName(name).body_frame() for name in FOOT_BODIES]
     pelvis = plant.GetBodyByName(PELVIS)
     touchdowns = []
-    x = logs["plant_state"]
+    x, x_est = logs["plant_state"], logs["estimated_state"]
+    W = plant.world_frame()
+
+    def in_foot(state, side, point_xy):
+        """point_xy (world) in foot `side`'s ankle frame, by its yaw, at `state`."""
+        plant.SetPositionsAndVelocities(ctx, state)
+        X = plant.CalcRelativeTransform(ctx, W, feet[side])
+        R = X.rotation().matrix()
+        yaw = np.arctan2(R[1, 0], R[0, 0])
+        c, s_ = np.cos(yaw), np.sin(yaw)
+        d = np.asarray(point_xy) - X.translation()[:2]
+        return np.array([c * d[0] + s_ * d[1], -s_ * d[0] + c * d[1]])
+
     for k in landed:
-        side = int(states[k - 1].support_side.other)   # the leg that was swinging
+        stance = states[k - 1].support_side
+        side = int(stance.other)   # the leg that was swinging
         plant.SetPositionsAndVelocities(ctx, x[k])
-        ankle = plant.CalcRelativeTransform(ctx, plant.world_frame(), feet[side]).translation()[:2]
-        touchdowns.append(Touchdown(float(t[k]), side, ankle, logs["step_target"][k - 1, :2].copy()))
+        ankle = plant.CalcRelativeTransform(ctx, W, feet[side]).translation()[:2]
+        touchdowns.append(Touchdown(float(t[k]), side, in_foot(x[k], int(stance), ankle),
+                                    in_foot(x_est[k - 1], int(stance), logs["step_target"][k - 1, :2])))
     if len(moving) == 0 or len(landed) == 0:
         return WalkingMetrics(0, 0.0, 0.0, 0.0, 0.0, 0.0, touchdowns, float("nan"))
     k0, k1 = moving[0], landed[-1]
@@ -111,8 +131,21 @@ def walking_metrics(logs: SignalLogs, plant, omega0: float) -> WalkingMetrics:
     heading = float(np.arctan2(np.sin(pelvis_yaw(len(t) - 1) - yaw0), np.cos(pelvis_yaw(len(t) - 1) - yaw0)))
     line = np.array([-np.sin(yaw0), np.cos(yaw0)])
     lateral = float((com[-1, :2] - com[0, :2]) @ line)
+    drift_end = landed[-2] if len(landed) > 1 else k1
+    drift = max((abs(float(np.arctan2(np.sin(pelvis_yaw(k) - yaw0), np.cos(pelvis_yaw(k) - yaw0))))
+                 for k in range(k0, drift_end + 1, max(1, (drift_end - k0) // 200))), default=0.0)
     icp_true = com[:, :2] + logs["com_velocity_true"][:, :2] / omega0
-    window = slice(k0, k1 + 1)
-    err = np.linalg.norm(logs["icp"][window] - icp_true[window], axis=1)
+    stance = logs["legs_in_stance"] > 0.5
+    err = []
+    for k in range(k0, k1 + 1, 5):   # every 5th sample: the feet need the kinematics
+        legs = np.flatnonzero(stance[k])
+        if len(legs) == 0:
+            continue
+        rel = []
+        for state in (x_est[k], x[k]):
+            plant.SetPositionsAndVelocities(ctx, state)
+            rel.append(np.mean([plant.CalcRelativeTransform(ctx, W, feet[i]).translation()[:2] for i in legs], axis=0))
+        err.append(np.linalg.norm((logs["icp"][k] - rel[0]) - (icp_true[k] - rel[1])))
+    err = np.array(err)
     return WalkingMetrics(len(landed), walking_time, distance, distance / walking_time if walking_time > 0 else 0.0,
-                          heading, lateral, touchdowns, float(np.sqrt(np.mean(err ** 2))))
+                          heading, lateral, touchdowns, float(np.sqrt(np.mean(err ** 2))), drift)
