@@ -13,10 +13,11 @@ from pydrake.systems.framework import Diagram, DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource
 
 from m2v2 import params as check
-from m2v2.capturability.capture_region import CaptureRegionParams
+from m2v2.capturability.capture_region import CaptureRegionParams, omega0_of
 from m2v2.control.balance.footstep_calculator import FootstepCalculator, FootstepParams
 from m2v2.control.balance.state_machine import BalanceTaskParams, StateMachine
-from m2v2.control.capture_point_controller import add_capture_point_blocks, finish
+from m2v2.control.balance.step_choice import StepCapturability
+from m2v2.control.capture_point_controller import add_capture_point_blocks, finish, with_model_z0
 from m2v2.control.stance_controller import StanceParams
 from m2v2.control.swing_controller import SwingParams
 from m2v2.model import Posture
@@ -58,12 +59,21 @@ def build_balance_controller(plant: MultibodyPlant, period: float, posture: Post
     `leg_support_fractions`, `fz`, `body_torque`, `foot_reference_points`, `step_target`,
     `swing_foot_desired`, `w_comp`, `steps_taken`.
     """
+    # The step choice (which leg, one step or two) uses the capture region calculator's model.
+    region = with_model_z0(params.capture_region, plant, posture)
+    capturability = StepCapturability(omega0_of(region.z0), region.r_max, region.l_max, params.balance.min_swing_time)
     blocks = add_capture_point_blocks(
         DiagramBuilder(), plant, period, posture,
-        StateMachine(period, params.balance, allowable_margin=params.footstep.region_margin),
-        FootstepCalculator(period, params.footstep, min_step_width=params.balance.min_step_width),
+        StateMachine(period, params.balance, allowable_margin=params.footstep.region_margin,
+                     capturability=capturability),
+        FootstepCalculator(period, params.footstep, min_step_width=params.balance.min_step_width,
+                           capturability=capturability),
         params.stance, params.swing, params.capture_region)
     b = blocks.builder
+    # A short first step (push toward the stance side) tells the state machine a second is owed.
+    b.Connect(blocks.footstep.GetOutputPort("short_step"), blocks.machine.GetInputPort("short_step"))
+    b.Connect(blocks.machine.GetOutputPort("time_to_step"), blocks.footstep.GetInputPort("time_to_step"))
+    b.Connect(blocks.machine.GetOutputPort("short_step_allowed"), blocks.footstep.GetInputPort("short_step_allowed"))
     # Eq. 1 steps toward the ICP; the body's attitude is a constant.
     b.Connect(blocks.capture.GetOutputPort("icp"), blocks.footstep.GetInputPort("icp"))
     rpy = b.AddNamedSystem("desired_pelvis_rpy", ConstantVectorSource(

@@ -3,6 +3,9 @@
 Eq. 1 puts the step a fixed length toward the ICP, recomputed for the first 0.1 s after the
 ICP leaves the foot and then fixed; the location is then kept inside the 1-step capture
 region by a margin (Sec. 4.3). The foot's orientation is the stance foot's, never adjusted.
+When the 1-step region on the swing leg's own side is empty (a push toward the stance side),
+the step is a short one into the 2-step region instead (step_choice), and flagged so the
+state machine has the other leg take the second step.
 """
 
 import math
@@ -16,8 +19,11 @@ from pydrake.systems.framework import LeafSystem
 from shapely.geometry import Polygon
 
 from m2v2 import params as check
+from m2v2.capturability.capture_region import CaptureRegionParams
+from m2v2.capturability.geometry import disk
+from m2v2.control.balance.step_choice import StepCapturability, short_step_region
 from m2v2.control.footsteps import keep_in_region, no_cross_over_region, reference_offset
-from m2v2.model import Side
+from m2v2.model import SOLE_HALF_WIDTH, Side
 
 
 def balancing_step(stance_ankle: np.ndarray, icp: np.ndarray, step_length: float) -> np.ndarray:
@@ -33,24 +39,29 @@ def balancing_step(stance_ankle: np.ndarray, icp: np.ndarray, step_length: float
 class FootstepParams:
     """step_length [m]: Eq. 1's l_step; adjust_time [s]: how long after the ICP leaves the
     foot Eq. 1 keeps being recomputed (0.1 s in the paper); region_margin [m]: how far inside
-    the capture region the step is kept."""
+    the capture region the step is kept; short_step_width [m]: how far to its own side of the
+    stance foot's reference point a short step's reference point lands at least (the first
+    of two steps, step_choice; no region margin): the soles' width (2 x 0.055 m) plus 2 cm,
+    so the second step starts as near the ICP as the feet allow."""
 
     step_length: float = 0.30
     adjust_time: float = 0.1
     region_margin: float = 0.03
+    short_step_width: float = 0.13
 
     def validate(self, where: str = "footstep") -> None:
         """Raises ValueError naming the bad field by its YAML path."""
         check.positive(where, "step_length", self.step_length)
         check.nonnegative(where, "adjust_time", self.adjust_time)
         check.nonnegative(where, "region_margin", self.region_margin)
+        check.number(where, "short_step_width", self.short_step_width, lo=2.0 * SOLE_HALF_WIDTH)
 
 
 #: The footstep calculator's discrete state: the initial step r_step,init (x, y) [m], when the
 #: ICP left the foot [s] (NaN: not yet), the stance foot's yaw then [rad], the current step
-#: (x, y) [m] (the swing ankle's target).
-StepState = namedview("StepState", ["init_x", "init_y", "since", "yaw", "x", "y"])
-_NO_STEP = (math.nan, math.nan, math.nan, 0.0, math.nan, math.nan)
+#: (x, y) [m] (the swing ankle's target), and 1.0 if it is the short first of two steps.
+StepState = namedview("StepState", ["init_x", "init_y", "since", "yaw", "x", "y", "short"])
+_NO_STEP = (math.nan, math.nan, math.nan, 0.0, math.nan, math.nan, 0.0)
 
 
 class FootstepCalculator(LeafSystem):
@@ -59,24 +70,36 @@ class FootstepCalculator(LeafSystem):
     Inputs: `feet` (abstract FeetState), `support_side` (1: Side value, -1 none),
       `icp` (2) [m], `capture_region` (abstract shapely geometry, for the contact reference
       point), `stepping` (1: > 0.5 once the state machine has started the step).
+      `time_to_step` (1) [s]: t_s,min - t, read only for a short step (may stay unconnected
+      when `capturability` is None); `short_step_allowed` (1: > 0.5 if this step may be the
+      short first of two; unconnected: allowed).
     min_step_width [m]: the step's reference point keeps at least this far to the swing
       leg's side of the stance foot's (BalanceTaskParams.min_step_width).
+    capturability: the 3D-LIPM numbers for the 2-step region; None: never a short step (the
+      1-step rule alone, an empty region leaving Eq. 1's point).
     Outputs: `step_target` (3: swing ankle x, y [m], yaw [rad]) and `guide_point` (2: the
       planned step's contact reference point, for the stance controller's guide line; NaN
-      before a step is planned).
+      before a step is planned); `short_step` (1: 1.0 while the step is the short first of
+      two).
     State: StepState.
     """
 
-    def __init__(self, period: float, params: FootstepParams = FootstepParams(), min_step_width: float = 0.15):
+    def __init__(self, period: float, params: FootstepParams = FootstepParams(), min_step_width: float = 0.15,
+                 capturability: StepCapturability | None = None):
         super().__init__()
         params.validate()
         self._params = params
         self._min_width = min_step_width
+        self._capturability = capturability
+        # The farthest a step may go: the capture region's l_max.
+        self._reach = CaptureRegionParams().l_max if capturability is None else capturability.l_max
         self._feet = self.DeclareAbstractInputPort("feet", AbstractValue.Make(None))
         self._side = self.DeclareVectorInputPort("support_side", 1)
         self._icp = self.DeclareVectorInputPort("icp", 2)
         self._region = self.DeclareAbstractInputPort("capture_region", AbstractValue.Make(Polygon()))
         self._stepping = self.DeclareVectorInputPort("stepping", 1)
+        self._time_to_step = self.DeclareVectorInputPort("time_to_step", 1)
+        self._allowed = self.DeclareVectorInputPort("short_step_allowed", 1)
         self._xd = self.DeclareDiscreteState(np.array(_NO_STEP))
         self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._update)
         state_only = {self.xd_ticket()}
@@ -84,6 +107,11 @@ class FootstepCalculator(LeafSystem):
             self._target(self._step(c))), prerequisites_of_calc=state_only)
         self.DeclareVectorOutputPort("guide_point", 2, lambda c, o: o.SetFromVector(
             self._guide(self._step(c))), prerequisites_of_calc=state_only)
+        self.DeclareVectorOutputPort("short_step", 1, lambda c, o: o.SetAtIndex(
+            0, self._step(c).short), prerequisites_of_calc=state_only)
+
+    def _short_allowed(self, context) -> bool:
+        return not self._allowed.HasValue(context) or self._allowed.Eval(context)[0] > 0.5
 
     def _step(self, context) -> StepState:
         return StepState(context.get_discrete_state(self._xd).value())
@@ -117,7 +145,27 @@ class FootstepCalculator(LeafSystem):
         # on the swing leg's own side: the region is the allowable CoP region offset by r_max,
         # which reaches back toward the stance foot, so it is cut to the step's own rule.
         own_side = no_cross_over_region(feet.reference[side, :2], x.yaw, side.other, self._min_width, 2.0)
-        ref = keep_in_region(np.array([x.init_x, x.init_y]) + offset,
-                             self._region.Eval(context).intersection(own_side), p.region_margin)
+        region = self._region.Eval(context).intersection(own_side)
+        aim = np.array([x.init_x, x.init_y]) + offset
+        c = self._capturability
+        if c is not None and region.is_empty and self._short_allowed(context):
+            # Nothing to catch in one step on this side (from the start, a push toward the
+            # stance side; or later, the ICP running away during the swing): the first of two.
+            x.short = 1.0
+        margin = p.region_margin
+        if x.short > 0.5:
+            # The short step: into the 2-step region, as near the ICP as it reaches (the
+            # stance for the second step), as close beside the stance foot as the soles
+            # allow; it stays a short step once decided.
+            near = no_cross_over_region(feet.reference[side, :2], x.yaw, side.other, p.short_step_width, 2.0)
+            region = short_step_region(feet.polygons[side], feet.reference[side, :2], self._icp.Eval(context),
+                                       near, float(self._time_to_step.Eval(context)[0]), c)
+            aim, margin = np.asarray(self._icp.Eval(context), dtype=float), 0.0
+        elif region.is_empty:
+            # Nothing capturable in one step: as far toward the ICP as a step reaches (Eq. 1's
+            # fixed length may fall short), and never across the stance foot.
+            region = own_side.intersection(disk(feet.reference[side, :2], self._reach, quad_segs=8))
+            aim = np.asarray(self._icp.Eval(context), dtype=float)
+        ref = keep_in_region(aim, region, margin)
         x.x, x.y = ref - offset
         discrete_state.set_value(self._xd, x[:])

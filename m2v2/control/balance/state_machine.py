@@ -4,10 +4,14 @@ One structure for both tasks: the nine states of Fig. 3 (stop in double support,
 either side, and the six walking states that pair one stance phase with one swing phase);
 the task decides the actions and transition conditions. The balancing task (Sec. 5.1) uses
 stop -> transfer -> mid stance/mid swing (balancing on one leg, the other foot held up; a
-recovery step once pushed) -> terminal stance/terminal swing -> stop at touchdown.
+recovery step once pushed) -> terminal stance/terminal swing -> stop at touchdown. A push in
+double support (standing or in the transfer) starts a step too, on the foot the capture
+regions favour (step_choice); a short first step (the footstep calculator's, for a push
+toward the stance side) is followed by a second one with the other leg.
 """
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -17,6 +21,7 @@ from pydrake.systems.framework import LeafSystem
 from shapely.geometry import Point, Polygon
 
 from m2v2 import params as check
+from m2v2.control.balance.step_choice import StepCapturability, stance_for_capture
 from m2v2.control.footsteps import allowable_cop_regions
 from m2v2.control.gait import ControllerState, SwingMode, single_support_state, terminal_state, transfer_state
 from m2v2.control.support_geometry import support_polygon
@@ -46,7 +51,9 @@ class BalanceTaskParams:
     outside the support polygon, after the delay into the state. Not after a recovery step:
     then the estimated ICP is off by centimetres for a while (the recovery step's foot roll
     and the body's yaw, see "Balancing push recovery"), and stepping again on it fell where
-    standing recovered (25 N s forward, 0.05 s)."""
+    standing recovered (25 N s forward, 0.05 s). second_step_delay [s]: after the touchdown
+    of a short first step the second step starts this long into double support if the ICP
+    is then out of the support polygon by the margin (the rule above, for the step owed)."""
 
     balance_side: str = "none"
     balance_start: float = 0.5
@@ -60,6 +67,7 @@ class BalanceTaskParams:
     transfer_timeout: float = 2.5
     double_support_step_delay: float = 0.2
     double_support_step_margin: float = 0.01
+    second_step_delay: float = 0.05
 
     def validate(self, where: str = "balance") -> None:
         """Raises ValueError naming the bad field by its YAML path."""
@@ -67,7 +75,7 @@ class BalanceTaskParams:
         for name in ("balance_start", "transfer_tolerance", "transfer_min_time",
                      "transfer_settle_time", "min_swing_time", "touchdown_height",
                      "touchdown_timeout", "min_step_width", "transfer_timeout",
-                     "double_support_step_delay", "double_support_step_margin"):
+                     "double_support_step_delay", "double_support_step_margin", "second_step_delay"):
             check.nonnegative(where, name, getattr(self, name))
 
 
@@ -87,11 +95,14 @@ def desired_icp_for_balancing(state: ControllerState, feet_polygons: list[Polygo
 @dataclass
 class BalanceMemory:
     """What the balancing transitions remember besides the state: since when the ICP has been
-    settled (NaN: not), when the step started (NaN: no step), how many steps were taken."""
+    settled (NaN: not), when the step started (NaN: no step), how many steps were taken, and
+    and the stance foot of the second step owed after a short first one (the foot that short
+    step put down; None: no step owed)."""
 
     settled_since: float = math.nan
     step_start: float = math.nan
     steps_taken: int = 0
+    second_step_stance: Side | None = None
 
 
 def swing_mode_of(state: ControllerState, memory: BalanceMemory) -> SwingMode:
@@ -118,21 +129,34 @@ def stance_for_a_step(feet_polygons: list[Polygon], icp: np.ndarray) -> Side:
 
 def balance_transition(state: ControllerState, time_in_state: float, t: float, icp: np.ndarray,
                        feet_polygons: list[Polygon], memory: BalanceMemory, params: BalanceTaskParams,
-                       swing_sole_height: float = math.inf, trajectory_done: bool = False
+                       swing_sole_height: float = math.inf, trajectory_done: bool = False,
+                       short_step: bool = False, choose_stance: Callable[[], Side | None] | None = None
                        ) -> tuple[ControllerState, BalanceMemory]:
     """The balancing task's next state (Fig. 3 with the balancing transitions, Sec. 5.1):
     stop -> transfer -> one-leg balance (mid stance, swing leg held) -> a step once the ICP
     leaves the stance foot (mid swing) -> terminal swing once the swing trajectory is done ->
     stop in double support at touchdown. A push that takes the ICP out of the double-support
-    polygon (standing or transferring) starts a step at once (stance_for_a_step). Returns
-    (next state, updated memory)."""
-    m = BalanceMemory(memory.settled_since, memory.step_start, memory.steps_taken)
-    if (not state.single_support and m.steps_taken == 0 and time_in_state >= params.double_support_step_delay
-            and support_polygon_of(state, feet_polygons).distance(Point(icp)) > params.double_support_step_margin):
-        # Pushed out of double support (standing or transferring): step now (Sec. 4.2: the
-        # robot is not 0-step capturable), onto the foot that lets the other step outward.
-        m.settled_since, m.step_start = math.nan, t
-        return single_support_state(stance_for_a_step(feet_polygons, icp)), m
+    polygon (standing or transferring) starts a step at once, on the foot `choose_stance()`
+    returns (the capture regions' choice) or, if that is None or not given,
+    stance_for_a_step's. short_step: the footstep calculator's flag that the step under way is
+    the short first of two; at its touchdown the second step is owed, standing on the foot
+    just put down, and taken after second_step_delay if the ICP is still out of the support
+    polygon. Returns (next state, updated memory)."""
+    m = BalanceMemory(memory.settled_since, memory.step_start, memory.steps_taken, memory.second_step_stance)
+    if not state.single_support:
+        outside = support_polygon_of(state, feet_polygons).distance(Point(icp)) > params.double_support_step_margin
+        if m.second_step_stance is not None:
+            if time_in_state >= params.second_step_delay:
+                stance, m.second_step_stance = m.second_step_stance, None
+                if outside:   # the step that captures, with the leg the short step freed
+                    m.settled_since, m.step_start = math.nan, t
+                    return single_support_state(stance), m
+        elif m.steps_taken == 0 and time_in_state >= params.double_support_step_delay and outside:
+            # Pushed out of double support (standing or transferring): step now (Sec. 4.2:
+            # the robot is not 0-step capturable).
+            m.settled_since, m.step_start = math.nan, t
+            stance = choose_stance() if choose_stance is not None else None
+            return single_support_state(stance if stance is not None else stance_for_a_step(feet_polygons, icp)), m
     if state == ControllerState.STOP_IN_DOUBLE_SUPPORT:
         if (params.balance_side != "none" and m.steps_taken == 0 and t >= params.balance_start
                 and time_in_state > 0):
@@ -164,13 +188,17 @@ def balance_transition(state: ControllerState, time_in_state: float, t: float, i
     if swing_sole_height <= params.touchdown_height or time_in_state >= params.touchdown_timeout:
         m.step_start = math.nan
         m.steps_taken += 1
+        # Only a first step is ever short; the second stands on the foot it put down.
+        m.second_step_stance = side.other if short_step and m.steps_taken == 1 else None
         return ControllerState.STOP_IN_DOUBLE_SUPPORT, m
     return state, m
 
 
 #: The state machine's discrete state: the controller state s, when it was entered [s], and
-#: the BalanceMemory (settled since, step start [s], steps taken).
-MachineState = namedview("MachineState", ["state", "entered", "settled_since", "step_start", "steps_taken"])
+#: the BalanceMemory (settled since, step start [s], steps taken, the owed second step's
+#: stance: Side value, -1 none).
+MachineState = namedview("MachineState", ["state", "entered", "settled_since", "step_start", "steps_taken",
+                                          "second_step_stance"])
 
 
 class StateMachine(LeafSystem):
@@ -178,12 +206,16 @@ class StateMachine(LeafSystem):
     (MachineState).
 
     Inputs: `feet` (abstract FeetState), `icp` (2) [m], `trajectory_done` (1, the swing
-      controller's).
+      controller's), `short_step` (1, the footstep calculator's; unconnected reads 0).
+    capturability: the 3D-LIPM numbers by which a step out of double support picks its
+      stance foot (step_choice.stance_for_capture); None: stance_for_a_step's rule.
     Outputs (from the state; no direct feedthrough except where noted):
       `controller_state` (1, ControllerState value); `time_in_state` (1) [s];
       `legs_in_stance` (2: left, right), also the estimator's feet in contact;
       `support_side` (1: Side value, -1 none); `swing_mode` (1, SwingMode);
       `stepping` (1: 1 while a recovery step is under way); `steps_taken` (1);
+      `short_step_allowed` (1: 1 before the first recovery step, which alone may be the short
+      first of two -- the second must be the step that captures, never another short one);
       `time_to_step` (1) [s]: t_s,min - t for the capture region;
       `desired_icp` (2) [m], `support_polygon` (abstract shapely Polygon),
       `allowable_cop_regions` (abstract list of Polygons: no cross-over steps) and
@@ -191,18 +223,21 @@ class StateMachine(LeafSystem):
     """
 
     def __init__(self, period: float, params: BalanceTaskParams = BalanceTaskParams(),
-                 allowable_size: float = 1.0, allowable_margin: float = 0.0):
+                 allowable_size: float = 1.0, allowable_margin: float = 0.0,
+                 capturability: StepCapturability | None = None):
         super().__init__()
         params.validate()
         self._params = params
         self._size = allowable_size
         self._allowable_width = params.min_step_width - allowable_margin
+        self._capturability = capturability
         self._feet = self.DeclareAbstractInputPort("feet", AbstractValue.Make(None))
         self._icp = self.DeclareVectorInputPort("icp", 2)
         self._done = self.DeclareVectorInputPort("trajectory_done", 1)
+        self._short = self.DeclareVectorInputPort("short_step", 1)
         x0 = MachineState(np.zeros(len(MachineState._fields)))
         x0.state, x0.entered = float(ControllerState.STOP_IN_DOUBLE_SUPPORT), 0.0
-        x0.settled_since, x0.step_start, x0.steps_taken = math.nan, math.nan, 0.0
+        x0.settled_since, x0.step_start, x0.steps_taken, x0.second_step_stance = math.nan, math.nan, 0.0, -1.0
         self._xd = self.DeclareDiscreteState(x0[:])
         self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._update)
         state_only = {self.xd_ticket()}
@@ -216,6 +251,7 @@ class StateMachine(LeafSystem):
         vec("swing_mode", 1, lambda c: float(swing_mode_of(self._state(c), self._memory(c))))
         vec("stepping", 1, lambda c: float(not math.isnan(self._x(c).step_start)))
         vec("steps_taken", 1, lambda c: self._x(c).steps_taken)
+        vec("short_step_allowed", 1, lambda c: float(self._x(c).steps_taken == 0))
         vec("time_to_step", 1, self._time_to_step, {self.xd_ticket(), self.time_ticket()})
         # These read the feet but never the ICP, which is computed from them downstream.
         feet_and_state = {self.xd_ticket(), self._feet.ticket()}
@@ -239,7 +275,8 @@ class StateMachine(LeafSystem):
 
     def _memory(self, context) -> BalanceMemory:
         x = self._x(context)
-        return BalanceMemory(x.settled_since, x.step_start, int(x.steps_taken))
+        second = None if x.second_step_stance < 0 else Side(int(round(x.second_step_stance)))
+        return BalanceMemory(x.settled_since, x.step_start, int(x.steps_taken), second)
 
     def _time_to_step(self, context) -> float:
         step_start = self._x(context).step_start
@@ -266,9 +303,18 @@ class StateMachine(LeafSystem):
         swing_height = math.inf
         if state.single_support:
             swing_height = float(feet.reference[state.support_side.other, 2])
-        nxt, memory = balance_transition(state, t - x.entered, t, self._icp.Eval(context), feet.polygons,
+        icp = self._icp.Eval(context)
+        short = self._short.HasValue(context) and self._short.Eval(context)[0] > 0.5
+        choose = None
+        if self._capturability is not None and not state.single_support:  # only double support steps by it
+            c, width = self._capturability, self._allowable_width
+            choose = lambda: stance_for_capture(feet.polygons, feet.reference, feet.rotation, icp,  # noqa: E731
+                                                width, self._params.min_swing_time, c)
+        nxt, memory = balance_transition(state, t - x.entered, t, icp, feet.polygons,
                                          self._memory(context), self._params, swing_height,
-                                         self._done.Eval(context)[0] > 0.5)
+                                         self._done.Eval(context)[0] > 0.5, short, choose)
         out = MachineState(np.array([float(nxt), t if nxt != state else x.entered, memory.settled_since,
-                                     memory.step_start, float(memory.steps_taken)]))
+                                     memory.step_start, float(memory.steps_taken),
+                                     -1.0 if memory.second_step_stance is None
+                                     else float(memory.second_step_stance)]))
         discrete_state.set_value(self._xd, out[:])
