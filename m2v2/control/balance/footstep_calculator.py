@@ -148,9 +148,12 @@ class FootstepCalculator(LeafSystem):
         region = self._region.Eval(context).intersection(own_side)
         aim = np.array([x.init_x, x.init_y]) + offset
         c = self._capturability
-        if c is not None and region.is_empty and self._short_allowed(context):
-            # Nothing to catch in one step on this side (from the start, a push toward the
-            # stance side; or later, the ICP running away during the swing): the first of two.
+        if (c is not None and region.is_empty and t - x.since <= p.adjust_time
+                and self._short_allowed(context)):
+            # Nothing to catch in one step on this side as the step is planned (a push toward
+            # the stance side): the first of two. Decided only while Eq. 1 is still being
+            # recomputed: later in the swing, retargeting a step under way onto a short one
+            # pulled a 27 N s forward step in by 14 cm and it fell where Eq. 1's step held.
             x.short = 1.0
         margin = p.region_margin
         if x.short > 0.5:
@@ -162,10 +165,17 @@ class FootstepCalculator(LeafSystem):
                                        near, float(self._time_to_step.Eval(context)[0]), c)
             aim, margin = np.asarray(self._icp.Eval(context), dtype=float), 0.0
         elif region.is_empty:
-            # Nothing capturable in one step: as far toward the ICP as a step reaches (Eq. 1's
-            # fixed length may fall short), and never across the stance foot.
-            region = own_side.intersection(disk(feet.reference[side, :2], self._reach, quad_segs=8))
-            aim = np.asarray(self._icp.Eval(context), dtype=float)
+            # Nothing capturable in one step: Eq. 1's point as it is (the paper's), except
+            # that the swing foot never crosses the stance foot's line -- the soles' width
+            # to its own side at least (Eq. 1's point toward an ICP past the stance foot's
+            # outer edge lies across it, and the swing leg would pass through the stance leg).
+            region = no_cross_over_region(feet.reference[side, :2], x.yaw, side.other, 2.0 * SOLE_HALF_WIDTH,
+                                          2.0).intersection(disk(feet.reference[side, :2], self._reach, quad_segs=8))
+            margin = 0.0
+            if not self._short_allowed(context):
+                # The second of two steps: as far toward the ICP as the leg reaches (Eq. 1's
+                # 0.3 m fell short of an ICP already 0.2 m out when it began).
+                aim = np.asarray(self._icp.Eval(context), dtype=float)
         ref = keep_in_region(aim, region, margin)
         x.x, x.y = ref - offset
         discrete_state.set_value(self._xd, x[:])

@@ -8,7 +8,7 @@ from pydrake.systems.analysis import Simulator
 from shapely.geometry import Point, Polygon
 
 from m2v2.capturability.capture_region import capture_polygons, capture_region, omega0_of
-from m2v2.control.balance.footstep_calculator import FootstepCalculator, FootstepParams
+from m2v2.control.balance.footstep_calculator import FootstepCalculator, FootstepParams, balancing_step
 from m2v2.control.balance.state_machine import BalanceMemory, BalanceTaskParams, balance_transition, stance_for_a_step
 from m2v2.control.balance.step_choice import (
     StepCapturability,
@@ -19,7 +19,7 @@ from m2v2.control.balance.step_choice import (
 from m2v2.control.footsteps import no_cross_over_region
 from m2v2.control.gait import ControllerState
 from m2v2.control.support_geometry import controller_plant, feet_state
-from m2v2.model import Posture, Side, nominal_com_height, sole_r_max, standing_state
+from m2v2.model import SOLE_HALF_WIDTH, Posture, Side, nominal_com_height, sole_r_max, standing_state
 
 WIDTH = 0.12   # the balancing task's allowable width: min_step_width less the region margin
 
@@ -117,7 +117,7 @@ def _calculator(feet, cap, icp, allowed):
 def test_footstep_calculator_never_crosses_over_toward_the_stance_side(feet, cap, allowed):
     """Balancing on the left, ICP past the foot's outer (left) edge, empty 1-step region:
     Eq. 1's point is across the stance foot. The first step becomes a short one beside the
-    stance foot (flagged); a step that may not be short is still kept on its own side."""
+    stance foot (flagged); a step that may not be short still never crosses its line."""
     icp = _centre(feet, Side.LEFT) + [0.0, 0.07]
     target, short = _calculator(feet, cap, icp, allowed)
     assert short == (1.0 if allowed else 0.0)
@@ -125,8 +125,9 @@ def test_footstep_calculator_never_crosses_over_toward_the_stance_side(feet, cap
     stance_y = feet.reference[Side.LEFT, 1]
     if allowed:          # short: right beside the stance foot, the soles 2 cm apart
         assert ref_y == pytest.approx(stance_y - FootstepParams().short_step_width, abs=1e-6)
-    else:                # the step that must capture: its own side, the full min_step_width
-        assert ref_y <= stance_y - 0.15 + 1e-9
+    else:                # nothing capturable, Eq. 1's point (across, y > stance_y) kept on its side
+        assert balancing_step(feet.reference[Side.LEFT, :2] - [0.04, 0.0], icp, 0.3)[1] > stance_y
+        assert ref_y == pytest.approx(stance_y - 2.0 * SOLE_HALF_WIDTH, abs=1e-6)
 
 
 def test_the_second_step_follows_a_short_one(feet):
