@@ -96,7 +96,7 @@ def desired_icp_for_balancing(state: ControllerState, feet_polygons: list[Polygo
 class BalanceMemory:
     """What the balancing transitions remember besides the state: since when the ICP has been
     settled (NaN: not), when the step started (NaN: no step), how many steps were taken, and
-    and the stance foot of the second step owed after a short first one (the foot that short
+    the stance foot of the second step owed after a short first one (the foot that short
     step put down; None: no step owed)."""
 
     settled_since: float = math.nan

@@ -157,3 +157,16 @@ def test_the_second_step_follows_a_short_one(feet):
                                BalanceMemory(step_start=4.1, steps_taken=1), params,
                                swing_sole_height=0.0, short_step=True)
     assert m4.steps_taken == 2 and m4.second_step_stance is None
+
+
+def test_state_machine_allows_a_short_step_only_before_the_first_step(feet):
+    from m2v2.control.balance.state_machine import StateMachine
+    machine = StateMachine(0.001, BalanceTaskParams(balance_side="none"))
+    ctx = machine.CreateDefaultContext()
+    machine.GetInputPort("feet").FixValue(ctx, AbstractValue.Make(feet))
+    machine.GetInputPort("icp").FixValue(ctx, _centre(feet, Side.LEFT))
+    machine.GetInputPort("trajectory_done").FixValue(ctx, [0.0])
+    assert machine.GetOutputPort("short_step_allowed").Eval(ctx)[0] == 1.0
+    x = ctx.get_mutable_discrete_state_vector()
+    x.SetAtIndex(4, 1.0)                                   # one step taken
+    assert machine.GetOutputPort("short_step_allowed").Eval(ctx)[0] == 0.0
