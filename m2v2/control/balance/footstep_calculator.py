@@ -110,6 +110,11 @@ class FootstepCalculator(LeafSystem):
         self.DeclareVectorOutputPort("short_step", 1, lambda c, o: o.SetAtIndex(
             0, self._step(c).short), prerequisites_of_calc=state_only)
 
+    def _toward_stance_side(self, feet, side: Side, yaw: float, context) -> bool:
+        """Whether the ICP is out past the stance foot's outer edge (away from the swing leg)."""
+        outward = side.sign * np.array([-math.sin(yaw), math.cos(yaw)])
+        return float((self._icp.Eval(context) - feet.reference[side, :2]) @ outward) > SOLE_HALF_WIDTH
+
     def _short_allowed(self, context) -> bool:
         return not self._allowed.HasValue(context) or self._allowed.Eval(context)[0] > 0.5
 
@@ -149,11 +154,14 @@ class FootstepCalculator(LeafSystem):
         aim = np.array([x.init_x, x.init_y]) + offset
         c = self._capturability
         if (c is not None and region.is_empty and t - x.since <= p.adjust_time
-                and self._short_allowed(context)):
-            # Nothing to catch in one step on this side as the step is planned (a push toward
-            # the stance side): the first of two. Decided only while Eq. 1 is still being
-            # recomputed: later in the swing, retargeting a step under way onto a short one
-            # pulled a 27 N s forward step in by 14 cm and it fell where Eq. 1's step held.
+                and self._short_allowed(context) and self._toward_stance_side(feet, side, x.yaw, context)):
+            # Nothing to catch in one step on this side as the step is planned, the ICP out
+            # past the stance foot's outer edge (a push toward the stance side): the first of two.
+            # Decided only while Eq. 1 is still being recomputed: later in the swing,
+            # retargeting a step under way onto a short one pulled a 27 N s forward step in
+            # by 14 cm and it fell where Eq. 1's step held. And only toward the stance side:
+            # sideways toward the lifted leg the region can be empty for a tick as the step
+            # starts, and a short step there (30 N s) fell where the one step recovers.
             x.short = 1.0
         margin = p.region_margin
         if x.short > 0.5:
