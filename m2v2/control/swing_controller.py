@@ -39,24 +39,29 @@ def bang_zero_bang_step(p: np.ndarray, v: np.ndarray, target: np.ndarray, dt: fl
     The speed along the line to the target never exceeds sqrt(2 a_max d) (what can still be
     stopped in the remaining distance d), so the reference does not overshoot a still target.
     """
-    to_go = target - p
-    d = float(np.linalg.norm(to_go))
-    if d < 1e-9 and float(np.linalg.norm(v)) < a_max * dt:
-        return target.copy(), np.zeros(2), -v / dt
-    u = to_go / d if d > 1e-12 else np.zeros(2)
+    # On floats: numpy's per-call overhead on 2-vectors cost more than the arithmetic. Each
+    # norm is sqrt(x x + y y), numpy's 2-norm, so the results are numpy's to the bit.
+    px, py = float(p[0]), float(p[1])
+    vx, vy = float(v[0]), float(v[1])
+    tx, ty = float(target[0]), float(target[1])
+    gx, gy = tx - px, ty - py
+    d = math.sqrt(gx * gx + gy * gy)
+    if d < 1e-9 and math.sqrt(vx * vx + vy * vy) < a_max * dt:
+        return np.array([tx, ty]), np.zeros(2), np.array([-vx / dt, -vy / dt])
+    ux, uy = (gx / d, gy / d) if d > 1e-12 else (0.0, 0.0)
     speed = min(v_max, math.sqrt(2.0 * a_max * d))
-    v_wanted = speed * u
-    dv = v_wanted - v
-    a = dv / dt
-    norm = float(np.linalg.norm(a))
+    ax, ay = (speed * ux - vx) / dt, (speed * uy - vy) / dt
+    norm = math.sqrt(ax * ax + ay * ay)
     if norm > a_max:
-        a *= a_max / norm
-    v_next = v + a * dt
-    p_next = p + 0.5 * (v + v_next) * dt
+        scale = a_max / norm
+        ax, ay = ax * scale, ay * scale
+    nvx, nvy = vx + ax * dt, vy + ay * dt
+    npx, npy = px + 0.5 * (vx + nvx) * dt, py + 0.5 * (vy + nvy) * dt
     # Do not step past a target we are already at (discrete-time overshoot guard).
-    if float((target - p_next) @ u) < 0 and float(np.linalg.norm(target - p_next)) < float(np.linalg.norm(v_next)) * dt:
-        p_next, v_next = target.copy(), np.zeros(2)
-    return p_next, v_next, a
+    rx, ry = tx - npx, ty - npy
+    if rx * ux + ry * uy < 0 and math.sqrt(rx * rx + ry * ry) < math.sqrt(nvx * nvx + nvy * nvy) * dt:
+        return np.array([tx, ty]), np.zeros(2), np.array([ax, ay])
+    return np.array([npx, npy]), np.array([nvx, nvy]), np.array([ax, ay])
 
 
 def swing_height(start_xy: np.ndarray, p_xy: np.ndarray, target_xy: np.ndarray, start_z: float,
@@ -64,8 +69,11 @@ def swing_height(start_xy: np.ndarray, p_xy: np.ndarray, target_xy: np.ndarray, 
                  landing_z: float) -> float:
     """Desired sole height [m] from a take-off slope, a cruise height and a landing slope, as a
     function of the horizontal distances travelled from the start and left to the target."""
-    travelled = float(np.linalg.norm(p_xy - start_xy))
-    left = float(np.linalg.norm(target_xy - p_xy))
+    px, py = float(p_xy[0]), float(p_xy[1])
+    sx, sy = float(start_xy[0]) - px, float(start_xy[1]) - py
+    tx, ty = float(target_xy[0]) - px, float(target_xy[1]) - py
+    travelled = math.sqrt(sx * sx + sy * sy)   # numpy's 2-norm, on floats
+    left = math.sqrt(tx * tx + ty * ty)
     up = max(start_z, 0.0) + takeoff_slope * travelled
     down = landing_z + landing_slope * left
     return min(max(cruise_z, start_z), up, down)
@@ -146,7 +154,16 @@ def damped_least_squares(J: np.ndarray, e: np.ndarray, damping: float) -> np.nda
     straight-knee singularity. e may hold several right-hand sides as columns."""
     A = J @ J.T
     A.flat[::A.shape[0] + 1] += damping * damping   # + lambda^2 I without building I
-    return J.T @ np.linalg.solve(A, e)
+    return J.T @ (_solve1(A, e) if e.ndim == 1 else _solve(A, e))
+
+
+try:
+    # numpy.linalg.solve's own LAPACK kernels, called without its argument checks and type
+    # dispatch (a third of its ~8 us on a 6 x 6 system): the same results to the bit.
+    from numpy.linalg._umath_linalg import solve as _solve
+    from numpy.linalg._umath_linalg import solve1 as _solve1
+except ImportError:   # a numpy without them: the public function
+    _solve = _solve1 = np.linalg.solve
 
 
 @dataclass
@@ -193,6 +210,14 @@ class SwingParams:
         check.number(where, "pre_swing_hip_torque", self.pre_swing_hip_torque)
 
 
+def _as_slice(indices: np.ndarray) -> slice | np.ndarray:
+    """`indices` as a slice if they run contiguously upward, else themselves."""
+    first = int(indices[0])
+    if np.array_equal(indices, np.arange(first, first + len(indices))):
+        return slice(first, first + len(indices))
+    return indices
+
+
 class SwingLegModel:
     """Kinematics and dynamics of one swing leg on the controller's MultibodyPlant.
 
@@ -211,13 +236,20 @@ class SwingLegModel:
         n = len(LEG_JOINTS)
         self.leg_v = [iv[:n], iv[n:]]
         self.leg_q = [iq[:n], iq[n:]]
+        # The same indices as slices where they run contiguously (they do in M2V2's layout):
+        # basic slicing is a view, fancy indexing a copy at ~5 us a call.
+        self.leg_v_slice = [_as_slice(i) for i in self.leg_v]
+        self.leg_q_slice = [_as_slice(i) for i in self.leg_q]
         self.feet = [plant.GetBodyByName(FOOT_BODIES[s]) for s in Side]
+        self.pelvis_frame = self.pelvis.body_frame()
+        self.foot_frames = [foot.body_frame() for foot in self.feet]
         self.links = [[plant.GetJointByName(f"{s.prefix}_{j}").child_body() for j in LEG_JOINTS] for s in Side]
         joints = [[plant.GetJointByName(f"{s.prefix}_{j}") for j in LEG_JOINTS] for s in Side]
         self.lower = [np.array([j.position_lower_limits()[0] for j in js]) for js in joints]
         self.upper = [np.array([j.position_upper_limits()[0] for j in js]) for js in joints]
         # What the body and the *other* (stance) leg weigh, per swing leg: W_comp takes it out.
         self.held_bodies = [[self.pelvis.index()] + [b.index() for b in self.links[s.other]] for s in Side]
+        self.world_frame = plant.world_frame()
         self.forces = MultibodyForces(plant)
         self._q_ik = plant.GetPositions(self.ik_context)
         self._origin = np.zeros(3)
@@ -226,12 +258,12 @@ class SwingLegModel:
         """(X_PF, J (6 x 6) of the foot frame in the pelvis frame w.r.t. the leg's joints).
         Only the leg's own angles matter, so they are set alone on `ik_context`."""
         plant, ctx = self.plant, self.ik_context
-        self._q_ik[self.leg_q[leg]] = q_leg
+        self._q_ik[self.leg_q_slice[leg]] = q_leg
         plant.SetPositions(ctx, self._q_ik)
-        pelvis, foot = self.pelvis.body_frame(), self.feet[leg].body_frame()
+        pelvis, foot = self.pelvis_frame, self.foot_frames[leg]
         X = plant.CalcRelativeTransform(ctx, pelvis, foot)
         J = plant.CalcJacobianSpatialVelocity(ctx, JacobianWrtVariable.kV, foot, self._origin, pelvis, pelvis)
-        return X, J[:, self.leg_v[leg]]
+        return X, J[:, self.leg_v_slice[leg]]
 
     def solve_ik(self, leg: int, X_PF_desired: RigidTransform, q_guess: np.ndarray, damping: float,
                  iterations: int) -> tuple[np.ndarray, np.ndarray]:
@@ -241,7 +273,8 @@ class SwingLegModel:
         for _ in range(iterations):
             X, J = self.foot_in_pelvis(leg, q)
             e = _pose_error(X.rotation().matrix(), X.translation(), R_desired, p_desired)
-            q = np.clip(q + damped_least_squares(J, e, damping), self.lower[leg], self.upper[leg])
+            # np.clip's own overhead is most of its cost on 6 values; the same bounds.
+            q = np.minimum(np.maximum(q + damped_least_squares(J, e, damping), self.lower[leg]), self.upper[leg])
         _, J = self.foot_in_pelvis(leg, q)
         return q, J
 
@@ -250,7 +283,8 @@ def static_wrench_of(plant: MultibodyPlant, context, bodies, p_body: np.ndarray)
     """The wrench (6, [tau; f] world, about p_body) that holds `bodies` up against gravity:
     [(c - p_body) x f; f] with f = (0, 0, m g), m and c the set's mass and CoM (Drake's
     CalcSpatialInertia of the set, one call instead of a cross product per body)."""
-    indexes = [b if isinstance(b, BodyIndex) else b.index() for b in bodies]
+    indexes = bodies if all(isinstance(b, BodyIndex) for b in bodies) else [
+        b if isinstance(b, BodyIndex) else b.index() for b in bodies]
     M = plant.CalcSpatialInertia(context, plant.world_frame(), indexes)
     f = M.get_mass() * GRAVITY
     c = M.get_com()
@@ -270,18 +304,20 @@ def swing_inverse_dynamics(model: SwingLegModel, swing: int, qdd_swing: np.ndarr
     """
     plant, ctx = model.plant, model.context
     vdot = np.zeros(plant.num_velocities())
-    vdot[model.leg_v[swing]] = qdd_swing
+    vdot[model.leg_v_slice[swing]] = qdd_swing
     # Drake's inverse dynamics applies only the forces it is given: gravity comes in through
     # the force elements.
     plant.CalcForceElementsContribution(ctx, forces)
     tau = plant.CalcInverseDynamics(ctx, vdot, forces)
     p_body = plant.EvalBodyPoseInWorld(ctx, model.pelvis).translation()
     own = static_wrench_of(plant, ctx, model.held_bodies[swing], p_body)
-    return tau[model.leg_v[swing]], tau[:6] - own
+    return tau[model.leg_v_slice[swing]], tau[:6] - own
 
 
-#: The swing controller's discrete state, one group each (name, size): its memory of the
-#: trajectory, then the four outputs (state output ports: no Python runs to read them).
+#: The swing controller's discrete state: its memory of the trajectory as one group of named
+#: slices (name, size), then the four outputs, one group each (state output ports: no Python
+#: runs to read them). One memory group, not one per quantity: each group written costs a
+#: pybind call (~4 us), and the memory changes whole every tick.
 _MEMORY = (("reference_position", 2),   # the horizontal reference p [m] ...
            ("reference_velocity", 2),   # ... and its rate [m/s]
            ("start_xy", 2),             # where this phase started [m]
@@ -296,6 +332,10 @@ _MEMORY = (("reference_position", 2),   # the horizontal reference p [m] ...
            ("mode", 1))                 # the SwingMode of the last tick
 _OUTPUTS = (("swing_torque", NUM_JOINTS), ("w_comp", 6), ("swing_foot_desired", 3),
             ("trajectory_done", 1))
+_MEMORY_SIZE = sum(n for _, n in _MEMORY)
+#: Where each memory quantity sits in the memory group.
+_SLICES = {name: slice(start - n, start) for (name, n), start in
+           zip(_MEMORY, np.cumsum([n for _, n in _MEMORY]).tolist())}
 
 
 class SwingController(LeafSystem):
@@ -314,7 +354,8 @@ class SwingController(LeafSystem):
     qd_d, qdd_d; torques are inverse dynamics plus joint PD (ankle gains reduced in terminal
     swing). In pre-swing (walking's loading/pre-swing state) only a constant hip torque is
     applied; the balancing task starts its steps from the hold and never uses it.
-    The discrete state is one named group per quantity (_MEMORY, _OUTPUTS).
+    The discrete state is the memory group (_MEMORY's named slices) and one group per
+    output (_OUTPUTS).
     """
 
     def __init__(self, plant: MultibodyPlant, period: float, params: SwingParams = SwingParams()):
@@ -333,24 +374,33 @@ class SwingController(LeafSystem):
         self._stance = self.DeclareVectorInputPort("legs_in_stance", 2)
         self._mode = self.DeclareVectorInputPort("swing_mode", 1)
         self._target = self.DeclareVectorInputPort("step_target", 3)
-        initial = {"leg": [-1.0]}
-        self._groups = {name: self.DeclareDiscreteState(np.array(initial.get(name, np.zeros(n)), dtype=float))
-                        for name, n in _MEMORY + _OUTPUTS}
+        memory = np.zeros(_MEMORY_SIZE)
+        memory[_SLICES["leg"]] = -1.0
+        self._memory = self.DeclareDiscreteState(memory)
+        self._outputs = {name: self.DeclareDiscreteState(np.zeros(n)) for name, n in _OUTPUTS}
         self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._update)
         for name, _ in _OUTPUTS:
-            self.DeclareStateOutputPort(name, self._groups[name])
+            self.DeclareStateOutputPort(name, self._outputs[name])
 
     def _write(self, discrete_state, **values):
-        groups = self._groups
+        """Sets the named memory slices (one group write for all of them) and outputs."""
+        memory = None
         for name, value in values.items():
-            discrete_state.set_value(groups[name], value if isinstance(value, np.ndarray) else [value])
+            where = _SLICES.get(name)
+            if where is None:
+                discrete_state.set_value(self._outputs[name], value if isinstance(value, np.ndarray) else [value])
+                continue
+            if memory is None:
+                memory = discrete_state.value(self._memory).copy()
+            memory[where] = value
+        if memory is not None:
+            discrete_state.set_value(self._memory, memory)
 
     def _update(self, context, discrete_state):
         # discrete_state starts as a copy of the current state: only what changes is written.
         p = self._params
         m = self._model
         plant, ctx = m.plant, m.context
-        g = self._groups
         xd = context.get_discrete_state()
         stance = self._stance.Eval(context) > 0.5
         mode = int(round(self._mode.Eval(context)[0]))
@@ -374,17 +424,18 @@ class SwingController(LeafSystem):
         X_WF = plant.EvalBodyPoseInWorld(ctx, m.feet[leg])
         q_leg = est[m.leg_q[leg]]
         v_leg = est[self._nq + m.leg_v[leg]]
-        previous_mode = int(xd.value(g["mode"])[0])
-        ref_p = xd.value(g["reference_position"]).copy()
-        ref_v = xd.value(g["reference_velocity"]).copy()
-        start_xy = xd.value(g["start_xy"]).copy()
-        z0 = float(xd.value(g["start_sole_height"])[0])
-        t0 = float(xd.value(g["phase_start_time"])[0])
-        R0 = xd.value(g["start_rotation"]).reshape(3, 3).copy()
-        q_warm = xd.value(g["q_desired"]).copy()
-        vz_prev = float(xd.value(g["desired_vz"])[0])
-        desired_prev = xd.value(g["swing_foot_desired"])
-        if int(xd.value(g["leg"])[0]) != leg or previous_mode == SwingMode.NONE:
+        memory = xd.value(self._memory).copy()
+        previous_mode = int(memory[_SLICES["mode"].start])
+        ref_p = memory[_SLICES["reference_position"]]
+        ref_v = memory[_SLICES["reference_velocity"]]
+        start_xy = memory[_SLICES["start_xy"]]
+        z0 = float(memory[_SLICES["start_sole_height"].start])
+        t0 = float(memory[_SLICES["phase_start_time"].start])
+        R0 = memory[_SLICES["start_rotation"]].reshape(3, 3)
+        q_warm = memory[_SLICES["q_desired"]]
+        vz_prev = float(memory[_SLICES["desired_vz"].start])
+        desired_prev = xd.value(self._outputs["swing_foot_desired"])
+        if int(memory[_SLICES["leg"].start]) != leg or previous_mode == SwingMode.NONE:
             # A new swing leg: start from where its foot is.
             ref_p = X_WF.translation()[:2].copy()
             ref_v = np.zeros(2)
@@ -435,12 +486,19 @@ class SwingController(LeafSystem):
         # pelvis's speed: 15-20 cm long at touchdown while walking (BUILD_NOTES.md).
         V_WP = plant.EvalBodySpatialVelocityInWorld(ctx, m.pelvis)
         w_P = V_WP.rotational()
-        r = X_WF_des.translation() - X_WP.translation()
-        v_rel = np.array([vel[0], vel[1], vz]) - V_WP.translational() - np.cross(w_P, r)
+        wx, wy, wz = w_P.tolist()
+        px, py, pz = X_WP.translation().tolist()
+        rx, ry, rz = float(pos[0]) - px, float(pos[1]) - py, z_des - pz
+        vpx, vpy, vpz = V_WP.translational().tolist()
+        # v_des - v_P - w_P x r, on floats (np.cross alone costs ~25 us on 3-vectors).
+        rhs = np.empty((3, 2))
+        rhs[:, 0] = (float(vel[0]) - vpx - (wy * rz - wz * ry), float(vel[1]) - vpy - (wz * rx - wx * rz),
+                     vz - vpz - (wx * ry - wy * rx))
+        rhs[:, 1] = (float(acc[0]), float(acc[1]), az)
         # Both through one factorization: the two right-hand sides as columns.
         rates = np.zeros((6, 2))
         rates[:3, 0] = R_PW @ -w_P                 # hold the foot's orientation in world
-        rates[3:] = R_PW @ np.column_stack([v_rel, [acc[0], acc[1], az]])
+        rates[3:] = R_PW @ rhs
         qd_d, qdd_d = damped_least_squares(J, rates, p.ik_damping).T
 
         tau_id, w_comp = swing_inverse_dynamics(m, leg, qdd_d, self._forces)
