@@ -7,7 +7,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 from pydrake.systems.framework import Context, DiagramBuilder, OutputPort
-from pydrake.systems.primitives import LogVectorOutput, VectorLogSink
+from pydrake.systems.primitives import LogVectorOutput, Multiplexer, VectorLogSink
 
 
 @dataclass
@@ -64,26 +64,54 @@ class SignalLogs:
 
 
 class SignalLogger:
-    """Collects LogVectorOutput sinks by name while a diagram is built."""
+    """Collects named ports while a diagram is built and logs them all, every `period` s,
+    through one Multiplexer into one VectorLogSink: call `finish` before the builder's
+    Build().
+
+    One sink, not one per signal: each sink is a system with its own periodic publish event,
+    and the simulator visits every system's events each step; ~45 sinks cost ~100 us a 1 ms
+    tick (BUILD_NOTES.md, Simulation speed). The samples and times are the same.
+    """
 
     def __init__(self, builder: DiagramBuilder, period: float):
         self._builder = builder
         self._period = period
-        self._sinks: dict[str, VectorLogSink] = {}
+        self._ports: dict[str, OutputPort] = {}
+        self._rows: dict[str, slice] = {}
+        self._sink: VectorLogSink | None = None
 
     def log(self, name: str, port: OutputPort) -> None:
         """Logs `port` every `period` s under `name`."""
-        if name in self._sinks:
+        if name in self._ports:
             raise ValueError(f"signal '{name}' is logged twice")
-        sink = LogVectorOutput(port, self._builder, self._period)
-        sink.set_name(f"log_{name}")
-        self._sinks[name] = sink
+        if self._sink is not None:
+            raise ValueError(f"signal '{name}': the logger is finished; log every signal before finish()")
+        self._ports[name] = port
+
+    def finish(self) -> None:
+        """Adds the multiplexer and the sink for every logged signal (once, before Build)."""
+        if self._sink is not None or not self._ports:
+            return
+        sizes = [port.size() for port in self._ports.values()]
+        mux = self._builder.AddNamedSystem("log_signals_mux", Multiplexer(sizes))
+        start = 0
+        for i, (name, port) in enumerate(self._ports.items()):
+            self._builder.Connect(port, mux.get_input_port(i))
+            self._rows[name] = slice(start, start + sizes[i])
+            start += sizes[i]
+        self._sink = LogVectorOutput(mux.get_output_port(), self._builder, self._period)
+        self._sink.set_name("log_signals")
 
     def read(self, root_context: Context) -> SignalLogs:
         """Returns everything logged so far in the simulation of `root_context`."""
         logs = SignalLogs()
-        for name, sink in self._sinks.items():
-            log = sink.FindLog(root_context)
-            logs.time[name] = log.sample_times().copy()
-            logs.data[name] = log.data().T.copy()
+        if not self._ports:
+            return logs
+        if self._sink is None:
+            raise ValueError("the signal logger was never finished: call finish() before the diagram is built")
+        log = self._sink.FindLog(root_context)
+        times, data = log.sample_times(), log.data()
+        for name, rows in self._rows.items():
+            logs.time[name] = times.copy()
+            logs.data[name] = data[rows].T.copy()
         return logs

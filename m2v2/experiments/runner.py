@@ -106,6 +106,7 @@ def build_scenario_diagram(scenario: Scenario, meshcat: Meshcat | None = None) -
         logger.log(name if "estimated" in name else f"{name}_estimated", port)
     for port in _vector_outputs(controller):
         logger.log(port.get_name(), port)
+    logger.finish()
 
     if meshcat is not None:
         MeshcatVisualizer.AddToBuilder(builder, station.diagram.GetOutputPort("query_object"), meshcat,
