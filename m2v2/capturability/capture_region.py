@@ -619,6 +619,21 @@ class _Region:
             self._area = 0.0 if self.parts == [] else float(self.geometry().area)
         return self._area
 
+    def vertex_record(self, max_vertices: int) -> np.ndarray:
+        """vertices_vector(self.geometry(), max_vertices), without building the geometry for
+        a single part of positive area (the usual case; logged every sample): shapely keeps
+        a ring's vertices as given and closes it with the first, so the record is the part's
+        vertices, then the first again, to the bit."""
+        if self._geometry is not None or self._area is None or not self._area > 0 or len(self.parts) != 1:
+            return vertices_vector(self.geometry(), max_vertices)
+        ring = self.parts[0][:max_vertices]
+        if len(ring) < max_vertices:
+            ring = [*ring, self.parts[0][0]]
+        out = np.full(1 + 2 * max_vertices, np.nan)
+        out[0] = len(ring)
+        out[1:1 + 2 * len(ring)] = [v for point in ring for v in point]
+        return out
+
 
 def capture_region(cp: CapturePolygons, reference_point: np.ndarray, quad_segs: int = 8,
                    offset: float | None = None) -> BaseGeometry:
@@ -812,8 +827,8 @@ class CaptureRegionCalculator(LeafSystem):
                                        lambda c, o: o.set_value(self._cache.Eval(c).region()),
                                        {self._cache.ticket()})
         self.DeclareVectorOutputPort("capture_region_vertices", 1 + 2 * params.max_vertices,
-                                     lambda c, o: o.SetFromVector(vertices_vector(
-                                         self._cache.Eval(c).region(), params.max_vertices)),
+                                     lambda c, o: o.SetFromVector(
+                                         self._cache.Eval(c).parts.vertex_record(params.max_vertices)),
                                      {self._cache.ticket()})
         self.DeclareVectorOutputPort("capturability_margin", 1, lambda c, o: o.SetAtIndex(
             0, self._cache.Eval(c).margin), {self._cache.ticket()})

@@ -79,6 +79,9 @@ class PushDisturbance(LeafSystem):
         self._body_index = body_index
         self._point = np.asarray(point_in_body, dtype=float)
         self._state = self.DeclareDiscreteState(3)
+        # The last force's output list (a cache of a pure function of the state, not state).
+        self._last_key: tuple[float, ...] | None = None
+        self._last_forces: list[ExternallyAppliedSpatialForce] = []
         self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._update)
         self.DeclareAbstractOutputPort(
             "spatial_forces", lambda: AbstractValue.Make([ExternallyAppliedSpatialForce()]),
@@ -92,8 +95,14 @@ class PushDisturbance(LeafSystem):
         discrete_state.set_value(self._state, push_force_at(self._pushes, context.get_time() + 1e-9))
 
     def _spatial_forces(self, context, output):
-        f = ExternallyAppliedSpatialForce()
-        f.body_index = self._body_index
-        f.p_BoBq_B = self._point
-        f.F_Bq_W = SpatialForce(np.zeros(3), context.get_discrete_state(self._state).value())
-        output.set_value([f])
+        force = context.get_discrete_state(self._state).value()
+        key = tuple(force.tolist())
+        # The force is piecewise constant (zero outside the pushes): the list is rebuilt only
+        # when it changes, not every tick (~20 us of pydrake object construction).
+        if key != self._last_key:
+            f = ExternallyAppliedSpatialForce()
+            f.body_index = self._body_index
+            f.p_BoBq_B = self._point
+            f.F_Bq_W = SpatialForce(np.zeros(3), force)
+            self._last_key, self._last_forces = key, [f]
+        output.set_value(self._last_forces)

@@ -203,6 +203,24 @@ def test_calculator_through_its_ports():
     assert verts.shape == (129,) and 8 < verts[0] <= 64
 
 
+@pytest.mark.parametrize("max_vertices", [4, 13, 64])
+@pytest.mark.parametrize("icp_x, l_max, stones", [
+    (0.5, 1.5, None), (1.2, 1.5, None), (2.0, 100.0, [box(3, 0, 4, 1)]),
+    (2.0, 100.0, [box(2.2, 0, 2.6, 1), box(2.5, 0.5, 3.5, 2)])])   # two overlapping pieces
+def test_vertex_record_port_equals_vertices_vector_of_the_region(max_vertices, icp_x, l_max, stones):
+    """The logged record (built from the vertex lists, without shapely, for one piece) is
+    vertices_vector of the `capture_region` port's geometry, to the bit, truncated or not."""
+    calc = CaptureRegionCalculator(CaptureRegionParams(z0=9.81, r_max=0.1, l_max=l_max, max_vertices=max_vertices))
+    context = _calculator_context(calc, [icp_x - 0.5, 0.5, 9.81], [0.5, 0.0, 0.0], UNIT_SQUARE,
+                                  [0.5, 0.5], math.log(2.0))
+    if stones is not None:
+        calc.GetInputPort("allowable_cop_regions").FixValue(context, AbstractValue.Make(stones))
+    record = calc.GetOutputPort("capture_region_vertices").Eval(context)
+    expected = vertices_vector(calc.GetOutputPort("capture_region").Eval(context), max_vertices)
+    assert expected[0] > 0
+    assert np.array_equal(record, expected, equal_nan=True)
+
+
 def test_calculator_defaults_to_unbounded_ground_and_validates_its_support_polygon():
     with pytest.raises(ValueError, match="z0"):
         CaptureRegionCalculator()   # no CoM height given: refuse rather than guess
