@@ -242,29 +242,44 @@ class _Monitor:
         self._valid = (built.controller.GetOutputPort("estimate_valid")
                        if built.controller.HasOutputPort("estimate_valid") else None)
         self._fall = built.scenario.fall
+        self._nq = plant.num_positions()
+        self._root = None
+        self._subcontexts = ()
 
     def _stop(self, context, outcome: Outcome, detail: str) -> EventStatus:
         self.outcome, self.time, self.detail = outcome, context.get_time(), detail
         return EventStatus.ReachedTermination(self.built.diagram, detail)
 
+    def _contexts(self, root_context):
+        """(plant, estimator, controller) contexts of `root_context`, looked up once (a monitor
+        serves one simulator, whose root context lives as long as the run)."""
+        if self._root is not root_context:
+            built = self.built
+            self._root = root_context
+            self._subcontexts = (self._plant.GetMyContextFromRoot(root_context),
+                                 built.estimator.GetMyContextFromRoot(root_context),
+                                 built.controller.GetMyContextFromRoot(root_context))
+        return self._subcontexts
+
     def check_state(self, root_context) -> EventStatus:
-        plant_context = self._plant.GetMyContextFromRoot(root_context)
+        plant_context, estimator_context, controller_context = self._contexts(root_context)
         x = self._plant.GetPositionsAndVelocities(plant_context)
-        if not np.all(np.isfinite(x)):
+        # One sum is finite exactly when every entry is (NaN and inf propagate; finite
+        # entries too large to sum are runaway speeds anyway): one reduction per tick.
+        if not math.isfinite(x.sum()) and not np.all(np.isfinite(x)):
             return self._stop(root_context, Outcome.DIVERGED, "the plant state is not finite")
-        v = x[self._plant.num_positions():]
-        if np.max(np.abs(v)) > _DIVERGED_SPEED:
+        v = x[self._nq:]
+        if max(v.max(), -v.min()) > _DIVERGED_SPEED:
             return self._stop(root_context, Outcome.DIVERGED,
                               f"a plant velocity exceeds {_DIVERGED_SPEED:g} (rad or m)/s")
         X = self._plant.EvalBodyPoseInWorld(plant_context, self._pelvis)
         up_z = X.rotation().matrix()[2, 2]   # the pelvis z-axis's world z component
         if X.translation()[2] < self._fall.pelvis_height_min or up_z < math.cos(self._fall.tilt_max):
             return self._stop(root_context, Outcome.FELL, "the robot fell")
-        if self._estimate_valid.Eval(self.built.estimator.GetMyContextFromRoot(root_context))[0] < 0.5:
+        if self._estimate_valid.Eval(estimator_context)[0] < 0.5:
             return self._stop(root_context, Outcome.ESTIMATOR_FAILED,
                               "the state estimator's inputs or estimate became non-finite")
-        if self._valid is not None and self._valid.Eval(
-                self.built.controller.GetMyContextFromRoot(root_context))[0] < 0.5:
+        if self._valid is not None and self._valid.Eval(controller_context)[0] < 0.5:
             return self._stop(root_context, Outcome.ESTIMATOR_FAILED,
                               "the controller flagged a non-finite estimate")
         return EventStatus.Succeeded()
