@@ -13,7 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 from pydrake.common.containers import namedview
 from pydrake.common.value import AbstractValue
-from pydrake.systems.framework import LeafSystem
+from pydrake.systems.framework import LeafSystem, ValueProducer
 from shapely.geometry import Point, Polygon
 
 from m2v2 import params as check
@@ -205,6 +205,11 @@ class StateMachine(LeafSystem):
         x0.settled_since, x0.step_start, x0.steps_taken = math.nan, math.nan, 0.0
         self._xd = self.DeclareDiscreteState(x0[:])
         self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._update)
+        # The state decoded once per change (named view and enum), not in each of the dozen
+        # outputs that read it every tick.
+        self._decoded = self.DeclareCacheEntry(
+            "decoded_state", ValueProducer(allocate=lambda: AbstractValue.Make(None), calc=self._decode),
+            {self.xd_ticket()})
         state_only = {self.xd_ticket()}
         vec = lambda name, n, f, pre=state_only: self.DeclareVectorOutputPort(  # noqa: E731
             name, n, lambda c, o: o.SetFromVector(np.atleast_1d(f(c))), prerequisites_of_calc=pre)
@@ -231,11 +236,15 @@ class StateMachine(LeafSystem):
         self.DeclareVectorOutputPort("stance_reference_point", 2, self._stance_reference,
                                      prerequisites_of_calc=feet_and_state)
 
+    def _decode(self, context, value):
+        x = MachineState(context.get_discrete_state(self._xd).value().copy())
+        value.set_value((x, ControllerState(int(round(x.state)))))
+
     def _x(self, context) -> MachineState:
-        return MachineState(context.get_discrete_state(self._xd).value())
+        return self._decoded.Eval(context)[0]
 
     def _state(self, context) -> ControllerState:
-        return ControllerState(int(round(self._x(context).state)))
+        return self._decoded.Eval(context)[1]
 
     def _memory(self, context) -> BalanceMemory:
         x = self._x(context)

@@ -25,7 +25,7 @@ from dataclasses import dataclass
 import numpy as np
 from pydrake.common.containers import namedview
 from pydrake.common.value import AbstractValue
-from pydrake.systems.framework import LeafSystem
+from pydrake.systems.framework import LeafSystem, ValueProducer
 from shapely.geometry import Polygon
 
 from m2v2 import params as check
@@ -282,6 +282,11 @@ class WalkingStateMachine(LeafSystem):
         x0.pre_swing_since = x0.swing_since = math.nan
         self._xd = self.DeclareDiscreteState(x0[:])
         self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._update)
+        # The state decoded once per change (named view and enum), not in each of the dozen
+        # outputs that read it every tick.
+        self._decoded = self.DeclareCacheEntry(
+            "decoded_state", ValueProducer(allocate=lambda: AbstractValue.Make(None), calc=self._decode),
+            {self.xd_ticket()})
         state_only = {self.xd_ticket()}
         timed = {self.xd_ticket(), self.time_ticket()}
         feet_and_state = {self.xd_ticket(), self._feet.ticket()}
@@ -312,11 +317,15 @@ class WalkingStateMachine(LeafSystem):
                                        lambda c, o: o.set_value(self._allowable(c)),
                                        prerequisites_of_calc=feet_and_state)
 
+    def _decode(self, context, value):
+        x = WalkingMachineState(context.get_discrete_state(self._xd).value().copy())
+        value.set_value((x, ControllerState(int(round(x.state)))))
+
     def _x(self, context) -> WalkingMachineState:
-        return WalkingMachineState(context.get_discrete_state(self._xd).value())
+        return self._decoded.Eval(context)[0]
 
     def _state(self, context) -> ControllerState:
-        return ControllerState(int(round(self._x(context).state)))
+        return self._decoded.Eval(context)[1]
 
     def _memory(self, context) -> WalkingMemory:
         x = self._x(context)
