@@ -3,9 +3,10 @@
 Prints, as medians of --runs runs, the real-time factor (simulated seconds per second) of:
 the joint-PD test bed (diagrams/stand_pd*.yaml); the balance controller standing, balancing
 on one leg and recovering from a push with everything in the loop (diagrams/stand.yaml,
-balance.yaml, balance_push.yaml); each beside its floor, the same plant under Drake's C++
-PidController on the true state with no Python block in the loop. Then the cost per call of
-each Python LeafSystem's periodic update or outputs, inside the sub-diagrams too.
+balance.yaml, balance_push.yaml); the walking controller (diagrams/walk.yaml, everything in
+the loop); each beside its floor, the same plant under Drake's C++ PidController on the
+true state with no Python block in the loop. Then the cost per call of each Python
+LeafSystem's periodic update or outputs, inside the sub-diagrams too.
 
 Every figure is given twice: per wall-clock second and per CPU second of this process
 (time.process_time). On a shared machine only the CPU figure compares versions; the wall
@@ -242,6 +243,7 @@ SCENARIOS = (
     ("balance controller, standing", "stand.yaml", None),
     ("balance controller, one leg", "balance.yaml", 3.0),
     ("balance controller, push recovery", "balance_push.yaml", 6.0),
+    ("walking controller (walk.yaml)", "walk.yaml", None),
 )
 
 
@@ -253,12 +255,14 @@ def main() -> None:
     parser.add_argument("--blocks-only", action="store_true", help="only the per-block costs")
     parser.add_argument("--only", help="only the scenarios whose file name contains this")
     parser.add_argument("--in-sim", action="store_true",
-                        help="only the blocks' exclusive CPU per tick inside a balance_push run")
+                        help="only the blocks' exclusive CPU per tick inside a balance_push run "
+                             "(or the --only NAME.yaml scenario's)")
     args = parser.parse_args()
     if args.in_sim:
-        seconds = max(args.seconds, 6.0)
-        total, costs = in_sim_block_costs(DIAGRAMS / "balance_push.yaml", seconds)
-        print(f"balance_push.yaml, {seconds:g} s: {total:.0f} CPU us per tick ({1e3 / total:.2f}x real time"
+        name = args.only if args.only and args.only.endswith(".yaml") else "balance_push.yaml"
+        seconds = max(args.seconds, 6.0) if name == "balance_push.yaml" else args.seconds
+        total, costs = in_sim_block_costs(DIAGRAMS / name, seconds)
+        print(f"{name}, {seconds:g} s: {total:.0f} CPU us per tick ({1e3 / total:.2f}x real time"
               f" per CPU second); exclusive CPU us per tick of each Python block:")
         for block, us in costs.items():
             print(f"  {block:<28} {us:8.1f}")
@@ -284,7 +288,8 @@ def main() -> None:
 def print_blocks(only: str | None = None) -> None:
     for title, name, at in (("joint-PD test bed", "stand_pd.yaml", 0.5),
                             ("balance controller on one leg", "balance.yaml", 2.5),
-                            ("balance controller, recovery step", "balance_push.yaml", 3.7)):
+                            ("balance controller, recovery step", "balance_push.yaml", 3.7),
+                            ("walking controller, mid step", "walk.yaml", 2.5)):
         if only and only not in name:
             continue
         costs = block_costs(DIAGRAMS / name, at=at)
