@@ -191,6 +191,11 @@ def test_virtual_toe_points_equal_the_shapely_version(fs, x, y):
     cop = np.array([x, y])
     v = virtual_toe_points(cop, *fs)
     points, fractions = _ref_vtps(cop, *fs)
+    if np.allclose(v.points, cop, atol=1e-9) and np.allclose(points, cop, atol=1e-9):
+        # A tie: the CoP is a chord midpoint of both (overlapping) feet to rounding, so
+        # either foot may take all of it; which one hangs on the sign of a ~1e-17 distance.
+        assert sorted(v.fractions) == pytest.approx([0.0, 1.0]) or v.fractions == pytest.approx(fractions)
+        return
     assert v.fractions == pytest.approx(fractions, abs=1e-7)
     assert v.points == pytest.approx(points, abs=1e-7)
 
