@@ -79,9 +79,6 @@ class PushDisturbance(LeafSystem):
         self._body_index = body_index
         self._point = np.asarray(point_in_body, dtype=float)
         self._state = self.DeclareDiscreteState(3)
-        # The last force's output list (a cache of a pure function of the state, not state).
-        self._last_key: tuple[float, ...] | None = None
-        self._last_forces: list[ExternallyAppliedSpatialForce] = []
         self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._update)
         self.DeclareAbstractOutputPort(
             "spatial_forces", lambda: AbstractValue.Make([ExternallyAppliedSpatialForce()]),
@@ -89,6 +86,9 @@ class PushDisturbance(LeafSystem):
         self.DeclareVectorOutputPort("push_force", 3,
                                      lambda c, o: o.SetFromVector(c.get_discrete_state(self._state).value()),
                                      prerequisites_of_calc={self.xd_ticket()})
+        # The last force's output list (a cache of a pure function of the state, not state).
+        self._last_key: tuple[float, ...] | None = None
+        self._last_forces: list[ExternallyAppliedSpatialForce] = []
 
     def _update(self, context, discrete_state):
         # Evaluated at event time t: the force that holds over [t, t + period).
