@@ -14,8 +14,10 @@ per pair of gait phases:
     -> touchdown of Y (the robot's own sensing: Y's estimated sole height) -> Y loading / X
        pre-swing, and so on.
 
-A commanded stop (speed 0) makes the next step a closing step beside the stance foot; its
-touchdown ends in stop in double support. Numerics first (walking_transition), the LeafSystem
+A commanded stop (speed 0) ends the walk in the next loading phase while the ICP is inside
+both feet (stop in double support there); commanded too late for that (in pre-swing), it makes
+that step a closing step beside the stance foot, whose touchdown ends in stop in double
+support. Numerics first (walking_transition), the LeafSystem
 last.
 """
 
@@ -26,7 +28,7 @@ import numpy as np
 from pydrake.common.containers import namedview
 from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import LeafSystem, ValueProducer
-from shapely.geometry import Polygon
+from shapely.geometry import Point, Polygon
 
 from m2v2 import params as check
 from m2v2.control.footsteps import allowable_cop_regions
@@ -176,6 +178,13 @@ def walking_transition(state: ControllerState, time_in_state: float, t: float, i
         if math.isnan(m.pre_swing_since):
             if m.closing:
                 m.closing = False
+                return ControllerState.STOP_IN_DOUBLE_SUPPORT, m
+            if speed <= p.start_speed and support_polygon(feet.polygons, np.ones(2, dtype=bool)).covers(
+                    Point(float(icp[0]), float(icp[1]))):
+                # A stop commanded before this loading lifts the rear foot: stop here, on both
+                # feet, while the ICP is inside them. A closing step from here (the ICP
+                # already driven to the front foot's toes) decelerated the body over that
+                # foot's toe edge, and the foot spun about it (BUILD_NOTES.md).
                 return ControllerState.STOP_IN_DOUBLE_SUPPORT, m
             ahead = foot_frame_x(feet, side, icp)
             length = _foot_length_ahead(feet, side)

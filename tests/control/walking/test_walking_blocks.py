@@ -220,3 +220,14 @@ def test_toe_off_support_cuts_only_the_stance_foot_in_terminal_stance(feet):
     assert out.polygons[Side.RIGHT].area == pytest.approx(feet.polygons[Side.RIGHT].area * 0.04 / 0.22)
     assert out.vertices(Side.RIGHT) == [tuple(c) for c in toe_strip(feet.corners[Side.RIGHT], 0.04).tolist()]
     assert feet.polygons[Side.RIGHT].area == pytest.approx(0.22 * 0.11)   # the input is untouched
+
+
+def test_a_stop_command_in_loading_stops_on_both_feet(feet):
+    S = ControllerState
+    between = feet.reference[:, :2].mean(axis=0)       # the ICP inside both feet
+    state, m = _t(S.LEFT_LOADING_RIGHT_PRE_SWING, feet, WalkingMemory(), between, t=2.0, speed=0.0)
+    assert state == S.STOP_IN_DOUBLE_SUPPORT and m.steps_taken == 0
+    # The ICP already out past the front foot's toes: no stop there, the step goes on.
+    beyond = feet.reference[Side.LEFT, :2] + [0.3, 0.0]
+    state, m = _t(S.LEFT_LOADING_RIGHT_PRE_SWING, feet, WalkingMemory(), beyond, t=2.0, speed=0.0)
+    assert state == S.LEFT_LOADING_RIGHT_PRE_SWING
