@@ -1,11 +1,10 @@
 # Walking on flat ground (Sec. 4.1, 4.3.2, 4.5, 5.2; Fig. 16): start from a stop, walk, stop in
 # double support. SEA model, sensor noise and the estimator in the loop.
-# 30 steps start to stop (BUILD_NOTES.md, "Walking on flat ground"). The paper's 0.35 m steps:
-# --set 'controller: !WalkingController {footstep: {step_time_gain: 1.0}}' (walks; its stop
-# does not hold yet with the estimator in the loop, see there).
+# 26 steps start to stop at the paper's gait (BUILD_NOTES.md, "Walking on flat ground").
 name: walk
 description: >
-  Stand, start walking at 1 s at 0.35 m/s (0.30 m steps 0.20 m wide), stop at 25 s.
+  Stand, start walking at 1 s at 0.35 m/s in the paper's gait (0.35 m steps 0.20 m wide),
+  stop at 25 s.
 duration: 30.0
 control_period: 0.001
 robot:
@@ -15,6 +14,7 @@ robot:
     discrete_contact_approximation: lagged
   foot_contact: points
 controller: !WalkingController
+  footstep: {step_time_gain: 1.0}   # 0.35 m steps at 0.35 m/s: the paper's gait
   commands:
     keyframes:
       - {time: 0.0, speed: 0.0, heading: 0.0}
