@@ -46,7 +46,8 @@ def plot_balance(logs: SignalLogs, path: pathlib.Path, title: str = "") -> pathl
     axes[2].plot(t, logs["leg_support_fractions"][:, 1], label="w right")
     axes[2].plot(t, logs["controller_state"][:, 0] / 8.0, "k", lw=0.8, label="controller state / 8")
     axes[2].set_ylabel("fraction")
-    axes[3].plot(t, logs["capturability_margin"][:, 0], color="tab:red")
+    if "capturability_margin" in logs.data:   # a controller without capture regions has none
+        axes[3].plot(t, logs["capturability_margin"][:, 0], color="tab:red")
     axes[3].set_ylabel("1-step margin [m$^2$]")
     axes[4].plot(logs.t("push_force"), np.linalg.norm(logs["push_force"], axis=1), color="k")
     axes[4].set_ylabel("|push| [N]")

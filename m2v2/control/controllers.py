@@ -26,6 +26,7 @@ from pydrake.systems.framework import System
 from m2v2.control.balance.controller import BalanceController, build_balance_controller
 from m2v2.control.joint_pd import JointPd, JointPdController
 from m2v2.control.walking.controller import WalkingController, build_walking_controller
+from m2v2.control.zmp.controller import ZmpPreviewController, build_zmp_preview_controller
 from m2v2.model import Posture
 
 
@@ -47,6 +48,7 @@ CONTROLLERS: dict[type, Builder] = {
     JointPd: lambda p, s: JointPdController(s.posture.joint_positions(), s.period, p),
     BalanceController: lambda p, s: build_balance_controller(s.plant, s.period, s.posture, p),
     WalkingController: lambda p, s: build_walking_controller(s.plant, s.period, s.posture, p),
+    ZmpPreviewController: lambda p, s: build_zmp_preview_controller(s.plant, s.period, s.posture, p),
 }
 
 #: The scenario's `controller` field: one of the registered types, chosen by YAML tag.
