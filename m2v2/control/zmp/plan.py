@@ -152,18 +152,17 @@ class ZmpWalkPlan:
         return ref, yaw
 
 
-def walk_start_time(schedule: WalkSchedule, start_speed: float, resolution: float = 0.01,
-                    horizon: float = 3600.0) -> float:
-    """The first time [s] the schedule's speed exceeds `start_speed` (inf if never)."""
+def walk_start_time(schedule: WalkSchedule, start_speed: float) -> float:
+    """The first time [s] the schedule's speed (linear between keyframes) exceeds
+    `start_speed`, inf if never."""
     frames = schedule.keyframes
-    if not any(k.speed > start_speed for k in frames):
-        return math.inf
-    traj = schedule.trajectory()
-    t, end = traj.start_time(), min(traj.end_time(), horizon)
-    while t <= end:
-        if schedule_at(traj, t)[0] > start_speed:
-            return t
-        t += resolution
+    for k, f in enumerate(frames):
+        if f.speed > start_speed:
+            if k == 0:
+                return f.time
+            a = frames[k - 1]
+            # where the ramp from a to f crosses start_speed (a.speed <= start_speed < f.speed)
+            return a.time + (start_speed - a.speed) / (f.speed - a.speed) * (f.time - a.time)
     return math.inf
 
 
