@@ -109,7 +109,9 @@ def paper_pushes(name: str, scenario_file: pathlib.Path, overrides: list[str], s
     return {"times": times, "stood": result.stood, "end": result.end_time, "steps": result.steps_taken}
 
 
-def plot_side_by_side(envelopes: dict, path: pathlib.Path, title: str) -> pathlib.Path:
+def plot_side_by_side(envelopes: dict, path: pathlib.Path, title: str, high: float) -> pathlib.Path:
+    """Polar envelopes of every controller, and the same as bars per direction; a search that
+    recovered even `high` is drawn at `high` with an upward marker."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
@@ -121,12 +123,19 @@ def plot_side_by_side(envelopes: dict, path: pathlib.Path, title: str) -> pathli
     for i, (name, env) in enumerate(envelopes.items()):
         a = np.radians([DIRECTIONS[d] for d in labels])
         j = np.array([env[d]["recovered"] for d in labels], dtype=float)
+        unbounded = np.isinf(j)
+        j = np.where(unbounded, high, j)
         order = np.argsort(a)
-        ax_p.plot(np.r_[a[order], a[order][:1]], np.r_[j[order], j[order][:1]], "o-", label=name)
+        line, = ax_p.plot(np.r_[a[order], a[order][:1]], np.r_[j[order], j[order][:1]], "o-", label=name)
+        if unbounded.any():
+            ax_p.plot(a[unbounded], j[unbounded], "^", color=line.get_color(), ms=10)
         x = np.arange(len(labels)) + (i - 0.5 * (len(envelopes) - 1)) * width
         hi = np.array([env[d]["fell"] for d in labels], dtype=float)
-        ax_b.bar(x, j, width, label=f"{name}: largest recovered")
+        hi = np.where(np.isnan(hi), j, hi)
+        ax_b.bar(x, j, width, label=f"{name}: largest recovered (^: even {high:g} N s)")
         ax_b.errorbar(x, 0.5 * (j + hi), yerr=0.5 * (hi - j), fmt="none", ecolor="k", capsize=3)
+        for xi in x[unbounded]:
+            ax_b.plot(xi, high, "^", color="k", ms=8)
     ax_p.set_theta_zero_location("N")   # forward up, the robot's left to the left
     ax_p.set_title("recovered impulse [N s] by direction (0° forward, 90° left)", fontsize=9)
     ax_p.legend(loc="lower left", bbox_to_anchor=(-0.15, -0.2), fontsize=8)
@@ -208,7 +217,7 @@ def main(argv=None) -> None:
         if envelopes:
             for d in directions:
                 e = envelopes[name][d]
-                cells.append(f"> {e['recovered']:.0f}" if math.isinf(e["recovered"])
+                cells.append(f">= {args.high:.0f} (none fell)" if math.isinf(e["recovered"])
                              else f"{e['recovered']:.1f} (fell {e['fell']:.1f})")
             cells.append(f"{pushes[name]:.3f}")
         print("| " + " | ".join(cells) + " |")
@@ -217,7 +226,7 @@ def main(argv=None) -> None:
               f"left swing, still walking 2 s after the push)")
         figure = plot_side_by_side(envelopes, pathlib.Path(args.figure or out / "envelopes.png"),
                                    f"walking push envelope, {state}, pulse {args.pulse} s at "
-                                   f"{args.swing_fraction:.0%} of a left swing (resolution {res:.1f} N s)")
+                                   f"{args.swing_fraction:.0%} of a left swing (resolution {res:.1f} N s)", args.high)
         print(f"wrote {figure}")
 
 
