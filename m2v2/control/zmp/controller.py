@@ -18,11 +18,12 @@ from pydrake.multibody.plant import MultibodyPlant
 from pydrake.systems.framework import Diagram, DiagramBuilder
 from pydrake.systems.primitives import Adder, ConstantVectorSource, TrajectorySource
 
+from m2v2 import params as check
 from m2v2.control.stance_controller import StanceController, StanceParams
 from m2v2.control.support_geometry import SupportGeometry
 from m2v2.control.swing_controller import SwingController, SwingParams
 from m2v2.control.walking.commands import WalkSchedule
-from m2v2.control.walking.controller import _walking_swing
+from m2v2.control.walking.controller import _walking_swing  # the same swing gains as the walker
 from m2v2.control.walking.footstep_calculator import WalkingStepParams
 from m2v2.control.zmp.plan import ZmpGaitParams
 from m2v2.control.zmp.preview import ZmpWalkPlanner
@@ -51,7 +52,6 @@ class ZmpPreviewController:
         self.footstep.validate(f"{where}.footstep")
         self.stance.validate(f"{where}.stance")
         self.swing.validate(f"{where}.swing")
-        from m2v2 import params as check
         check.number(where, "body_yaw_lead", self.body_yaw_lead, lo=0.0, hi=1.0)
 
 

@@ -117,7 +117,8 @@ class PlannedStep:
 class ZmpWalkPlan:
     """A whole walk, planned once: the initial feet (references (2, 2) [m], yaws (2,) [rad],
     by Side), the first stance leg, the steps, the desired ZMP y_d(t) (2) and the LQR on the
-    LIPM that tracks it (ZmpPlanner, already planned), and the times that bound the gait."""
+    LIPM that tracks it (ZmpPlanner, already planned), the times that bound the gait, and per
+    step its touchdown time and its stance foot's planned yaw."""
 
     initial_reference: np.ndarray
     initial_yaw: np.ndarray
@@ -130,9 +131,12 @@ class ZmpWalkPlan:
     double_support_time: float
     end_time: float
     touchdowns: list[float] = field(default_factory=list)
+    stance_yaws: list[float] = field(default_factory=list)
 
     def __post_init__(self):
+        # Looked up every tick by step index, so made once here.
         self.touchdowns = [s.touchdown for s in self.steps]
+        self.stance_yaws = [float(self.feet_at_step(k)[1][s.side.other]) for k, s in enumerate(self.steps)]
 
     @property
     def walks(self) -> bool:

@@ -31,8 +31,7 @@ def desired_pelvis_rpy(plan: ZmpWalkPlan | None, phase: GaitPhase, body_yaw_lead
     if plan is None or phase.step < 0 or phase.legs_in_stance.sum() != 1:
         return np.zeros(3)
     step = plan.steps[phase.step]
-    _, yaws = plan.feet_at_step(phase.step)
-    stance_yaw = float(yaws[phase.support_side])
+    stance_yaw = plan.stance_yaws[phase.step]
     return np.array([0.0, 0.0, stance_yaw + body_yaw_lead * wrap_angle(step.yaw - stance_yaw)])
 
 
