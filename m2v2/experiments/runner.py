@@ -42,6 +42,7 @@ class ScenarioDiagram:
     initial_state: np.ndarray
     scenario: Scenario
     meshcat: Meshcat | None = None
+    overlay: System | None = None
 
 
 def _vector_outputs(system: System):
@@ -49,7 +50,8 @@ def _vector_outputs(system: System):
             if system.get_output_port(i).get_data_type() == PortDataType.kVectorValued]
 
 
-def build_scenario_diagram(scenario: Scenario, meshcat: Meshcat | None = None) -> ScenarioDiagram:
+def build_scenario_diagram(scenario: Scenario, meshcat: Meshcat | None = None,
+                           controls=None) -> ScenarioDiagram:
     """Wires the scenario's Diagram: the simulated robot (m2v2.robot.station), the estimator
     and the scenario's controller (Fig. 2 of the paper around the simulated robot).
 
@@ -58,6 +60,10 @@ def build_scenario_diagram(scenario: Scenario, meshcat: Meshcat | None = None) -
     vector output of the controller under its port name, every vector output of the station
     under its name (ground truth: `plant_state`, `com_true`, ...), and the estimator's outputs
     as `estimated_state`, `com_estimated`, `com_velocity_estimated`, ... (name + '_estimated').
+
+    `controls(builder)`, if given, adds command sources (m2v2.experiments.interactive) and
+    returns their output ports by name: `push_force_command` feeds the station's push input,
+    `walking_command` the controller's (which then takes commands from that input).
     """
     scenario.validate()
     period = scenario.control_period
@@ -72,8 +78,11 @@ def build_scenario_diagram(scenario: Scenario, meshcat: Meshcat | None = None) -
     estimator = builder.AddSystem(build_estimator(ctrl_plant, period, x0, scenario.estimator))
     for name in SENSOR_OUTPUTS:
         builder.Connect(station.diagram.GetOutputPort(name), estimator.GetInputPort(name))
-    controller = builder.AddSystem(build_controller(
-        scenario.controller, ControllerSetup(ctrl_plant, period, scenario.initial.posture)))
+    commands = controls(builder) if controls is not None else {}
+    controller = builder.AddSystem(build_controller(scenario.controller, ControllerSetup(
+        ctrl_plant, period, scenario.initial.posture, command_inputs="walking_command" in commands)))
+    if "push_force_command" in commands:
+        builder.Connect(commands["push_force_command"], station.diagram.GetInputPort("push_force_command"))
 
     if scenario.estimator.use_ground_truth_state:
         state_source = {"estimated_state": station.diagram.GetOutputPort("plant_state"),
@@ -88,6 +97,8 @@ def build_scenario_diagram(scenario: Scenario, meshcat: Meshcat | None = None) -
             builder.Connect(state_source[name], port)
         elif name in SENSOR_OUTPUTS:
             builder.Connect(station.diagram.GetOutputPort(name), port)
+        elif name in commands:
+            builder.Connect(commands[name], port)
         else:
             raise ValueError(f"controller input '{name}' is none of the signals a controller is given: "
                              f"{', '.join([*state_source, *SENSOR_OUTPUTS])}")
@@ -106,13 +117,20 @@ def build_scenario_diagram(scenario: Scenario, meshcat: Meshcat | None = None) -
         logger.log(name if "estimated" in name else f"{name}_estimated", port)
     for port in _vector_outputs(controller):
         logger.log(port.get_name(), port)
+    logger.finish()
 
+    overlay = None
     if meshcat is not None:
         MeshcatVisualizer.AddToBuilder(builder, station.diagram.GetOutputPort("query_object"), meshcat,
                                        MeshcatVisualizerParams(publish_period=1 / 32))
+        if scenario.visualization.enabled:
+            from m2v2.analysis.meshcat_overlay import add_meshcat_overlay
+            sources = {**state_source, **{p.get_name(): p for p in _vector_outputs(controller)},
+                       **{n: station.diagram.GetOutputPort(n) for n in ("measured_cop", "push_force")}}
+            overlay = add_meshcat_overlay(builder, meshcat, ctrl_plant, scenario.visualization, sources)
     diagram = builder.Build()
     diagram.set_name(f"m2v2_{scenario.name}")
-    return ScenarioDiagram(diagram, station, estimator, controller, logger, x0, scenario, meshcat)
+    return ScenarioDiagram(diagram, station, estimator, controller, logger, x0, scenario, meshcat, overlay)
 
 
 class Outcome(enum.Enum):
@@ -241,29 +259,44 @@ class _Monitor:
         self._valid = (built.controller.GetOutputPort("estimate_valid")
                        if built.controller.HasOutputPort("estimate_valid") else None)
         self._fall = built.scenario.fall
+        self._nq = plant.num_positions()
+        self._root = None
+        self._subcontexts = ()
 
     def _stop(self, context, outcome: Outcome, detail: str) -> EventStatus:
         self.outcome, self.time, self.detail = outcome, context.get_time(), detail
         return EventStatus.ReachedTermination(self.built.diagram, detail)
 
+    def _contexts(self, root_context):
+        """(plant, estimator, controller) contexts of `root_context`, looked up once (a monitor
+        serves one simulator, whose root context lives as long as the run)."""
+        if self._root is not root_context:
+            built = self.built
+            self._root = root_context
+            self._subcontexts = (self._plant.GetMyContextFromRoot(root_context),
+                                 built.estimator.GetMyContextFromRoot(root_context),
+                                 built.controller.GetMyContextFromRoot(root_context))
+        return self._subcontexts
+
     def check_state(self, root_context) -> EventStatus:
-        plant_context = self._plant.GetMyContextFromRoot(root_context)
+        plant_context, estimator_context, controller_context = self._contexts(root_context)
         x = self._plant.GetPositionsAndVelocities(plant_context)
-        if not np.all(np.isfinite(x)):
+        # One sum is finite exactly when every entry is (NaN and inf propagate; finite
+        # entries too large to sum are runaway speeds anyway): one reduction per tick.
+        if not math.isfinite(x.sum()) and not np.all(np.isfinite(x)):
             return self._stop(root_context, Outcome.DIVERGED, "the plant state is not finite")
-        v = x[self._plant.num_positions():]
-        if np.max(np.abs(v)) > _DIVERGED_SPEED:
+        v = x[self._nq:]
+        if max(v.max(), -v.min()) > _DIVERGED_SPEED:
             return self._stop(root_context, Outcome.DIVERGED,
                               f"a plant velocity exceeds {_DIVERGED_SPEED:g} (rad or m)/s")
         X = self._plant.EvalBodyPoseInWorld(plant_context, self._pelvis)
         up_z = X.rotation().matrix()[2, 2]   # the pelvis z-axis's world z component
         if X.translation()[2] < self._fall.pelvis_height_min or up_z < math.cos(self._fall.tilt_max):
             return self._stop(root_context, Outcome.FELL, "the robot fell")
-        if self._estimate_valid.Eval(self.built.estimator.GetMyContextFromRoot(root_context))[0] < 0.5:
+        if self._estimate_valid.Eval(estimator_context)[0] < 0.5:
             return self._stop(root_context, Outcome.ESTIMATOR_FAILED,
                               "the state estimator's inputs or estimate became non-finite")
-        if self._valid is not None and self._valid.Eval(
-                self.built.controller.GetMyContextFromRoot(root_context))[0] < 0.5:
+        if self._valid is not None and self._valid.Eval(controller_context)[0] < 0.5:
             return self._stop(root_context, Outcome.ESTIMATOR_FAILED,
                               "the controller flagged a non-finite estimate")
         return EventStatus.Succeeded()
@@ -298,6 +331,8 @@ def run_scenario(scenario: Scenario, out_dir: str | pathlib.Path | None = None,
     simulator.set_monitor(monitor.check_state)
     if meshcat is not None and meshcat_html:
         meshcat.StartRecording(set_visualizations_while_recording=False)
+        if built.overlay is not None:
+            built.overlay.set_recording(True)
     simulator.Initialize()
     start = time.perf_counter()
     try:
