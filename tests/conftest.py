@@ -12,12 +12,14 @@ def push(start: float, impulse: float, direction, duration: float = 0.1) -> str:
     return f"pushes: [{{start: {start:g}, duration: {duration:g}, impulse: {impulse:g}, direction: [{d}]}}]"
 
 
-# CI runs the property tests on a fixed set of examples so that main stays reproducibly
-# green; locally every run draws new ones.
+# The suite runs the property tests on a fixed set of examples, so that a run of it passes or
+# fails the same way on every machine (CI's included, whatever it sets in the environment);
+# M2V2_EXPLORE=1 draws new examples instead, to hunt for counterexamples (and
+# benchmarks/fuzz_capture_region.py searches 10,000 inputs per property).
 import os  # noqa: E402
 
 from hypothesis import settings  # noqa: E402
 
-settings.register_profile("ci", derandomize=True, print_blob=True)
-if os.environ.get("CI"):
-    settings.load_profile("ci")
+settings.register_profile("fixed", derandomize=True, print_blob=True)
+settings.register_profile("explore", print_blob=True)
+settings.load_profile("explore" if os.environ.get("M2V2_EXPLORE") else "fixed")

@@ -167,7 +167,8 @@ def virtual_toe_points(cop: np.ndarray, foot0, foot1, hull: Vertices | None = No
     chord midpoint (on the outside of that foot) becomes that foot's VTP with fraction 1.
     Feet that touch or overlap have no two connecting edges; L_vtp then runs through the CoP
     along the line joining the feet's centroids. Feet: convex polygons (shapely or vertices);
-    `hull`: their convex hull if the caller has it already (CCW vertices).
+    `hull`: their convex hull if the caller has it already (CCW vertices). `cop` must lie in
+    that hull (icp_control_* put it there): outside it L_vtp may miss both feet.
     """
     V0, V1 = _vertices(foot0), _vertices(foot1)
     cx, cy = float(cop[0]), float(cop[1])

@@ -5,7 +5,7 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 from shapely.affinity import rotate, translate
 from shapely.geometry import LineString, Point, Polygon, box
@@ -160,6 +160,9 @@ def test_convex_hull_and_covers_equal_shapely(fs, x, y):
 def test_icp_control_inside_equals_the_shapely_version(fs, ix, iy, dx, dy, k):
     poly = _hull(*fs).buffer(-0.015)
     icp, desired = np.array([ix, iy]), np.array([dx, dy])
+    # An ICP on the polygon's edge to rounding is a tie between the two branches (move back
+    # along the line from inside / nearest point from outside); either answer is right.
+    assume(poly.exterior.distance(Point(ix, iy)) > 1e-9)
     assert icp_control_inside(icp, desired, k, poly) == pytest.approx(
         _ref_inside(icp, desired, k, poly), abs=1e-9)
 
@@ -188,14 +191,21 @@ def test_icp_control_outside_equals_the_shapely_version(fs, ix, iy, gx, gy, k):
 @settings(max_examples=300, deadline=None)
 @given(feet(), coord, coord)
 def test_virtual_toe_points_equal_the_shapely_version(fs, x, y):
+    # The CoP is in the support polygon (the stance controller puts it there). Outside it,
+    # L_vtp may miss both feet (feet in line, the CoP beside them) and neither version's
+    # answer means anything.
+    assume(_hull(*fs).buffer(-1e-9).covers(Point(x, y)))
     cop = np.array([x, y])
     v = virtual_toe_points(cop, *fs)
-    points, fractions = _ref_vtps(cop, *fs)
-    if np.allclose(v.points, cop, atol=1e-9) and np.allclose(points, cop, atol=1e-9):
-        # A tie: the CoP is a chord midpoint of both (overlapping) feet to rounding, so
-        # either foot may take all of it; which one hangs on the sign of a ~1e-17 distance.
-        assert sorted(v.fractions) == pytest.approx([0.0, 1.0]) or v.fractions == pytest.approx(fractions)
+    assert sum(v.fractions) == pytest.approx(1.0) and all(-1e-9 <= f <= 1 + 1e-9 for f in v.fractions)
+    if fs[0].intersects(fs[1]):
+        # Overlapping soles (which real feet never are): the chords along the centroid line
+        # overlap too, and how the CoP is split between them is a matter of rounding in either
+        # version (counterexamples found by random draws: fractions 0.2/0.8 against 1/0 for
+        # near-coincident soles). The split still puts the CoP where it is asked for.
+        assert v.fractions @ v.points == pytest.approx(cop, abs=1e-7)
         return
+    points, fractions = _ref_vtps(cop, *fs)
     assert v.fractions == pytest.approx(fractions, abs=1e-7)
     assert v.points == pytest.approx(points, abs=1e-7)
 
