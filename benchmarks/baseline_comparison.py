@@ -34,6 +34,9 @@ sys.path.insert(0, str(ROOT))  # runnable from any working directory, installed 
 import numpy as np  # noqa: E402
 
 CONTROLLERS = {"capturability": ROOT / "diagrams" / "walk.yaml", "zmp_preview": ROOT / "diagrams" / "walk_zmp.yaml"}
+#: Each controller's own overrides, so that both walk the same gait: walk.yaml takes the
+#: paper's 0.35 m steps, the baseline's plan 0.30 m steps every 0.9 s.
+GAIT = {"capturability": ["controller: !WalkingController {footstep: {step_time_gain: 0.85}}"], "zmp_preview": []}
 TRUE_STATE = "estimator: {use_ground_truth_state: true}"
 #: Push directions [deg] (0 forward, 90 to the left) for a push during a left swing.
 DIRECTIONS = {"outward": 90.0, "inward": -90.0, "forward": 0.0, "backward": 180.0}
@@ -178,16 +181,17 @@ def main(argv=None) -> None:
     directions = args.directions.split(",")
     walks, envelopes, pushes, paper = {}, {}, {}, {}
     for name in names:
-        walks[name] = flat_walk(name, CONTROLLERS[name], base_overrides, args.walk_time)
+        walks[name] = flat_walk(name, CONTROLLERS[name], [*base_overrides, *GAIT[name]], args.walk_time)
     if args.paper_pushes:
         for name in names:
-            paper[name] = paper_pushes(name, CONTROLLERS[name], base_overrides, walks[name]["swings"],
+            paper[name] = paper_pushes(name, CONTROLLERS[name], [*base_overrides, *GAIT[name]], walks[name]["swings"],
                                        args.swing_fraction)
     if not args.no_envelope:
         for name in names:
             start = push_time(walks[name]["swings"], args.push_after, args.swing_fraction)
             pushes[name] = start
-            overrides = [*base_overrides, f"pushes: [{{start: {start:.3f}, duration: {args.pulse}, impulse: 1.0}}]"]
+            overrides = [*base_overrides, *GAIT[name],
+                         f"pushes: [{{start: {start:.3f}, duration: {args.pulse}, impulse: 1.0}}]"]
             print(f"{name}: envelope, push at {start:.3f} s ({args.swing_fraction:.0%} of a left swing)", flush=True)
             searches = bisect_envelopes(CONTROLLERS[name], [DIRECTIONS[d] for d in directions], [args.pulse],
                                         out / name, high=args.high, iterations=args.iterations,
