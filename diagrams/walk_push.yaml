@@ -22,6 +22,10 @@ pushes:
   - {start: 3.75, duration: 0.05, impulse: 15.0, direction: [0.0, 1.0, 0.0]}
   - {start: 8.73, duration: 0.05, impulse: 15.0, direction: [0.0, 1.0, 0.0]}
   - {start: 13.71, duration: 0.05, impulse: 15.0, direction: [0.0, 1.0, 0.0]}
+# The walking estimator: each stance foot on the sole point it rolls on, on the ground
+# (StateEstimatorParams; BUILD_NOTES.md "Estimation and the swing leg while walking").
+estimator:
+  state: {rolling_contact: 0.0002, feet_on_ground: true}
 controller: !WalkingController
   footstep: {step_time_gain: 1.0}   # 0.35 m steps at 0.35 m/s: the paper's gait
   commands:

@@ -12,6 +12,10 @@ robot:
     contact_model: point
     discrete_contact_approximation: lagged
   foot_contact: points
+# The walking estimator: each stance foot on the sole point it rolls on, on the ground
+# (StateEstimatorParams; BUILD_NOTES.md "Estimation and the swing leg while walking").
+estimator:
+  state: {rolling_contact: 0.0002, feet_on_ground: true}
 controller: !WalkingController
   commands:
     keyframes:

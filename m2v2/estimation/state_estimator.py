@@ -44,24 +44,28 @@ class StateEstimatorParams:
     the ICP at every touchdown (BUILD_NOTES.md).
 
     rolling_contact [m]: the height scale of `rolling_contact_point` -- sole corners more
-    than a few of it above the lowest are not taken to touch the ground. 0: the foot is taken
-    to stand on its contact reference point however it is tilted (the first version; a
-    walking robot's feet roll by up to 0.3 rad and that point then moves by up to 4 cm,
-    which read as the pelvis moving the other way: BUILD_NOTES.md).
+    than a few of it above the lowest are not taken to touch the ground; 0.2 mm is the value
+    we measured best. 0 (the default): the foot is taken to stand on its contact reference
+    point however it is tilted. Walking needs the rolling point (its feet roll by up to
+    0.3 rad, the fixed point then moves by up to 4 cm and read as the pelvis moving the other
+    way); the walking scenarios set it. In the balancing task it cost the forward push
+    envelope at 0.05 s pulses 27.5 -> 17.5 N s for reasons not yet found, so it is off by
+    default there (BUILD_NOTES.md).
 
     feet_on_ground: the point a foot stands on is on the ground, z = 0 (the world frame is
     defined on the flat ground the robot starts on), so its anchor's height is set to 0 rather
     than carried over from step to step. Carried over, small errors at each touchdown added
     up: the pelvis read 1 cm too high after 8 walking steps, the swing foot then swung 1 cm
-    lower than planned, scuffed, and the robot fell (BUILD_NOTES.md). False: heights carried
-    over (uneven ground of unknown height).
+    lower than planned, scuffed, and the robot fell (BUILD_NOTES.md). False (the default,
+    and for uneven ground of unknown height): heights carried over; the walking scenarios set
+    it, with rolling_contact.
     """
 
     velocity_cutoff: float = 25.0
     touchdown_settle_time: float = 0.03
     touchdown_blend_time: float = 0.05
-    rolling_contact: float = 0.0002
-    feet_on_ground: bool = True
+    rolling_contact: float = 0.0
+    feet_on_ground: bool = False
 
     def validate(self, where: str = "estimator.state") -> None:
         """Raises ValueError naming the bad field by its YAML path."""

@@ -117,7 +117,7 @@ def test_a_foot_rolling_on_its_toes_gives_the_velocity_of_its_toe_edge():
     plant = controller_plant()
     instance = plant.GetModelInstanceByName("m2v2")
     x0 = standing_state(plant, instance, Posture())
-    est = StateEstimator(plant, instance, 0.001, x0, StateEstimatorParams(velocity_cutoff=0.0))
+    est = StateEstimator(plant, instance, 0.001, x0, StateEstimatorParams(velocity_cutoff=0.0, rolling_contact=0.0002))
     ctx = est.CreateDefaultContext()
     iq, iv = joint_position_indices(plant, instance), joint_velocity_indices(plant, instance)
     joints_q = Posture().joint_positions().copy()
