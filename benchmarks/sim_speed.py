@@ -150,7 +150,8 @@ def _cost_of(system: LeafSystem, source, calls: int) -> float:
     counter = [0]
     outputs = system.AllocateOutput()
     vector_inputs = [system.get_input_port(i) for i in range(system.num_input_ports())
-                     if system.get_input_port(i).get_data_type() == PortDataType.kVectorValued]
+                     if system.get_input_port(i).get_data_type() == PortDataType.kVectorValued
+                     and system.get_input_port(i).HasValue(sub)]   # optional inputs may be unconnected
     poke = vector_inputs[0] if vector_inputs else None
     value = poke.Eval(sub).copy() if poke is not None else None
 
