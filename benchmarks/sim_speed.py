@@ -26,14 +26,13 @@ from dataclasses import dataclass
 sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent.parent))  # from any directory
 
 import numpy as np
-from pydrake.common import RandomGenerator
 from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
 from pydrake.systems.controllers import PidController
 from pydrake.systems.framework import Diagram, DiagramBuilder, LeafSystem, PortDataType
 from pydrake.systems.primitives import ConstantVectorSource, MatrixGain
 
 from m2v2.control.joint_pd import JointPd
-from m2v2.experiments.runner import build_scenario_diagram
+from m2v2.experiments.runner import build_scenario_diagram, make_simulator
 from m2v2.experiments.scenario import load_scenario
 from m2v2.model import NUM_JOINTS, PELVIS, joint_position_indices, joint_velocity_indices, standing_state
 from m2v2.robot.plant import add_plant
@@ -62,12 +61,9 @@ def rtf_python(path: pathlib.Path, seconds: float) -> Speed:
     """The scenario as `m2v2 simulate` builds it (logging included), for `seconds`."""
     scenario = load_scenario(path)
     built = build_scenario_diagram(scenario)
-    simulator = Simulator(built.diagram)
-    ApplySimulatorConfig(scenario.simulator, simulator)
+    simulator = make_simulator(built)
     context = simulator.get_mutable_context()
-    built.diagram.SetRandomContext(context, RandomGenerator(scenario.seed))
     plant = built.station.plant
-    plant.SetPositionsAndVelocities(plant.GetMyMutableContextFromRoot(context), built.initial_state)
     wall, cpu = _advance(simulator, seconds)
     pelvis = plant.GetBodyByName(PELVIS, built.station.instance)
     z = plant.EvalBodyPoseInWorld(plant.GetMyContextFromRoot(context), pelvis).translation()[2]
@@ -123,12 +119,8 @@ def block_costs(path: pathlib.Path, at: float, calls: int = 2000) -> dict[str, f
     update, or all its outputs), with its inputs frozen at their values `at` s into the run."""
     scenario = load_scenario(path)
     built = build_scenario_diagram(scenario)
-    simulator = Simulator(built.diagram)
-    ApplySimulatorConfig(scenario.simulator, simulator)
+    simulator = make_simulator(built)
     context = simulator.get_mutable_context()
-    built.diagram.SetRandomContext(context, RandomGenerator(scenario.seed))
-    plant = built.station.plant
-    plant.SetPositionsAndVelocities(plant.GetMyMutableContextFromRoot(context), built.initial_state)
     simulator.AdvanceTo(at)
     return {system.get_name(): _cost_of(system, system.GetMyContextFromRoot(context), calls)
             for system in _leaves(built.diagram)
@@ -220,13 +212,7 @@ def in_sim_block_costs(path: pathlib.Path, seconds: float) -> tuple[float, dict[
                 originals.append((cls, name, f))
                 setattr(cls, name, timed(cls, name, f))
     try:
-        built = build_scenario_diagram(scenario)
-        simulator = Simulator(built.diagram)
-        ApplySimulatorConfig(scenario.simulator, simulator)
-        context = simulator.get_mutable_context()
-        built.diagram.SetRandomContext(context, RandomGenerator(scenario.seed))
-        plant = built.station.plant
-        plant.SetPositionsAndVelocities(plant.GetMyMutableContextFromRoot(context), built.initial_state)
+        simulator = make_simulator(build_scenario_diagram(scenario))
         simulator.Initialize()
         start = time.process_time()
         simulator.AdvanceTo(seconds)

@@ -106,7 +106,7 @@ def leg_kinematics(plant: MultibodyPlant, context, feet, points: np.ndarray | No
     poses and spatial velocities (v_F + w_F x r equals the translational Jacobian times v to
     rounding)."""
     rel_p, rel_v, R_feet = np.empty((2, 3)), np.empty((2, 3)), np.empty((2, 3, 3))
-    points = np.empty((2, 3)) if points is None else np.array(points, dtype=float)
+    points = np.empty((2, 3)) if points is None else points   # given points are only read
     for i, body in enumerate(feet):
         X = plant.EvalBodyPoseInWorld(context, body)
         V = plant.EvalBodySpatialVelocityInWorld(context, body)
@@ -158,6 +158,7 @@ class StateEstimator(LeafSystem):
         self._angular, self._linear = slice(vs, vs + 3), slice(vs + 3, vs + 6)
         self._feet = [plant.GetBodyByName(FOOT_BODIES[s], instance) for s in Side]
         self._point = contact_reference_point_in_foot()
+        self._fixed_points = np.tile(self._point, (2, 1))   # both feet on it (rolling off)
         self._rolling = params.rolling_contact
         self._on_ground = params.feet_on_ground
         self._nq, self._nv = plant.num_positions(), plant.num_velocities()
@@ -223,7 +224,7 @@ class StateEstimator(LeafSystem):
             anchors += np.where((contact & previous_contact)[:, None], shift, 0.0)
         else:
             pivots, rel_p, rel_v, _, com_rel, com_v_rel = leg_kinematics(
-                plant, ctx, self._feet, np.tile(self._point, (2, 1)))
+                plant, ctx, self._feet, self._fixed_points)
         t = context.get_time()
         since = xd.value(self._since).copy()
         for i in Side:

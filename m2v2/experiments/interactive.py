@@ -14,7 +14,6 @@ from dataclasses import dataclass
 
 import numpy as np
 from pydrake.geometry import Meshcat, MeshcatParams
-from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
 from pydrake.systems.framework import LeafSystem
 
 from m2v2 import params as check
@@ -157,25 +156,20 @@ def run_interactive(scenario, meshcat: Meshcat | None = None, duration: float | 
     state. Says so after `report_period` s of wall time when the simulation cannot keep up
     with real time, then every 10 s at most.
     """
-    from pydrake.common import RandomGenerator
-
-    from m2v2.experiments.runner import Outcome, _Monitor, build_scenario_diagram
+    from m2v2.experiments.runner import Outcome, _Monitor, build_scenario_diagram, make_simulator, set_initial_context
 
     meshcat = meshcat or Meshcat(MeshcatParams(host="localhost"))   # as the replays: this machine only
     built = build_scenario_diagram(scenario, meshcat, controls=interactive_controls(meshcat, scenario))
     meshcat.AddButton(STOP_BUTTON)
     meshcat.AddButton(RESET_BUTTON)
-    simulator = Simulator(built.diagram)
-    ApplySimulatorConfig(scenario.simulator, simulator)
+    simulator = make_simulator(built)
     simulator.set_target_realtime_rate(1.0)
     context = simulator.get_mutable_context()
-    plant = built.station.plant
 
     def reset():
         context.SetTime(0.0)
         built.diagram.SetDefaultContext(context)
-        built.diagram.SetRandomContext(context, RandomGenerator(scenario.seed))
-        plant.SetPositionsAndVelocities(plant.GetMyMutableContextFromRoot(context), built.initial_state)
+        set_initial_context(built, context)
         simulator.Initialize()
 
     monitor = _Monitor(built)

@@ -223,6 +223,23 @@ class ScenarioResult:
         return "\n".join(lines)
 
 
+def set_initial_context(built: ScenarioDiagram, context) -> None:
+    """Puts the scenario's start into `context` (the root context of `built.diagram`): the
+    random sources (sensor noise) seeded by `scenario.seed`, the plant at `initial_state`."""
+    built.diagram.SetRandomContext(context, RandomGenerator(built.scenario.seed))
+    plant = built.station.plant
+    plant.SetPositionsAndVelocities(plant.GetMyMutableContextFromRoot(context), built.initial_state)
+
+
+def make_simulator(built: ScenarioDiagram) -> Simulator:
+    """A Simulator of `built.diagram` with the scenario's SimulatorConfig and its start in the
+    context (set_initial_context): what every run of a scenario begins from."""
+    simulator = Simulator(built.diagram)
+    ApplySimulatorConfig(built.scenario.simulator, simulator)
+    set_initial_context(built, simulator.get_mutable_context())
+    return simulator
+
+
 def safe_name(name: str) -> str:
     """`name` made safe as one file or folder name (no path separators, no leading dots)."""
     cleaned = re.sub(r"[^A-Za-z0-9_.-]+", "_", name).lstrip(".")
@@ -321,11 +338,8 @@ def run_scenario(scenario: Scenario, out_dir: str | pathlib.Path | None = None,
         meshcat = Meshcat(MeshcatParams(host="localhost"))
     built = build_scenario_diagram(scenario, meshcat)
     plant = built.station.plant
-    simulator = Simulator(built.diagram)
-    ApplySimulatorConfig(scenario.simulator, simulator)
+    simulator = make_simulator(built)
     context = simulator.get_mutable_context()
-    built.diagram.SetRandomContext(context, RandomGenerator(scenario.seed))
-    plant.SetPositionsAndVelocities(plant.GetMyMutableContextFromRoot(context), built.initial_state)
 
     monitor = _Monitor(built)
     simulator.set_monitor(monitor.check_state)
