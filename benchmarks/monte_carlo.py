@@ -8,7 +8,7 @@ where the failures sit in the input's range against the recoveries. Writes resul
 failures.csv and the success-rate maps to --out.
 
     python benchmarks/monte_carlo.py [--task balance] [--cases 200] [--workers 2 | --dask ADDRESS]
-        [--envelope out/envelope_balance/envelope.csv]
+        [--envelope out/envelope_balance/envelope.csv] [--timeout SECONDS]
 """
 
 import argparse
@@ -46,11 +46,13 @@ def common_features(table, inputs: list[str]) -> list[str]:
     """Per input: the failures' median and range against the recoveries' (the quantile of
     the failures' median among the recoveries says where in the range failures gather)."""
     import numpy as np
+
+    from m2v2.experiments.sweep import RETRIED
     ok = table["recovered"].astype(bool)
     lines = []
     for name in inputs:
         x = table[name].astype(float)
-        bad, good = x[~ok & (table["outcome"] != "error")], x[ok]
+        bad, good = x[~ok & ~table["outcome"].isin(RETRIED)], x[ok]
         if len(bad) == 0 or len(good) == 0:
             continue
         q = float(np.mean(good.to_numpy() < np.median(bad)))
@@ -70,6 +72,8 @@ def main(argv=None) -> None:
     parser.add_argument("--envelope", type=pathlib.Path, help="envelope.csv from push_recovery.py "
                                                                "(default: the spec's measured envelope)")
     parser.add_argument("--out", default=None, help="output folder (default: out/monte_carlo_<task>)")
+    parser.add_argument("--timeout", type=float, default=None,
+                        help="each case's wall-clock budget [s]; a case past it is a timed_out row")
     args = parser.parse_args(argv)
 
     import yaml
@@ -89,7 +93,7 @@ def main(argv=None) -> None:
         data["random"]["draws"]["push.direction_deg"] = {"uniform": [lo, hi] if hi - lo < 300 else [-180.0, 180.0]}
     spec = spec_from_dict(data, spec_path.parent, str(spec_path))
     out = pathlib.Path(args.out or ROOT / "out" / f"monte_carlo_{args.task}")
-    result = run_sweep(spec, out_dir=out, workers=args.workers, dask=args.dask)
+    result = run_sweep(spec, out_dir=out, workers=args.workers, dask=args.dask, timeout=args.timeout)
     t = result.table
     if "push_impulse" not in t or t["push_impulse"].isna().any():
         # Rows from before the sweep recorded the applied push: read it from each row's scenario.

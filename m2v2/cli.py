@@ -7,7 +7,8 @@
 Exit status: 0 the robot stayed up (recovered from every push), 3 it fell, 4 the simulation
 diverged, 5 the estimator failed, 1 bad input (scenario, model or output folder), 2 a usage
 error on the command line. `m2v2 sweep` returns 0 when every case ran (falls are results),
-1 for a bad spec, and 6 when some case raised (an `error` row; its traceback is kept).
+1 for a bad spec, and 6 when some case raised (an `error` row; its traceback is kept) or ran
+past its `--timeout` (a `timed_out` row, logs kept); `--retry-errors` runs those again.
 """
 
 import argparse
@@ -104,12 +105,13 @@ def _interactive(args) -> int:
 
 
 def _sweep(args) -> int:
-    from m2v2.experiments.sweep import ERROR, SpecError, run_sweep
+    from m2v2.experiments.sweep import RETRIED, SpecError, run_sweep
     if args.workers is not None and args.workers < 1:
         raise ScenarioError(f"--workers: expected a positive number of processes, got {args.workers}")
     try:
         result = run_sweep(args.spec, out_dir=args.out, workers=args.workers, dask=args.dask,
-                           table=args.table, progress=not args.no_progress, retry_errors=args.retry_errors)
+                           table=args.table, progress=not args.no_progress, retry_errors=args.retry_errors,
+                           timeout=args.timeout)
     except SpecError as e:
         raise ScenarioError(str(e)) from None
     print(result.summary())
@@ -124,7 +126,7 @@ def _sweep(args) -> int:
             print(f"wrote {plot_success_map(result.table, x, y, result.out_dir / f'success_{x}_{y}.png')}")
         except ValueError as e:
             raise ScenarioError(f"--map {pair}: {e}") from None
-    return EXIT_SWEEP_ERRORS if (result.table["outcome"] == ERROR).any() else 0
+    return EXIT_SWEEP_ERRORS if result.table["outcome"].isin(RETRIED).any() else 0
 
 
 def main(argv=None) -> int:
@@ -173,7 +175,10 @@ def main(argv=None) -> int:
     sweep.add_argument("--map", action="append", metavar="X,Y",
                        help="also plot the success rate over two table columns (repeatable), e.g. "
                             "--map push_direction_deg,push_impulse or --map push.phase,push.impulse")
-    sweep.add_argument("--retry-errors", action="store_true", help="run again the cases that raised")
+    sweep.add_argument("--retry-errors", action="store_true", help="run again the cases that raised or timed out")
+    sweep.add_argument("--timeout", type=float, metavar="SECONDS",
+                       help="each case's wall-clock budget (overrides the spec's timeout); a case past it "
+                            "is stopped and recorded as timed_out with its logs")
     sweep.add_argument("--no-progress", action="store_true", help="no progress bar")
     sweep.set_defaults(run=_sweep)
     args = parser.parse_args(argv)

@@ -140,6 +140,7 @@ class Outcome(enum.Enum):
     FELL = 3              # the fall detector fired
     DIVERGED = 4          # the simulation blew up (non-finite or runaway plant state)
     ESTIMATOR_FAILED = 5  # the estimate became non-finite: the controller had no answer
+    TIMED_OUT = 7         # stopped at its wall-clock budget (run_scenario's wall_time_limit)
 
     @property
     def exit_code(self) -> int:
@@ -205,6 +206,8 @@ class ScenarioResult:
                          f"the run was stopped (logs kept)")
         elif self.outcome == Outcome.FELL:
             lines.append(f"  FELL at t = {self.end_time:.3f} s")
+        elif self.outcome == Outcome.TIMED_OUT:
+            lines.append(f"  TIMED OUT at t = {self.end_time:.3f} s: {self.detail} (logs kept)")
         elif self.impulses:
             lines.append(f"  RECOVERED: still up at the end ({self.sim_time:.2f} s)")
         else:
@@ -264,8 +267,10 @@ class _Monitor:
     """Stops the simulation on a fall, a divergence or a non-finite estimate; all three are
     results, read from the state the simulator holds (never from exception text)."""
 
-    def __init__(self, built: ScenarioDiagram):
+    def __init__(self, built: ScenarioDiagram, wall_time_limit: float | None = None):
         self.built = built
+        self.wall_time_limit = wall_time_limit
+        self.deadline = math.inf   # perf_counter() at which the run stops; set by start()
         self.outcome = Outcome.STOOD
         self.time: float | None = None
         self.detail = ""
@@ -279,6 +284,11 @@ class _Monitor:
         self._nq = plant.num_positions()
         self._root = None
         self._subcontexts = ()
+
+    def start(self) -> None:
+        """Starts the wall-clock budget (call just before AdvanceTo)."""
+        if self.wall_time_limit is not None:
+            self.deadline = time.perf_counter() + self.wall_time_limit
 
     def _stop(self, context, outcome: Outcome, detail: str) -> EventStatus:
         self.outcome, self.time, self.detail = outcome, context.get_time(), detail
@@ -316,14 +326,19 @@ class _Monitor:
         if self._valid is not None and self._valid.Eval(controller_context)[0] < 0.5:
             return self._stop(root_context, Outcome.ESTIMATOR_FAILED,
                               "the controller flagged a non-finite estimate")
+        if time.perf_counter() > self.deadline:
+            return self._stop(root_context, Outcome.TIMED_OUT,
+                              f"the run took more than its {self.wall_time_limit:g} s of wall time")
         return EventStatus.Succeeded()
 
 
 def run_scenario(scenario: Scenario, out_dir: str | pathlib.Path | None = None,
-                 meshcat_html: bool = False, plots: bool = True, meshcat: Meshcat | None = None
-                 ) -> ScenarioResult:
+                 meshcat_html: bool = False, plots: bool = True, meshcat: Meshcat | None = None,
+                 wall_time_limit: float | None = None) -> ScenarioResult:
     """Builds and simulates `scenario`; stops early on a fall, a divergence or an estimator
-    failure (each a result with its logs, not a crash).
+    failure (each a result with its logs, not a crash), and, with `wall_time_limit` [s], when
+    the simulation has run that long on the wall clock (Outcome.TIMED_OUT: a sweep's case
+    budget; the check runs at every simulator step, so a single step is never cut short).
 
     With `out_dir` (created and checked writable first), writes scenario.yaml (the full
     resolved scenario, which `m2v2 simulate` re-runs as it was), logs.npz, plots and, with
@@ -341,7 +356,7 @@ def run_scenario(scenario: Scenario, out_dir: str | pathlib.Path | None = None,
     simulator = make_simulator(built)
     context = simulator.get_mutable_context()
 
-    monitor = _Monitor(built)
+    monitor = _Monitor(built, wall_time_limit)
     simulator.set_monitor(monitor.check_state)
     if meshcat is not None and meshcat_html:
         meshcat.StartRecording(set_visualizations_while_recording=False)
@@ -349,6 +364,7 @@ def run_scenario(scenario: Scenario, out_dir: str | pathlib.Path | None = None,
             built.overlay.set_recording(True)
     simulator.Initialize()
     start = time.perf_counter()
+    monitor.start()
     try:
         simulator.AdvanceTo(scenario.duration)
     except RuntimeError as e:

@@ -12,8 +12,10 @@ Dask distributed cluster given its scheduler address (or a Client). No scheduler
 Every finished case is appended to `cases.jsonl` in the output folder as it arrives (a
 killed sweep loses nothing it finished); the table (CSV or Parquet, one row per case) is
 rewritten from that journal. A rerun skips cases whose id and scenario text are already in
-the journal. A case whose simulation raises is an `error` row with its traceback; a case that
-did not stay up keeps its scenario.yaml and logs.npz (re-plot with `m2v2 plot`).
+the journal (case i keeps its id however many cases the spec has). A case whose simulation
+raises is an `error` row with its traceback; a case that runs past the spec's `timeout` (wall
+seconds) is stopped there and is a `timed_out` row with its logs; a case that did not stay up
+keeps its scenario.yaml and logs.npz (re-plot with `m2v2 plot`).
 
 Spec format (paths relative to the spec file):
 
@@ -21,6 +23,7 @@ Spec format (paths relative to the spec file):
     base: ../diagrams/balance_push.yaml
     overrides: ["robot: {sensors: {enabled: true}}"]   # on every case (optional)
     settle: 2.0          # optional: each case runs until push end + settle [s]
+    timeout: 600         # optional: a case stops after this much wall time [s] (timed_out)
     grid:                # or random: {cases: N, seed: S, draws: {...}}, or cases: [{...}, ...]
       push.impulse: [10, 20, 30]
       push.direction_deg: [0, -90]
@@ -57,6 +60,9 @@ import yaml
 
 #: Outcome names in the table (m2v2.experiments.runner.Outcome, lower case) and `error`.
 ERROR = "error"
+TIMED_OUT = "timed_out"
+#: The outcomes --retry-errors runs again: they say nothing about the robot.
+RETRIED = (ERROR, TIMED_OUT)
 _PUSH_KNOBS = ("impulse", "direction_deg", "start", "duration", "phase", "envelope_fraction")
 _DISTRIBUTIONS = ("uniform", "integers", "choice")
 
@@ -140,6 +146,7 @@ class SweepSpec:
     ([{variable: value}]) is given. settle [s]: run each case until its push's end plus this
     (None: the base scenario's duration). phase_clock: {start [s], period [s]} for push.phase;
     envelope: {direction_deg: [...], impulse: [...] N s} for push.envelope_fraction.
+    timeout [s]: each case's wall-clock budget (None: none); a case past it is `timed_out`.
     """
 
     name: str
@@ -151,6 +158,7 @@ class SweepSpec:
     settle: float | None = None
     phase_clock: dict | None = None
     envelope: dict | None = None
+    timeout: float | None = None
     source: str = "spec"
 
     def variables(self) -> list[str]:
@@ -177,6 +185,8 @@ class SweepSpec:
                              f"{', '.join(given) or 'none'}")
         if self.settle is not None:
             check.positive(where, "settle", self.settle)
+        if self.timeout is not None:
+            check.positive(where, "timeout", self.timeout)
         if self.phase_clock is not None:
             _mapping(self.phase_clock, p("phase_clock"), ("start", "period"))
             check.nonnegative(p("phase_clock"), "start", self.phase_clock["start"])
@@ -266,7 +276,8 @@ def _check_distribution(dist, where: str) -> None:
         check.integer(where, f"{kind}[1]", arg[1], lo=arg[0] + 1)
 
 
-_SPEC_KEYS = ("name", "base", "overrides", "grid", "random", "cases", "settle", "phase_clock", "envelope")
+_SPEC_KEYS = ("name", "base", "overrides", "grid", "random", "cases", "settle", "phase_clock", "envelope",
+              "timeout")
 
 
 def load_spec(filename: str | pathlib.Path) -> SweepSpec:
@@ -310,13 +321,15 @@ def spec_from_dict(data, root: pathlib.Path | str = ".", source: str = "spec") -
 @dataclass
 class Case:
     """One run: its id, the variables' values, the override texts on the base and the full
-    resolved scenario (YAML) they give; `key` is a hash of that text."""
+    resolved scenario (YAML) they give; `key` is a hash of that text; timeout [s]: its
+    wall-clock budget (None: none)."""
 
     case_id: str
     values: dict
     overrides: list[str]
     scenario: str
     key: str = ""
+    timeout: float | None = None
 
     def __post_init__(self):
         if not self.key:
@@ -367,18 +380,19 @@ def make_cases(spec: SweepSpec, prefix: str = "") -> list[Case]:
         base = load_scenario(spec.base, data=spec.overrides)
     except (ScenarioError, ModelError) as e:
         raise SpecError(f"{spec.source}: base: {e}") from None
-    all_values = case_values(spec)
-    width = len(str(max(len(all_values) - 1, 0)))
     cases = []
-    for i, values in enumerate(all_values):
-        case_id = f"{prefix}{i:0{width}d}"
+    for i, values in enumerate(case_values(spec)):
+        # Not zero-padded to the case count: case i keeps its id (and key) when a rerun asks
+        # for more cases, so the finished ones are skipped.
+        case_id = f"{prefix}{i}"
         texts = case_overrides(spec, base, values)
         try:
             scenario = load_scenario(spec.base, data=[*spec.overrides, *texts])
             scenario.robot.model_error.validate("robot.model_error")  # not yet in Scenario.validate
         except (ScenarioError, ModelError, ValueError) as e:
             raise SpecError(f"{spec.source}: case {case_id} ({_describe(values)}): {e}") from None
-        cases.append(Case(case_id, values, [*spec.overrides, *texts], dump_scenario(scenario)))
+        cases.append(Case(case_id, values, [*spec.overrides, *texts], dump_scenario(scenario),
+                          timeout=spec.timeout))
     return cases
 
 
@@ -416,7 +430,7 @@ def run_case(case: Case) -> CaseOutput:
         from m2v2.experiments.runner import run_scenario
         from m2v2.experiments.scenario import load_scenario
         scenario = load_scenario(data=case.scenario)
-        result = run_scenario(scenario, plots=False)
+        result = run_scenario(scenario, plots=False, wall_time_limit=case.timeout)
         first_push = min((p.start for p in scenario.pushes), default=0.0)
         row.update(push_columns(scenario))
         row.update(outcome=result.outcome.name.lower(), recovered=result.stood,
@@ -495,8 +509,9 @@ class SweepResult:
                  "  outcomes: " + ", ".join(f"{k} {v}" for k, v in sorted(counts.items()))]
         bad = t[~t["recovered"].astype(bool)] if n else t
         for _, r in bad.head(20).iterrows():
-            what = r["error"] if r["outcome"] == ERROR else (
-                f"fell at {r['fall_time']:.2f} s" if r["outcome"] == "fell" else r["outcome"])
+            what = (r["error"] if r["outcome"] == ERROR else
+                    f"fell at {r['fall_time']:.2f} s" if r["outcome"] == "fell" else
+                    f"timed out at {r['end_time']:.2f} s simulated" if r["outcome"] == TIMED_OUT else r["outcome"])
             lines.append(f"  case {r['case']}: {what}; logs in {self.out_dir / 'cases' / str(r['case'])}/")
         if len(bad) > 20:
             lines.append(f"  ... and {len(bad) - 20} more (see the table)")
@@ -605,7 +620,8 @@ def run_cases(cases: list[Case], out_dir: str | pathlib.Path, workers: int | Non
     address or a distributed.Client), and writes the table `out_dir/table`.
 
     A progress bar shows cases done, recovered so far and the time left. Cases that did not
-    stay up keep their files in out_dir/cases/<id>/. retry_errors: run `error` cases again.
+    stay up keep their files in out_dir/cases/<id>/. retry_errors: run `error` and
+    `timed_out` cases again.
     pool: one from open_pool, used (and left open) instead of workers and dask.
     """
     from tqdm import tqdm
@@ -615,7 +631,7 @@ def run_cases(cases: list[Case], out_dir: str | pathlib.Path, workers: int | Non
     table_path = out / table
     done = read_journal(out)
     todo = [c for c in cases if not (c.case_id in done and done[c.case_id]["key"] == c.key
-                                     and not (retry_errors and done[c.case_id]["outcome"] == ERROR))]
+                                     and not (retry_errors and done[c.case_id]["outcome"] in RETRIED))]
     skipped = len(cases) - len(todo)
     ids = {c.case_id for c in cases}
     rows = {k: v for k, v in done.items() if k in ids}
@@ -682,9 +698,10 @@ def _json_default(v):
 
 def run_sweep(spec: SweepSpec | str | pathlib.Path, out_dir: str | pathlib.Path | None = None,
               workers: int | None = None, dask=None, table: str = "results.csv", progress: bool = True,
-              retry_errors: bool = False) -> SweepResult:
+              retry_errors: bool = False, timeout: float | None = None) -> SweepResult:
     """Runs a sweep spec (a SweepSpec or its file) into out_dir (default out/sweeps/<name>);
-    see run_cases. Raises SpecError for a bad spec or a case with an invalid scenario."""
+    see run_cases. timeout [s]: each case's wall-clock budget, instead of the spec's. Raises
+    SpecError for a bad spec or a case with an invalid scenario."""
     from m2v2.experiments.runner import safe_name
     if pathlib.Path(table).name != table or pathlib.Path(table).suffix not in (".csv", ".parquet"):
         raise SpecError(f"table: expected a file name ending in .csv or .parquet, got '{table}'")
@@ -692,8 +709,12 @@ def run_sweep(spec: SweepSpec | str | pathlib.Path, out_dir: str | pathlib.Path 
         import importlib.util
         if importlib.util.find_spec("pyarrow") is None:   # found out before the runs, not after
             raise SpecError(f"table: '{table}' needs pyarrow ('pip install m2v2[parquet]'), or use a .csv table")
+    if timeout is not None and not (isinstance(timeout, (int, float)) and math.isfinite(timeout) and timeout > 0):
+        raise SpecError(f"timeout: expected a positive number of seconds, got {timeout!r}")
     if not isinstance(spec, SweepSpec):
         spec = load_spec(spec)
+    if timeout is not None:
+        spec.timeout = float(timeout)
     cases = make_cases(spec)
     out = pathlib.Path(out_dir) if out_dir is not None else pathlib.Path("out") / "sweeps" / safe_name(spec.name)
     return run_cases(cases, out, workers=workers, dask=dask, table=table, progress=progress,

@@ -8,11 +8,14 @@ import pytest
 
 from m2v2.cli import main
 from m2v2.experiments.sweep import (
+    Case,
     SpecError,
     interpolate_envelope,
     load_spec,
     make_cases,
     read_table,
+    run_case,
+    run_cases,
     run_sweep,
     spec_from_dict,
 )
@@ -97,9 +100,11 @@ def test_grid_and_random_cases_and_their_overrides():
                                                           "robot.ground.friction": {"uniform": [0.6, 1.0]},
                                                           "robot.model_error.seed": {"integers": [0, 100]}}}}
     a = make_cases(spec_from_dict(random))
-    random["random"]["cases"] = 5
+    random["random"]["cases"] = 12
     b = make_cases(spec_from_dict(random))
-    assert [c.key for c in a] == [c.key for c in b[:3]]      # more draws keep the earlier cases
+    # More draws keep the earlier cases, ids included (past ten cases too: a rerun with a larger
+    # count skips what it finished).
+    assert [(c.case_id, c.key) for c in a] == [(c.case_id, c.key) for c in b[:3]]
     for c in a:
         s = load_scenario(data=c.scenario)
         assert 0.5 <= s.pushes[0].start <= 3.5 and 0.6 <= s.robot.ground.friction <= 1.0
@@ -159,3 +164,29 @@ def test_bisection_narrows_to_the_edge_of_a_monotonic_outcome():
     rate, count = success_rate_grid(np.array([0.5, 0.5, 1.5]), np.array([0.5, 0.5, 0.5]),
                                     np.array([True, False, True]), np.array([0, 1, 2]), np.array([0, 1]))
     assert rate.tolist() == [[0.5, 1.0]] and count.tolist() == [[2, 1]]
+
+
+def test_a_case_past_its_wall_time_budget_is_a_timed_out_row_with_logs_and_is_retried(tmp_path):
+    from m2v2.experiments.scenario import dump_scenario, load_scenario
+    scenario = dump_scenario(load_scenario(DIAGRAMS / "stand_pd.yaml", data=["duration: 30.0"]))
+    output = run_case(Case("0", {}, [], scenario, timeout=0.5))
+    row = output.row
+    assert row["outcome"] == "timed_out" and not row["recovered"]
+    assert 0.0 < row["end_time"] < 30.0 and row["wall_time"] < 20.0
+    assert "logs.npz" in output.files and "scenario.yaml" in output.files
+    # A finished timed_out case is skipped by a rerun unless errors are retried.
+    out = tmp_path / "t"
+    out.mkdir()
+    (out / "cases.jsonl").write_text(json.dumps(row) + "\n")
+    short = Case("0", {}, [], scenario, key=row["key"], timeout=0.5)
+    assert run_cases([short], out, workers=1, progress=False).ran == 0
+    again = run_cases([short], out, workers=1, progress=False, retry_errors=True)
+    assert again.ran == 1 and list(again.table["outcome"]) == ["timed_out"]
+
+
+def test_a_bad_timeout_is_one_line(tiny, tmp_path, capsys):
+    assert main(["sweep", str(tiny), "--out", str(tmp_path / "o"), "--timeout", "-1"]) == 1
+    assert capsys.readouterr().err.strip() == "error: timeout: expected a positive number of seconds, got -1.0"
+    tiny.write_text(tiny.read_text() + "timeout: 0\n")
+    with pytest.raises(SpecError, match="timeout"):
+        load_spec(tiny)
