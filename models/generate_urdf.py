@@ -113,15 +113,25 @@ def _foot_geometry(prefix: str) -> str:
     return "".join(out)
 
 
-def _link_visual(joint: str) -> str:
-    if joint == "hip_pitch":
-        geo, xyz = '<cylinder radius="0.04" length="0.45"/>', (0, 0, -0.225)
-    elif joint == "knee":
-        geo, xyz = '<cylinder radius="0.035" length="0.467"/>', (0, 0, -0.2335)
-    else:
+#: Thigh and shin as (radius, length) [m], joint to joint: the visual cylinder and the
+#: collision capsule, so that a step through the other leg (a bad cross-over) collides in
+#: the simulated plant instead of passing through (m2v2.robot.plant filters each leg's own
+#: pairs out).
+LEG_SEGMENTS = {"hip_pitch": (0.04, 0.45), "knee": (0.035, 0.467)}
+
+
+def _link_geometry(joint: str, prefix: str) -> str:
+    if joint not in LEG_SEGMENTS:
         return ""
-    return (f'    <visual>\n      <origin xyz="{_v(xyz)}"/>\n      <geometry>{geo}</geometry>\n'
-            f'      <material name="leg"><color rgba="0.7 0.7 0.75 1"/></material>\n    </visual>\n')
+    radius, length = LEG_SEGMENTS[joint]
+    origin = f'<origin xyz="{_v((0, 0, -length / 2))}"/>'
+    name = f"{prefix}{LINK_NAMES[joint]}_capsule"
+    return (f'    <visual>\n      {origin}\n'
+            f'      <geometry><cylinder radius="{radius:.6g}" length="{length:.6g}"/></geometry>\n'
+            f'      <material name="leg"><color rgba="0.7 0.7 0.75 1"/></material>\n    </visual>\n'
+            f'    <collision name="{name}">\n      {origin}\n'
+            f'      <geometry><drake:capsule radius="{radius:.6g}" length="{length:.6g}"/></geometry>\n'
+            f'{_contact_props(False)}    </collision>\n')
 
 
 def make_urdf() -> str:
@@ -142,7 +152,8 @@ def make_urdf() -> str:
             lo, hi = JOINT_LIMITS[row.joint]
             effort = SEA_MAX_FORCE * MOMENT_ARM[row.joint]
             axis = {"x": (1, 0, 0), "y": (0, 1, 0), "z": (0, 0, 1)}[row.axis]
-            geometry = _foot_geometry(f"{side}_") if row.joint == "ankle_roll" else _link_visual(row.joint)
+            geometry = (_foot_geometry(f"{side}_") if row.joint == "ankle_roll"
+                        else _link_geometry(row.joint, f"{side}_"))
             parts.append(f'  <link name="{link}">\n{_inertial(row, y_sign)}{geometry}  </link>\n')
             parts.append(
                 f'  <joint name="{side}_{row.joint}" type="revolute">\n'

@@ -57,6 +57,16 @@
       <geometry><cylinder radius="0.04" length="0.45"/></geometry>
       <material name="leg"><color rgba="0.7 0.7 0.75 1"/></material>
     </visual>
+    <collision name="l_thigh_capsule">
+      <origin xyz="0 0 -0.225"/>
+      <geometry><drake:capsule radius="0.04" length="0.45"/></geometry>
+      <drake:proximity_properties>
+        <drake:point_contact_stiffness value="200000"/>
+        <drake:hunt_crossley_dissipation value="20"/>
+        <drake:mu_dynamic value="0.9"/>
+        <drake:mu_static value="0.9"/>
+      </drake:proximity_properties>
+    </collision>
   </link>
   <joint name="l_hip_pitch" type="revolute">
     <parent link="l_hip_roll_link"/>
@@ -81,6 +91,16 @@
       <geometry><cylinder radius="0.035" length="0.467"/></geometry>
       <material name="leg"><color rgba="0.7 0.7 0.75 1"/></material>
     </visual>
+    <collision name="l_shin_capsule">
+      <origin xyz="0 0 -0.2335"/>
+      <geometry><drake:capsule radius="0.035" length="0.467"/></geometry>
+      <drake:proximity_properties>
+        <drake:point_contact_stiffness value="200000"/>
+        <drake:hunt_crossley_dissipation value="20"/>
+        <drake:mu_dynamic value="0.9"/>
+        <drake:mu_static value="0.9"/>
+      </drake:proximity_properties>
+    </collision>
   </link>
   <joint name="l_knee" type="revolute">
     <parent link="l_thigh"/>
@@ -233,6 +253,16 @@
       <geometry><cylinder radius="0.04" length="0.45"/></geometry>
       <material name="leg"><color rgba="0.7 0.7 0.75 1"/></material>
     </visual>
+    <collision name="r_thigh_capsule">
+      <origin xyz="0 0 -0.225"/>
+      <geometry><drake:capsule radius="0.04" length="0.45"/></geometry>
+      <drake:proximity_properties>
+        <drake:point_contact_stiffness value="200000"/>
+        <drake:hunt_crossley_dissipation value="20"/>
+        <drake:mu_dynamic value="0.9"/>
+        <drake:mu_static value="0.9"/>
+      </drake:proximity_properties>
+    </collision>
   </link>
   <joint name="r_hip_pitch" type="revolute">
     <parent link="r_hip_roll_link"/>
@@ -257,6 +287,16 @@
       <geometry><cylinder radius="0.035" length="0.467"/></geometry>
       <material name="leg"><color rgba="0.7 0.7 0.75 1"/></material>
     </visual>
+    <collision name="r_shin_capsule">
+      <origin xyz="0 0 -0.2335"/>
+      <geometry><drake:capsule radius="0.035" length="0.467"/></geometry>
+      <drake:proximity_properties>
+        <drake:point_contact_stiffness value="200000"/>
+        <drake:hunt_crossley_dissipation value="20"/>
+        <drake:mu_dynamic value="0.9"/>
+        <drake:mu_static value="0.9"/>
+      </drake:proximity_properties>
+    </collision>
   </link>
   <joint name="r_knee" type="revolute">
     <parent link="r_thigh"/>

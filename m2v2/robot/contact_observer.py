@@ -7,17 +7,29 @@ desired and measured CoP); the controller never sees it.
 import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.multibody.plant import ContactResults
+from pydrake.multibody.tree import world_index
 from pydrake.systems.framework import LeafSystem, ValueProducer
+
+_WORLD = world_index()
+
+
+def ground_point_contacts(infos) -> tuple[list, list]:
+    """(points, forces) of the point contacts (PointPairContactInfo) that involve a
+    world-fixed body (the ground, terrain); one leg pressing on the other is not support."""
+    points, forces = [], []
+    for info in infos:
+        if info.bodyA_index() == _WORLD or info.bodyB_index() == _WORLD:
+            points.append(info.contact_point())
+            forces.append(info.contact_force())
+    return points, forces
 
 
 def center_of_pressure(results: ContactResults) -> tuple[np.ndarray, float]:
     """(CoP (2,) [m] in the ground plane, total normal force [N]) of all contact with the
-    ground; CoP is NaN when nothing pushes on the ground."""
-    points, forces = [], []
-    for i in range(results.num_point_pair_contacts()):
-        info = results.point_pair_contact_info(i)
-        points.append(info.contact_point())
-        forces.append(info.contact_force())
+    ground (point contacts with a world-fixed body: the ground or terrain, not one leg on
+    the other); CoP is NaN when nothing pushes on the ground."""
+    points, forces = ground_point_contacts(
+        results.point_pair_contact_info(i) for i in range(results.num_point_pair_contacts()))
     for i in range(results.num_hydroelastic_contacts()):
         info = results.hydroelastic_contact_info(i)
         points.append(info.contact_surface().centroid())

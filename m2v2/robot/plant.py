@@ -20,7 +20,7 @@ from pydrake.multibody.tree import ModelInstanceIndex
 from pydrake.systems.framework import DiagramBuilder
 
 from m2v2 import params as check
-from m2v2.model import DEFAULT_MODEL_URL, FOOT_BODIES, Side
+from m2v2.model import DEFAULT_MODEL_URL, FOOT_BODIES, LEG_JOINTS, Side
 from m2v2.robot.model_error import ModelErrorParams, add_m2v2_with_error
 
 FOOT_CONTACT_CHOICES = ("points", "box")
@@ -92,7 +92,20 @@ def add_plant(builder: DiagramBuilder, config: MultibodyPlantConfig,
     plant.Finalize()
     if ground_id is not None:
         _filter_unused_sole_geometry(plant, scene_graph, instance, foot_contact, ground_id)
+    _filter_collisions_within_each_leg(plant, scene_graph, instance)
     return PlantHandles(plant, scene_graph, instance)
+
+
+def _filter_collisions_within_each_leg(plant, scene_graph, instance):
+    # The legs collide with each other (thigh and shin capsules, feet), so a swing leg that
+    # crosses the stance leg hits it; within one leg the capsules overlap at the joints by
+    # construction (Drake filters only parent-child pairs, not shin-foot across the ankle's
+    # two joints).
+    manager = scene_graph.collision_filter_manager()
+    for side in Side:
+        bodies = [plant.GetJointByName(f"{side.prefix}_{j}", instance).child_body() for j in LEG_JOINTS]
+        geometries = [g for b in bodies for g in plant.GetCollisionGeometriesForBody(b)]
+        manager.Apply(CollisionFilterDeclaration().ExcludeWithin(GeometrySet(geometries)))
 
 
 def _filter_unused_sole_geometry(plant, scene_graph, instance, foot_contact, ground_id):
