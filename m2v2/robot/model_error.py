@@ -63,8 +63,16 @@ def link_factors(links: list[str], error: ModelErrorParams) -> dict[str, tuple[f
             for name, d in zip(links, draws, strict=True)}
 
 
+#: The namespace of Drake's URDF extensions (<drake:proximity_properties>, ...).
+DRAKE_XMLNS = "http://drake.mit.edu"
+
+
 def perturb_urdf(text: str, error: ModelErrorParams) -> str:
     """The URDF `text` with every link's <inertial> scaled as `error` says (see the class)."""
+    # Written back with its own prefix: Drake's URDF parser matches the literal tag names
+    # ("drake:proximity_properties"), and ElementTree would otherwise write "ns0:..." --
+    # the simulated robot then lost its soles' stiffness, dissipation and friction.
+    ET.register_namespace("drake", DRAKE_XMLNS)
     root = ET.fromstring(text)
     links = [link for link in root.iter("link") if link.find("inertial") is not None]
     factors = link_factors([link.get("name") for link in links], error)

@@ -72,3 +72,28 @@ def test_a_bad_model_error_names_its_field(override, culprit):
     robot = SimulatedRobot(model_error=yaml_load_typed(schema=ModelErrorParams, data=override))
     with pytest.raises(ValueError, match=rf"^{pattern}"):  # and by the station itself
         make_simulated_robot(robot, [], 0.001)
+
+
+def _contact_properties(handles):
+    """{geometry name: (stiffness, dissipation, static friction)} of the robot's collision
+    geometry in a built plant (what the parser read from the URDF's drake: elements)."""
+    plant, scene_graph = handles.plant, handles.scene_graph
+    inspector = scene_graph.model_inspector()
+    out = {}
+    for b in plant.GetBodyIndices(handles.instance):
+        for g in plant.GetCollisionGeometriesForBody(plant.get_body(b)):
+            props = inspector.GetProximityProperties(g)
+            out[inspector.GetName(g)] = (props.GetPropertyOrDefault("material", "point_contact_stiffness", None),
+                                         props.GetPropertyOrDefault("material", "hunt_crossley_dissipation", None),
+                                         props.GetProperty("material", "coulomb_friction").static_friction())
+    return out
+
+
+def test_the_perturbed_robot_keeps_its_contact_properties():
+    """Only the inertias change: the soles' stiffness, dissipation and friction (Drake's
+    namespaced URDF elements) survive the rewrite of the URDF text."""
+    config = load_scenario(DIAGRAMS / "stand.yaml").robot.plant
+    nominal = _contact_properties(add_plant(DiagramBuilder(), config))
+    perturbed = _contact_properties(add_plant(DiagramBuilder(), config, model_error=ModelErrorParams(0.1, 0.1, seed=3)))
+    assert perturbed == nominal
+    assert nominal["m2v2::l_sole_corner_0"] == (2e5, 20.0, 0.9)
