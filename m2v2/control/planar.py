@@ -187,3 +187,39 @@ def line_chord(V: Vertices, base: Point2, direction: Point2) -> tuple[float, flo
 def nearest_vertex_to_line(V: Vertices, base: Point2, normal: Point2) -> Point2:
     """The vertex of V closest to the line through `base` with unit `normal`."""
     return min(V, key=lambda v: abs((v[0] - base[0]) * normal[0] + (v[1] - base[1]) * normal[1]))
+
+
+def geos_convex_hull(points: Sequence[Point2]) -> Vertices:
+    """The convex hull as shapely (GEOS) returns it for these points, to the bit: the same
+    vertices, clockwise, starting at the lowest (then leftmost) one; collinear points dropped.
+    Polygon(geos_convex_hull(P)) equals shapely's hull of P's polygons coordinate for
+    coordinate, so everything computed from it downstream is unchanged."""
+    H = convex_hull(points)[::-1]
+    if len(H) < 3:
+        return H
+    k = min(range(len(H)), key=lambda i: (H[i][1], H[i][0]))
+    return H[k:] + H[:k]
+
+
+def geos_centroid(V: Vertices) -> Point2:
+    """The area centroid of the simple polygon with ring V (without the closing repeat, in
+    the order shapely stores it), computed as GEOS's Centroid does (triangles fanned from
+    the first vertex, the vertex sums divided by 3 at the end): shapely's .centroid to the
+    bit, without building the polygon. V must have positive area."""
+    n = len(V)
+    bx, by = V[0]
+    twice_area = 0.0
+    for i in range(n):
+        (x1, y1), (x2, y2) = V[i], V[(i + 1) % n]
+        twice_area += x1 * y2 - x2 * y1
+    # GEOS weighs the triangles by their area with the sign that makes a clockwise ring's
+    # area positive.
+    sign = 1.0 if twice_area < 0 else -1.0
+    cx = cy = a2 = 0.0
+    for i in range(n):
+        (x1, y1), (x2, y2) = V[i], V[(i + 1) % n]
+        area = (x1 - bx) * (y2 - by) - (x2 - bx) * (y1 - by)
+        cx += sign * area * (bx + x1 + x2)
+        cy += sign * area * (by + y1 + y2)
+        a2 += sign * area
+    return cx / 3 / a2, cy / 3 / a2

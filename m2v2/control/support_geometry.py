@@ -1,6 +1,7 @@
 """Where the feet are, as the controller believes: sole polygons, contact reference points,
 heights and velocities from the estimated state (Sec. 4: the controller's view)."""
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -11,7 +12,7 @@ from pydrake.systems.framework import LeafSystem, ValueProducer
 from shapely.geometry import Polygon
 
 from m2v2.capturability.capture_region import foot_support_polygon
-from m2v2.control.planar import ccw
+from m2v2.control.planar import Point2, ccw, geos_centroid
 from m2v2.model import (
     DEFAULT_MODEL_URL,
     FOOT_BODIES,
@@ -36,13 +37,14 @@ def controller_plant(model: str = DEFAULT_MODEL_URL) -> MultibodyPlant:
 class FeetState:
     """The two feet (indexed by Side: 0 left, 1 right), world frame, from one estimated state.
 
-    polygons: sole polygons projected on the ground plane [m]; reference: contact reference
+    polygons: sole polygons projected on the ground plane [m] (a list, or feet_state's
+    LazyPolygons); reference: contact reference
     points (2, 3) [m]; reference_velocity (2, 3) [m/s]; rotation (2, 3, 3): world-from-foot;
     corners: the same sole polygons as (2, 4, 2) vertex arrays, counter-clockwise (for the
     closed forms of m2v2.control.planar; None if only `polygons` were given).
     """
 
-    polygons: list[Polygon]
+    polygons: Sequence[Polygon]
     reference: np.ndarray
     reference_velocity: np.ndarray
     rotation: np.ndarray
@@ -53,6 +55,41 @@ class FeetState:
         if self.corners is None:
             return ccw(self.polygons[side])
         return [tuple(c) for c in self.corners[side].tolist()]
+
+    def centroid(self, side: int) -> Point2:
+        """The centroid of foot `side`'s sole polygon, equal to the bit to
+        `polygons[side].centroid` (computed from the corners when the polygon's ring is
+        those corners in that order: an upright foot's)."""
+        if self.corners is None or self.rotation[side][2, 2] < 0:
+            return self.polygons[side].centroid.coords[0]
+        return geos_centroid([tuple(c) for c in self.corners[side].tolist()])
+
+
+class LazyPolygons(Sequence):
+    """The two sole polygons, built (one shapely call for both) only when first read: most
+    ticks the controller asks its questions of the corners' vertex tuples instead."""
+
+    __slots__ = ("_polygons", "_soles")
+
+    def __init__(self, soles: np.ndarray):
+        self._soles, self._polygons = soles, None
+
+    def _built(self) -> list[Polygon]:
+        if self._polygons is None:
+            self._polygons = list(shapely.polygons(self._soles))
+        return self._polygons
+
+    def __getitem__(self, index):
+        return self._built()[index]
+
+    def __len__(self) -> int:
+        return len(self._soles)
+
+    def __iter__(self):
+        return iter(self._built())
+
+    def __repr__(self) -> str:
+        return repr(self._built())
 
 
 _SOLE_CORNERS = np.column_stack([sole_polygon_in_foot(), -SOLE_DEPTH * np.ones(4)])
@@ -92,7 +129,7 @@ def feet_state(plant: MultibodyPlant, context, bodies: FeetBodies | None = None)
     for side in Side:
         if rots[side][2, 2] < 0:   # an upside-down foot projects clockwise: keep CCW
             corners[side] = corners[side][::-1]
-    return FeetState(list(shapely.polygons(soles)), refs, vels, rots, corners)
+    return FeetState(LazyPolygons(soles), refs, vels, rots, corners)
 
 
 def support_polygon(feet_polygons: list[Polygon], legs_in_stance, allowable: list[Polygon] | None = None) -> Polygon:

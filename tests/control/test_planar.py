@@ -214,3 +214,19 @@ def test_shrink_of_a_polygon_smaller_than_the_margin_is_none():
     assert planar.shrink(planar.ccw(box(0, 0, 0.02, 0.02)), 0.015) is None
     assert planar.shrink(planar.ccw(box(0, 0, 0.2, 0.02)), 0.015) is None
     assert math.isclose(Polygon(planar.shrink(planar.ccw(box(0, 0, 0.2, 0.1)), 0.01)).area, 0.18 * 0.08)
+
+
+# ------------------------------------- GEOS's own hull and centroid, to the bit
+@settings(max_examples=300, deadline=None)
+@given(feet(), st.booleans())
+def test_geos_convex_hull_and_centroid_equal_shapely_to_the_bit(fs, level):
+    if level:   # axis-aligned soles side by side: ties for the lowest vertex
+        fs = [translate(SOLE, 0.0, 0.1), translate(SOLE, 0.0, -0.1)]
+    hull = fs[0].union(fs[1]).convex_hull
+    ours = planar.geos_convex_hull(planar.ccw(fs[0]) + planar.ccw(fs[1]))
+    assert ours == [tuple(c) for c in hull.exterior.coords[:-1]]
+    assert planar.geos_centroid(ours) == hull.centroid.coords[0]
+    for foot in fs:
+        ring = [tuple(c) for c in foot.exterior.coords[:-1]]
+        assert planar.geos_centroid(ring) == foot.centroid.coords[0]
+        assert planar.geos_centroid(ring[::-1]) == pytest.approx(foot.centroid.coords[0], abs=1e-15)

@@ -21,10 +21,11 @@ from pydrake.systems.framework import LeafSystem, ValueProducer
 from shapely.geometry import Point, Polygon
 
 from m2v2 import params as check
+from m2v2.control import planar
 from m2v2.control.balance.step_choice import StepCapturability, stance_for_capture
 from m2v2.control.footsteps import allowable_cop_regions
 from m2v2.control.gait import ControllerState, SwingMode, single_support_state, terminal_state, transfer_state
-from m2v2.control.support_geometry import support_polygon
+from m2v2.control.support_geometry import FeetState, support_polygon
 from m2v2.model import Side
 
 
@@ -92,6 +93,34 @@ def desired_icp_for_balancing(state: ControllerState, feet_polygons: list[Polygo
     return np.array(target.centroid.coords[0])
 
 
+def _support_of(state: ControllerState, feet: FeetState) -> Polygon:
+    """support_polygon_of from the feet's corners: in double support the hull is built from
+    the vertices in GEOS's own order (planar.geos_convex_hull), the same polygon to the bit
+    without the union."""
+    if feet.corners is None or state.single_support:
+        return support_polygon_of(state, feet.polygons)
+    return Polygon(planar.geos_convex_hull(feet.vertices(Side.LEFT) + feet.vertices(Side.RIGHT)))
+
+
+def _desired_icp_of(state: ControllerState, feet: FeetState) -> np.ndarray:
+    """desired_icp_for_balancing from the feet's corners, equal to it to the bit."""
+    side = state.support_side
+    if feet.corners is None:
+        return desired_icp_for_balancing(state, feet.polygons)
+    if side is not None:
+        return np.array(feet.centroid(side))
+    return np.array(planar.geos_centroid(planar.geos_convex_hull(feet.vertices(Side.LEFT)
+                                                                  + feet.vertices(Side.RIGHT))))
+
+
+def _distance_to_convex(V: planar.Vertices, x: float, y: float) -> float:
+    """Distance [m] from (x, y) to convex CCW polygon V (0 inside)."""
+    if planar.covers(V, x, y):
+        return 0.0
+    px, py = planar.nearest_boundary_point(V, x, y)
+    return math.hypot(px - x, py - y)
+
+
 @dataclass
 class BalanceMemory:
     """What the balancing transitions remember besides the state: since when the ICP has been
@@ -130,8 +159,8 @@ def stance_for_a_step(feet_polygons: list[Polygon], icp: np.ndarray) -> Side:
 def balance_transition(state: ControllerState, time_in_state: float, t: float, icp: np.ndarray,
                        feet_polygons: list[Polygon], memory: BalanceMemory, params: BalanceTaskParams,
                        swing_sole_height: float = math.inf, trajectory_done: bool = False,
-                       short_step: bool = False, choose_stance: Callable[[], Side | None] | None = None
-                       ) -> tuple[ControllerState, BalanceMemory]:
+                       short_step: bool = False, choose_stance: Callable[[], Side | None] | None = None,
+                       feet: FeetState | None = None) -> tuple[ControllerState, BalanceMemory]:
     """The balancing task's next state (Fig. 3 with the balancing transitions, Sec. 5.1):
     stop -> transfer -> one-leg balance (mid stance, swing leg held) -> a step once the ICP
     leaves the stance foot (mid swing) -> terminal swing once the swing trajectory is done ->
@@ -141,10 +170,23 @@ def balance_transition(state: ControllerState, time_in_state: float, t: float, i
     stance_for_a_step's. short_step: the footstep calculator's flag that the step under way is
     the short first of two; at its touchdown the second step is owed, standing on the foot
     just put down, and taken after second_step_delay if the ICP is still out of the support
-    polygon. Returns (next state, updated memory)."""
+    polygon. feet: the FeetState the polygons came from, if any: then the geometric tests run
+    on its corners (planar.py's closed forms; shapely's answers but for ties within ~1e-12 m).
+    Returns (next state, updated memory)."""
+    fast = feet is not None and feet.corners is not None
+    ix, iy = float(icp[0]), float(icp[1])
+
+    def covers(side: Side) -> bool:
+        return planar.covers(feet.vertices(side), ix, iy) if fast else feet_polygons[side].covers(Point(icp))
+
     m = BalanceMemory(memory.settled_since, memory.step_start, memory.steps_taken, memory.second_step_stance)
     if not state.single_support:
-        outside = support_polygon_of(state, feet_polygons).distance(Point(icp)) > params.double_support_step_margin
+        if fast:
+            hull = planar.convex_hull(feet.vertices(Side.LEFT) + feet.vertices(Side.RIGHT))
+            distance = _distance_to_convex(hull, ix, iy)
+        else:
+            distance = support_polygon_of(state, feet_polygons).distance(Point(icp))
+        outside = distance > params.double_support_step_margin
         if m.second_step_stance is not None:
             if time_in_state >= params.second_step_delay:
                 stance, m.second_step_stance = m.second_step_stance, None
@@ -163,8 +205,8 @@ def balance_transition(state: ControllerState, time_in_state: float, t: float, i
             return transfer_state(Side.from_name(params.balance_side)), m
         return state, m
     if state in (ControllerState.TRANSFER_TO_LEFT, ControllerState.TRANSFER_TO_RIGHT):
-        target = desired_icp_for_balancing(state, feet_polygons)
-        if time_in_state >= params.transfer_timeout and feet_polygons[state.support_side].covers(Point(icp)):
+        target = _desired_icp_of(state, feet) if fast else desired_icp_for_balancing(state, feet_polygons)
+        if time_in_state >= params.transfer_timeout and covers(state.support_side):
             m.settled_since = math.nan
             return single_support_state(state.support_side), m
         if np.linalg.norm(icp - target) > params.transfer_tolerance:
@@ -178,7 +220,7 @@ def balance_transition(state: ControllerState, time_in_state: float, t: float, i
     side = state.support_side
     if state == single_support_state(side):
         if math.isnan(m.step_start):
-            if not feet_polygons[side].covers(Point(icp)):
+            if not covers(side):
                 m.step_start = t      # pushed: the ICP left the foot, step now
             return state, m
         if trajectory_done:
@@ -192,6 +234,17 @@ def balance_transition(state: ControllerState, time_in_state: float, t: float, i
         m.second_step_stance = side.other if short_step and m.steps_taken == 1 else None
         return ControllerState.STOP_IN_DOUBLE_SUPPORT, m
     return state, m
+
+
+def _derived_outputs(state: ControllerState, memory: BalanceMemory) -> dict[str, np.ndarray]:
+    """The state machine's outputs that follow from its state alone (StateMachine's
+    state output ports): controller_state, legs_in_stance, support_side, swing_mode, stepping."""
+    side = state.support_side
+    return {"controller_state": np.array([float(state)]),
+            "legs_in_stance": state.legs_in_stance(),
+            "support_side": np.array([-1.0 if side is None else float(side)]),
+            "swing_mode": np.array([float(swing_mode_of(state, memory))]),
+            "stepping": np.array([float(not math.isnan(memory.step_start))])}
 
 
 #: The state machine's discrete state: the controller state s, when it was entered [s], and
@@ -239,8 +292,13 @@ class StateMachine(LeafSystem):
         x0.state, x0.entered = float(ControllerState.STOP_IN_DOUBLE_SUPPORT), 0.0
         x0.settled_since, x0.step_start, x0.steps_taken, x0.second_step_stance = math.nan, math.nan, 0.0, -1.0
         self._xd = self.DeclareDiscreteState(x0[:])
+        # The outputs that are functions of the state alone, kept in discrete state of their
+        # own and written by the update when they change: state output ports, so no Python
+        # runs when they are read (each is read every tick, and logged).
+        derived = _derived_outputs(ControllerState.STOP_IN_DOUBLE_SUPPORT, BalanceMemory())
+        self._derived = {name: self.DeclareDiscreteState(value) for name, value in derived.items()}
         self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._update)
-        # The state decoded once per change (named view and enum), not in each of the dozen
+        # The state decoded once per change (named view and enum), not in each of the
         # outputs that read it every tick.
         self._decoded = self.DeclareCacheEntry(
             "decoded_state", ValueProducer(allocate=lambda: AbstractValue.Make(None), calc=self._decode),
@@ -248,23 +306,19 @@ class StateMachine(LeafSystem):
         state_only = {self.xd_ticket()}
         vec = lambda name, n, f, pre=state_only: self.DeclareVectorOutputPort(  # noqa: E731
             name, n, lambda c, o: o.SetFromVector(np.atleast_1d(f(c))), prerequisites_of_calc=pre)
-        vec("controller_state", 1, lambda c: self._x(c).state)
+        self.DeclareStateOutputPort("controller_state", self._derived["controller_state"])
         vec("time_in_state", 1, lambda c: c.get_time() - self._x(c).entered, {self.xd_ticket(), self.time_ticket()})
-        vec("legs_in_stance", 2, lambda c: self._state(c).legs_in_stance())
-        vec("support_side", 1, lambda c: -1.0 if self._state(c).support_side is None
-            else float(self._state(c).support_side))
-        vec("swing_mode", 1, lambda c: float(swing_mode_of(self._state(c), self._memory(c))))
-        vec("stepping", 1, lambda c: float(not math.isnan(self._x(c).step_start)))
+        for name in ("legs_in_stance", "support_side", "swing_mode", "stepping"):
+            self.DeclareStateOutputPort(name, self._derived[name])
         vec("steps_taken", 1, lambda c: self._x(c).steps_taken)
         vec("short_step_allowed", 1, lambda c: float(self._x(c).steps_taken == 0))
         vec("time_to_step", 1, self._time_to_step, {self.xd_ticket(), self.time_ticket()})
         # These read the feet but never the ICP, which is computed from them downstream.
         feet_and_state = {self.xd_ticket(), self._feet.ticket()}
-        vec("desired_icp", 2, lambda c: desired_icp_for_balancing(self._state(c), self._feet.Eval(c).polygons),
-            feet_and_state)
+        self.DeclareVectorOutputPort("desired_icp", 2, lambda c, o: o.SetFromVector(
+            _desired_icp_of(self._state(c), self._feet.Eval(c))), prerequisites_of_calc=feet_and_state)
         self.DeclareAbstractOutputPort("support_polygon", lambda: AbstractValue.Make(Polygon()),
-                                       lambda c, o: o.set_value(support_polygon_of(
-                                           self._state(c), self._feet.Eval(c).polygons)),
+                                       lambda c, o: o.set_value(_support_of(self._state(c), self._feet.Eval(c))),
                                        prerequisites_of_calc=feet_and_state)
         self.DeclareAbstractOutputPort("allowable_cop_regions", lambda: AbstractValue.Make([Polygon()]),
                                        lambda c, o: o.set_value(self._allowable(c)),
@@ -321,9 +375,12 @@ class StateMachine(LeafSystem):
                                                 width, self._params.min_swing_time, c)
         nxt, memory = balance_transition(state, t - x.entered, t, icp, feet.polygons,
                                          self._memory(context), self._params, swing_height,
-                                         self._done.Eval(context)[0] > 0.5, short, choose)
+                                         self._done.Eval(context)[0] > 0.5, short, choose, feet)
         out = MachineState(np.array([float(nxt), t if nxt != state else x.entered, memory.settled_since,
                                      memory.step_start, float(memory.steps_taken),
                                      -1.0 if memory.second_step_stance is None
                                      else float(memory.second_step_stance)]))
         discrete_state.set_value(self._xd, out[:])
+        if (nxt != state or math.isnan(memory.step_start) != math.isnan(x.step_start)):
+            for name, value in _derived_outputs(nxt, memory).items():
+                discrete_state.set_value(self._derived[name], value)

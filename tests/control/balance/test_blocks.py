@@ -275,3 +275,46 @@ def test_the_transfer_times_out_onto_the_foot_once_the_icp_is_in_it(plant, x0):
     assert balance_transition(state, 1.9, 2.4, off_target, feet.polygons, BalanceMemory(), params)[0] == state
     assert balance_transition(state, 2.0, 2.5, off_target, feet.polygons, BalanceMemory(), params)[0] == \
         ControllerState.LEFT_MID_STANCE_RIGHT_MID_SWING
+
+
+def test_the_state_machine_on_vertices_equals_it_on_shapely_polygons(plant, x0):
+    """The state machine's support polygon, desired ICP and transitions computed from the
+    feet's corners equal those from the shapely polygons (to the bit where shapely computes
+    a number), in every state, for feet moved off the standing pose."""
+    import math
+
+    from shapely.geometry import Polygon
+
+    from m2v2.control.balance.state_machine import (
+        BalanceMemory,
+        _desired_icp_of,
+        _support_of,
+        balance_transition,
+        desired_icp_for_balancing,
+        support_polygon_of,
+    )
+    from m2v2.control.gait import ControllerState
+    from m2v2.control.support_geometry import FeetState, LazyPolygons
+
+    rng = np.random.default_rng(3)
+    params = BalanceTaskParams(balance_side="left")
+    for k in range(40):
+        x = x0.copy()
+        x[4:7] += rng.normal(0.0, 0.02, 3)      # the pelvis moved, the legs bent
+        x[7:19] += rng.normal(0.0, 0.1, 12)
+        feet = _feet(plant, x)
+        assert isinstance(feet.polygons, LazyPolygons)
+        shapely_only = FeetState(list(feet.polygons), feet.reference, feet.reference_velocity, feet.rotation)
+        for state in ControllerState:
+            S = _support_of(state, feet)
+            assert isinstance(S, Polygon)
+            assert list(S.exterior.coords) == list(support_polygon_of(state, feet.polygons).exterior.coords)
+            assert np.array_equal(_desired_icp_of(state, feet), desired_icp_for_balancing(state, feet.polygons))
+            assert np.array_equal(_desired_icp_of(state, shapely_only), desired_icp_for_balancing(state, feet.polygons))
+            icp = feet.reference[:, :2].mean(axis=0) + rng.normal(0.0, 0.12, 2)
+            memory = BalanceMemory(step_start=math.nan if k % 2 else 1.0)
+            for t_in in (0.0, 0.5, 3.0):
+                a = balance_transition(state, t_in, 2.0 + t_in, icp, feet.polygons, memory, params, 0.05)
+                b = balance_transition(state, t_in, 2.0 + t_in, icp, feet.polygons, memory, params, 0.05,
+                                       feet=feet)
+                assert a[0] == b[0] and str(a[1]) == str(b[1])

@@ -167,6 +167,6 @@ def test_state_machine_allows_a_short_step_only_before_the_first_step(feet):
     machine.GetInputPort("icp").FixValue(ctx, _centre(feet, Side.LEFT))
     machine.GetInputPort("trajectory_done").FixValue(ctx, [0.0])
     assert machine.GetOutputPort("short_step_allowed").Eval(ctx)[0] == 1.0
-    x = ctx.get_mutable_discrete_state_vector()
+    x = ctx.get_mutable_discrete_state(0)   # the MachineState group
     x.SetAtIndex(4, 1.0)                                   # one step taken
     assert machine.GetOutputPort("short_step_allowed").Eval(ctx)[0] == 0.0
