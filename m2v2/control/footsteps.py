@@ -12,6 +12,10 @@ from shapely.ops import nearest_points
 from m2v2.capturability.geometry import unbounded_ground
 from m2v2.model import Side, contact_reference_point_in_foot
 
+#: A point this many margins from the region's boundary is inside the region shrunk by
+#: the margin, however GEOS approximates that shrinking (keep_in_region's shortcut).
+_DEEP_INSIDE = 1.1
+
 
 def keep_in_region(point: np.ndarray, region: BaseGeometry, margin: float) -> np.ndarray:
     """Sec. 4.3: `point` itself if it lies at least `margin` [m] inside `region`, else the
@@ -19,6 +23,14 @@ def keep_in_region(point: np.ndarray, region: BaseGeometry, margin: float) -> np
     of the region). An empty region (nothing capturable) leaves the point as it is."""
     if region.is_empty:
         return np.asarray(point, dtype=float)
+    if margin > 0 and isinstance(region, Polygon) and not region.interiors:
+        # Most ticks of a walking step the point is well inside: then it is its own answer,
+        # and the (~60 us) inward buffer is not needed. "Well inside" leaves a tenth of the
+        # margin for GEOS's buffer, which simplifies its input by ~1 % of the distance and
+        # draws corners with chords (quad_segs 8: 0.5 %), so the answer is the same.
+        p = Point(point)
+        if region.covers(p) and region.exterior.distance(p) >= _DEEP_INSIDE * margin:
+            return np.asarray(point, dtype=float)
     inner = region.buffer(-margin) if margin > 0 else region
     target = inner if not inner.is_empty else region
     p = Point(point)

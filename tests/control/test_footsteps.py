@@ -35,3 +35,33 @@ def test_allowable_regions_in_double_and_single_support():
     assert ground.covers(Point(0.5, 0.5)) and ground.covers(Point(-0.5, -0.5))
     (right_swing,) = allowable_cop_regions(reference, rotation, Side.LEFT, 0.15, 1.0)
     assert right_swing.covers(Point(0.2, -0.1)) and not right_swing.covers(Point(0.2, 0.0))
+
+
+def _keep_in_region_by_buffer(point, region, margin):
+    """keep_in_region as it was, always through the inward buffer (the reference)."""
+    from shapely.ops import nearest_points
+    inner = region.buffer(-margin)
+    target = inner if not inner.is_empty else region
+    if target.covers(Point(point)):
+        return np.asarray(point, dtype=float)
+    return np.array(nearest_points(target, Point(point))[0].coords[0])
+
+
+def test_keep_in_region_shortcut_gives_the_buffered_answer():
+    """Capture-region-like shapes (a rounded, disk-cut polygon) and points all over and
+    around them: the shortcut for points well inside returns what the buffer does, to the bit."""
+    from shapely.geometry import Polygon
+    rng = np.random.default_rng(7)
+    checked = 0
+    for _ in range(60):
+        c = rng.normal(0.0, 0.3, 2)
+        core = Polygon(c + rng.uniform(0.02, 0.25, (3, 2)) * [1, 1] + rng.normal(0, 0.01, (3, 2))).convex_hull
+        if core.area <= 1e-6:
+            continue
+        region = core.buffer(0.123, quad_segs=8).intersection(Point(c).buffer(0.45, quad_segs=16))
+        margin = rng.uniform(0.005, 0.05)
+        x0, y0, x1, y1 = region.bounds
+        for p in rng.uniform([x0 - 0.05, y0 - 0.05], [x1 + 0.05, y1 + 0.05], (40, 2)):
+            assert np.array_equal(keep_in_region(p, region, margin), _keep_in_region_by_buffer(p, region, margin))
+            checked += 1
+    assert checked > 1000
