@@ -325,6 +325,10 @@ class StanceOutput:
     body_torque: np.ndarray = field(default_factory=lambda: np.zeros(3))
 
 
+_SIDES = tuple(Side)   # (iterating the enum class itself costs ~1 us a time)
+_NONE = np.empty(0)
+
+
 class StanceController(LeafSystem):
     """Virtual model control of the stance leg(s) (Sec. 4.5, Fig. 9).
 
@@ -394,11 +398,12 @@ class StanceController(LeafSystem):
         plant, ctx = self._plant, self._context
         feet = self._feet_in.Eval(context)
         stance = self._stance_in.Eval(context) > 0.5
-        legs = [side for side in Side if stance[side]]
-        result = StanceOutput()
+        legs = [side for side in _SIDES if stance[side]]
         if not legs:
-            value.set_value(result)
+            value.set_value(StanceOutput())
             return
+        # Filled in below (no default arrays made only to be replaced).
+        result = StanceOutput(_NONE, _NONE, _NONE, _NONE, 0.0, _NONE)
         plant.SetPositionsAndVelocities(ctx, self._state.Eval(context))
         icp = self._icp.Eval(context)
         w_comp = self._w_comp.Eval(context)
@@ -429,7 +434,7 @@ class StanceController(LeafSystem):
 
         # 4.5.3: desired CoP, on vertex lists (planar.py) rather than shapely: the same
         # polygons, a tenth of the cost.
-        soles = [feet.vertices(side) for side in Side]
+        soles = [feet.vertices(side) for side in _SIDES]
         support = soles[legs[0]] if single else planar.convex_hull(soles[0] + soles[1])
         # The CoP is kept off the very edge in both modes (the paper's note): at the edge the
         # foot tips onto it, and leg kinematics then loses the pelvis.

@@ -92,6 +92,7 @@ class LazyPolygons(Sequence):
         return repr(self._built())
 
 
+_SIDES = tuple(Side)   # (iterating the enum class itself costs ~1 us a time)
 _SOLE_CORNERS = np.column_stack([sole_polygon_in_foot(), -SOLE_DEPTH * np.ones(4)])
 _REFERENCE = contact_reference_point_in_foot()
 
@@ -113,7 +114,7 @@ def feet_state(plant: MultibodyPlant, context, bodies: FeetBodies | None = None)
     """
     bodies = bodies or FeetBodies(plant)
     soles, refs, vels, rots = np.empty((2, 4, 2)), np.empty((2, 3)), np.empty((2, 3)), np.empty((2, 3, 3))
-    for side, body in zip(Side, bodies.bodies):
+    for side, body in zip(_SIDES, bodies.bodies):
         X = plant.EvalBodyPoseInWorld(context, body)
         V = plant.EvalBodySpatialVelocityInWorld(context, body)
         R = X.rotation().matrix()
@@ -126,7 +127,7 @@ def feet_state(plant: MultibodyPlant, context, bodies: FeetBodies | None = None)
                       v[2] + w[0] * r[1] - w[1] * r[0])
         rots[side] = R
     corners = soles.copy()
-    for side in Side:
+    for side in _SIDES:
         if rots[side][2, 2] < 0:   # an upside-down foot projects clockwise: keep CCW
             corners[side] = corners[side][::-1]
     return FeetState(LazyPolygons(soles), refs, vels, rots, corners)

@@ -338,6 +338,9 @@ _SLICES = {name: slice(start - n, start) for (name, n), start in
            zip(_MEMORY, np.cumsum([n for _, n in _MEMORY]).tolist())}
 
 
+_SIDES = tuple(Side)   # (iterating the enum class itself costs ~1 us a time)
+
+
 class SwingController(LeafSystem):
     """Swing sub-controller (Sec. 4.4, Fig. 8).
 
@@ -404,7 +407,7 @@ class SwingController(LeafSystem):
         xd = context.get_discrete_state()
         stance = self._stance.Eval(context) > 0.5
         mode = int(round(self._mode.Eval(context)[0]))
-        swing = [side for side in Side if not stance[side]]
+        swing = [side for side in _SIDES if not stance[side]]
         if not swing or mode == SwingMode.NONE:
             self._write(discrete_state, swing_torque=np.zeros(NUM_JOINTS), w_comp=np.zeros(6),
                         leg=-1.0, mode=float(SwingMode.NONE), trajectory_done=0.0)

@@ -101,14 +101,14 @@ class FootstepCalculator(LeafSystem):
         self._time_to_step = self.DeclareVectorInputPort("time_to_step", 1)
         self._allowed = self.DeclareVectorInputPort("short_step_allowed", 1)
         self._xd = self.DeclareDiscreteState(np.array(_NO_STEP))
+        # The outputs follow from the state alone: kept as discrete state of their own,
+        # written with it by the update, and read through state output ports (no Python
+        # runs when the stance controller reads the guide point every tick, or the logger).
+        derived = self._derived(StepState(np.array(_NO_STEP)))
+        self._outputs = {name: self.DeclareDiscreteState(value) for name, value in derived.items()}
         self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._update)
-        state_only = {self.xd_ticket()}
-        self.DeclareVectorOutputPort("step_target", 3, lambda c, o: o.SetFromVector(
-            self._target(self._step(c))), prerequisites_of_calc=state_only)
-        self.DeclareVectorOutputPort("guide_point", 2, lambda c, o: o.SetFromVector(
-            self._guide(self._step(c))), prerequisites_of_calc=state_only)
-        self.DeclareVectorOutputPort("short_step", 1, lambda c, o: o.SetAtIndex(
-            0, self._step(c).short), prerequisites_of_calc=state_only)
+        for name in derived:
+            self.DeclareStateOutputPort(name, self._outputs[name])
 
     def _toward_stance_side(self, feet, side: Side, yaw: float, context) -> bool:
         """Whether the ICP is out past the stance foot's outer edge (away from the swing leg)."""
@@ -122,19 +122,24 @@ class FootstepCalculator(LeafSystem):
         return StepState(context.get_discrete_state(self._xd).value())
 
     @staticmethod
-    def _target(x: StepState) -> np.ndarray:
-        return np.array([x.x, x.y, x.yaw])
+    def _derived(x: StepState) -> dict[str, np.ndarray]:
+        """The outputs for state x: step_target, guide_point, short_step."""
+        return {"step_target": np.array([x.x, x.y, x.yaw]),
+                "guide_point": np.array([x.x, x.y]) + reference_offset(x.yaw),
+                "short_step": np.array([x.short])}
 
-    @staticmethod
-    def _guide(x: StepState) -> np.ndarray:
-        return np.array([x.x, x.y]) + reference_offset(x.yaw)
+    def _set(self, discrete_state, x) -> None:
+        discrete_state.set_value(self._xd, x[:])
+        for name, value in self._derived(x).items():
+            discrete_state.set_value(self._outputs[name], value)
 
     def _update(self, context, discrete_state):
         p = self._params
         x = StepState(context.get_discrete_state(self._xd).value().copy())
         side = int(round(self._side.Eval(context)[0]))
         if side < 0 or self._stepping.Eval(context)[0] <= 0.5:
-            discrete_state.set_value(self._xd, np.array(_NO_STEP))
+            if not math.isnan(x.since):   # (the outputs of no step are already there)
+                self._set(discrete_state, StepState(np.array(_NO_STEP)))
             return
         side = Side(side)
         feet = self._feet.Eval(context)
@@ -186,4 +191,4 @@ class FootstepCalculator(LeafSystem):
                 aim = np.asarray(self._icp.Eval(context), dtype=float)
         ref = keep_in_region(aim, region, margin)
         x.x, x.y = ref - offset
-        discrete_state.set_value(self._xd, x[:])
+        self._set(discrete_state, x)
