@@ -561,6 +561,14 @@ def _clip_by_edges(P: list[Point2], edges: list[int], verts, c: Point2, l: float
     return W
 
 
+@functools.lru_cache(maxsize=16)
+def _scaled_disk(sides: int, l: float) -> list[Point2]:
+    """The disk's unit vertices times l, the list twice over (for cyclic slices)."""
+    verts = _disk_tables(sides)[0]
+    scaled = [(l * vx, l * vy) for vx, vy in verts]
+    return scaled + scaled
+
+
 def _disk_arc(exit_, entry, verts, c, l, sides) -> list[Point2]:
     """The disk polygon's vertices met going clockwise from the exit point on edge kout to
     the entry point on edge kin (edge k runs from vertex k to vertex k + 1)."""
@@ -575,8 +583,11 @@ def _disk_arc(exit_, entry, verts, c, l, sides) -> list[Point2]:
         if (xi - xo) * ex + (yi - yo) * ey < 0.0:
             count = sides
     cx, cy = c
-    out = [(cx + l * verts[(kout - m) % sides][0], cy + l * verts[(kout - m) % sides][1])
-           for m in range(count)]
+    # Vertices kout, kout - 1, ..., kout - count + 1 (cyclically): a slice of the scaled
+    # vertex table laid out twice, reversed; c + (l v) as before, to the bit.
+    doubled = _scaled_disk(sides, l)
+    end = kout + sides + 1
+    out = [(cx + x, cy + y) for x, y in doubled[end - count:end][::-1]]
     # A crossing at (a rounding away from) a disk vertex puts that vertex next to the
     # crossing point, possibly a hair outside P: a spike GEOS calls self-intersection.
     tol = REL_TOL * l + 8 * math.ulp(abs(cx) + abs(cy) + l)
