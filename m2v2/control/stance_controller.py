@@ -329,6 +329,14 @@ _SIDES = tuple(Side)   # (iterating the enum class itself costs ~1 us a time)
 _NONE = np.empty(0)
 
 
+def _as_slice(indices: np.ndarray) -> slice | np.ndarray:
+    """`indices` as a slice if they run contiguously upward, else themselves."""
+    first = int(indices[0])
+    if np.array_equal(indices, np.arange(first, first + len(indices))):
+        return slice(first, first + len(indices))
+    return indices
+
+
 class StanceController(LeafSystem):
     """Virtual model control of the stance leg(s) (Sec. 4.5, Fig. 9).
 
@@ -354,7 +362,9 @@ class StanceController(LeafSystem):
         self._feet = [plant.GetBodyByName(FOOT_BODIES[s]).body_frame() for s in Side]
         instance = self._pelvis_body.model_instance()
         iv = joint_velocity_indices(plant, instance)
-        self._leg_v = [iv[:len(LEG_JOINTS)], iv[len(LEG_JOINTS):]]
+        # As slices where they run contiguously (they do in M2V2's layout): a view, where
+        # fancy indexing copies.
+        self._leg_v = [_as_slice(iv[:len(LEG_JOINTS)]), _as_slice(iv[len(LEG_JOINTS):])]
         ctx = self._context
         total = plant.CalcTotalMass(ctx)
         # One leg's links (the legs mirror each other, so either side's).

@@ -122,9 +122,9 @@ def feet_state(plant: MultibodyPlant, context, bodies: FeetBodies | None = None)
         soles[side] = (_SOLE_CORNERS @ R.T + p)[:, :2]
         r = R @ _REFERENCE
         refs[side] = p + r
-        w, v = V.rotational(), V.translational()
-        vels[side] = (v[0] + w[1] * r[2] - w[2] * r[1], v[1] + w[2] * r[0] - w[0] * r[2],
-                      v[2] + w[0] * r[1] - w[1] * r[0])
+        # On Python floats (numpy scalars cost ~10 x as much per operation; the same bits).
+        (wx, wy, wz), (vx, vy, vz), (rx, ry, rz) = V.rotational().tolist(), V.translational().tolist(), r.tolist()
+        vels[side] = (vx + wy * rz - wz * ry, vy + wz * rx - wx * rz, vz + wx * ry - wy * rx)
         rots[side] = R
     corners = soles.copy()
     for side in _SIDES:
