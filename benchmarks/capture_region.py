@@ -13,6 +13,8 @@ again.
 
     python benchmarks/capture_region.py [--calls 2000] [--repeats 7]
 
+Each row is given per wall-clock second and per CPU second of this process.
+
 Runnable from any working directory: the repository root is put on sys.path.
 """
 
@@ -43,15 +45,17 @@ ICP = np.array([0.30, 0.12])
 STONES = [box(x, y, x + 0.12, y + 0.12) for x in (-0.4, -0.15, 0.1, 0.35) for y in (-0.35, 0.05, 0.3)]
 
 
-def per_call(fn, calls: int, repeats: int) -> float:
-    """Median microseconds per call."""
-    samples = []
+def per_call(fn, calls: int, repeats: int) -> tuple[float, float]:
+    """Median microseconds per call: (wall clock, CPU time of this process). On a shared
+    machine only the CPU figure compares versions."""
+    wall, cpu = [], []
     for _ in range(repeats):
-        start = time.perf_counter()
+        start, start_cpu = time.perf_counter(), time.process_time()
         for _ in range(calls):
             fn()
-        samples.append((time.perf_counter() - start) / calls * 1e6)
-    return statistics.median(samples)
+        wall.append((time.perf_counter() - start) / calls * 1e6)
+        cpu.append((time.process_time() - start_cpu) / calls * 1e6)
+    return statistics.median(wall), statistics.median(cpu)
 
 
 def main() -> None:
@@ -101,7 +105,7 @@ def main() -> None:
             ("twelve stepping stones: LeafSystem port", system(True)),
             ("one foot: port + capture_region geometry", None),
             ("one foot: port, support polygon moving", None)]
-    print(f"capture region, median of {args.repeats} x {args.calls} calls")
+    print(f"capture region, median of {args.repeats} x {args.calls} calls: wall | CPU")
     for i, (label, fn) in enumerate(rows):
         if i == 4:  # the stepping stones stay connected otherwise
             calc = CaptureRegionCalculator(p)
@@ -114,7 +118,8 @@ def main() -> None:
             support_port = calc.GetInputPort("support_polygon")
         if fn is None:
             fn = system(False, read_region=(i == 4), move_foot=(i == 5))
-        print(f"  {label:<42} {per_call(fn, args.calls, args.repeats):7.1f} us/call", flush=True)
+        wall, cpu = per_call(fn, args.calls, args.repeats)
+        print(f"  {label:<42} {wall:7.1f} | {cpu:7.1f} us/call", flush=True)
 
 
 if __name__ == "__main__":
