@@ -4,7 +4,6 @@ the capture region, the ankle-to-reference offset, the no-cross-over allowable r
 import math
 
 import numpy as np
-from pydrake.math import RotationMatrix
 from shapely.geometry import Point, Polygon
 from shapely.geometry.base import BaseGeometry
 from shapely.ops import nearest_points
@@ -39,9 +38,19 @@ def keep_in_region(point: np.ndarray, region: BaseGeometry, margin: float) -> np
     return np.array(nearest_points(target, p)[0].coords[0])
 
 
+_REFERENCE = contact_reference_point_in_foot()
+
+
+def _z_rotation(yaw: float) -> np.ndarray:
+    """RotationMatrix.MakeZRotation(yaw).matrix(), the same numbers (cos and sin of yaw),
+    without building the pydrake object (~3 us; the footstep calculators ask every tick)."""
+    c, s = math.cos(yaw), math.sin(yaw)
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
 def reference_offset(yaw: float) -> np.ndarray:
     """World x-y offset from the ankle to the contact reference point of a level foot at yaw."""
-    return (RotationMatrix.MakeZRotation(yaw).matrix() @ contact_reference_point_in_foot())[:2]
+    return (_z_rotation(yaw) @ _REFERENCE)[:2]
 
 
 def no_cross_over_region(stance_reference: np.ndarray, yaw: float, swing_side: Side,
@@ -50,7 +59,7 @@ def no_cross_over_region(stance_reference: np.ndarray, yaw: float, swing_side: S
     cross-over steps): the square of half-size `size` about the stance foot's reference point,
     cut to at least `min_width` [m] to the swing side (-y of the stance foot for a right swing
     leg, +y for a left one) in the stance foot's heading `yaw`."""
-    R = RotationMatrix.MakeZRotation(yaw).matrix()[:2, :2]
+    R = _z_rotation(yaw)[:2, :2]
     sign = Side(swing_side).sign
     lo, hi = (min_width, size) if sign > 0 else (-size, -min_width)
     corners = np.array([[-size, lo], [size, lo], [size, hi], [-size, hi]])

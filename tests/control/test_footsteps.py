@@ -65,3 +65,22 @@ def test_keep_in_region_shortcut_gives_the_buffered_answer():
             assert np.array_equal(keep_in_region(p, region, margin), _keep_in_region_by_buffer(p, region, margin))
             checked += 1
     assert checked > 1000
+
+
+def test_reference_offset_and_no_cross_over_region_equal_the_rotation_matrix_versions():
+    """The z rotation built from cos and sin gives what RotationMatrix.MakeZRotation does,
+    to the bit."""
+    from pydrake.math import RotationMatrix
+    from shapely.geometry import Polygon
+
+    from m2v2.control.footsteps import reference_offset
+    from m2v2.model import contact_reference_point_in_foot
+    rng = np.random.default_rng(11)
+    for yaw in [0.0, math.pi, -math.pi / 2, *rng.uniform(-7.0, 7.0, 300)]:
+        R = RotationMatrix.MakeZRotation(yaw).matrix()
+        assert np.array_equal(reference_offset(yaw), (R @ contact_reference_point_in_foot())[:2])
+        ref = rng.normal(0.0, 1.0, 2)
+        corners = np.array([[-1.0, 0.12], [1.0, 0.12], [1.0, 1.0], [-1.0, 1.0]])
+        expected = Polygon(ref + corners @ R[:2, :2].T)
+        assert list(no_cross_over_region(ref, yaw, Side.LEFT, 0.12, 1.0).exterior.coords) == \
+            list(expected.exterior.coords)
