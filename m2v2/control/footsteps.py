@@ -4,13 +4,16 @@ the capture region, the ankle-to-reference offset, the no-cross-over allowable r
 import math
 
 import numpy as np
-from pydrake.math import RotationMatrix
 from shapely.geometry import Point, Polygon
 from shapely.geometry.base import BaseGeometry
 from shapely.ops import nearest_points
 
 from m2v2.capturability.geometry import unbounded_ground
 from m2v2.model import Side, contact_reference_point_in_foot
+
+#: A point this many margins from the region's boundary is inside the region shrunk by
+#: the margin, however GEOS approximates that shrinking (keep_in_region's shortcut).
+_DEEP_INSIDE = 1.1
 
 
 def keep_in_region(point: np.ndarray, region: BaseGeometry, margin: float) -> np.ndarray:
@@ -19,6 +22,14 @@ def keep_in_region(point: np.ndarray, region: BaseGeometry, margin: float) -> np
     of the region). An empty region (nothing capturable) leaves the point as it is."""
     if region.is_empty:
         return np.asarray(point, dtype=float)
+    if margin > 0 and isinstance(region, Polygon) and not region.interiors:
+        # Most ticks of a walking step the point is well inside: then it is its own answer,
+        # and the (~60 us) inward buffer is not needed. "Well inside" leaves a tenth of the
+        # margin for GEOS's buffer, which simplifies its input by ~1 % of the distance and
+        # draws corners with chords (quad_segs 8: 0.5 %), so the answer is the same.
+        p = Point(point)
+        if region.covers(p) and region.exterior.distance(p) >= _DEEP_INSIDE * margin:
+            return np.asarray(point, dtype=float)
     inner = region.buffer(-margin) if margin > 0 else region
     target = inner if not inner.is_empty else region
     p = Point(point)
@@ -27,9 +38,19 @@ def keep_in_region(point: np.ndarray, region: BaseGeometry, margin: float) -> np
     return np.array(nearest_points(target, p)[0].coords[0])
 
 
+_REFERENCE = contact_reference_point_in_foot()
+
+
+def _z_rotation(yaw: float) -> np.ndarray:
+    """RotationMatrix.MakeZRotation(yaw).matrix(), the same numbers (cos and sin of yaw),
+    without building the pydrake object (~3 us; the footstep calculators ask every tick)."""
+    c, s = math.cos(yaw), math.sin(yaw)
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
 def reference_offset(yaw: float) -> np.ndarray:
     """World x-y offset from the ankle to the contact reference point of a level foot at yaw."""
-    return (RotationMatrix.MakeZRotation(yaw).matrix() @ contact_reference_point_in_foot())[:2]
+    return (_z_rotation(yaw) @ _REFERENCE)[:2]
 
 
 def no_cross_over_region(stance_reference: np.ndarray, yaw: float, swing_side: Side,
@@ -38,7 +59,7 @@ def no_cross_over_region(stance_reference: np.ndarray, yaw: float, swing_side: S
     cross-over steps): the square of half-size `size` about the stance foot's reference point,
     cut to at least `min_width` [m] to the swing side (-y of the stance foot for a right swing
     leg, +y for a left one) in the stance foot's heading `yaw`."""
-    R = RotationMatrix.MakeZRotation(yaw).matrix()[:2, :2]
+    R = _z_rotation(yaw)[:2, :2]
     sign = Side(swing_side).sign
     lo, hi = (min_width, size) if sign > 0 else (-size, -min_width)
     corners = np.array([[-size, lo], [size, lo], [size, hi], [-size, hi]])

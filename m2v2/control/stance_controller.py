@@ -325,6 +325,18 @@ class StanceOutput:
     body_torque: np.ndarray = field(default_factory=lambda: np.zeros(3))
 
 
+_SIDES = tuple(Side)   # (iterating the enum class itself costs ~1 us a time)
+_NONE = np.empty(0)
+
+
+def _as_slice(indices: np.ndarray) -> slice | np.ndarray:
+    """`indices` as a slice if they run contiguously upward, else themselves."""
+    first = int(indices[0])
+    if np.array_equal(indices, np.arange(first, first + len(indices))):
+        return slice(first, first + len(indices))
+    return indices
+
+
 class StanceController(LeafSystem):
     """Virtual model control of the stance leg(s) (Sec. 4.5, Fig. 9).
 
@@ -350,7 +362,9 @@ class StanceController(LeafSystem):
         self._feet = [plant.GetBodyByName(FOOT_BODIES[s]).body_frame() for s in Side]
         instance = self._pelvis_body.model_instance()
         iv = joint_velocity_indices(plant, instance)
-        self._leg_v = [iv[:len(LEG_JOINTS)], iv[len(LEG_JOINTS):]]
+        # As slices where they run contiguously (they do in M2V2's layout): a view, where
+        # fancy indexing copies.
+        self._leg_v = [_as_slice(iv[:len(LEG_JOINTS)]), _as_slice(iv[len(LEG_JOINTS):])]
         ctx = self._context
         total = plant.CalcTotalMass(ctx)
         # One leg's links (the legs mirror each other, so either side's).
@@ -394,11 +408,12 @@ class StanceController(LeafSystem):
         plant, ctx = self._plant, self._context
         feet = self._feet_in.Eval(context)
         stance = self._stance_in.Eval(context) > 0.5
-        legs = [side for side in Side if stance[side]]
-        result = StanceOutput()
+        legs = [side for side in _SIDES if stance[side]]
         if not legs:
-            value.set_value(result)
+            value.set_value(StanceOutput())
             return
+        # Filled in below (no default arrays made only to be replaced).
+        result = StanceOutput(_NONE, _NONE, _NONE, _NONE, 0.0, _NONE)
         plant.SetPositionsAndVelocities(ctx, self._state.Eval(context))
         icp = self._icp.Eval(context)
         w_comp = self._w_comp.Eval(context)
@@ -429,7 +444,7 @@ class StanceController(LeafSystem):
 
         # 4.5.3: desired CoP, on vertex lists (planar.py) rather than shapely: the same
         # polygons, a tenth of the cost.
-        soles = [feet.vertices(side) for side in Side]
+        soles = [feet.vertices(side) for side in _SIDES]
         support = soles[legs[0]] if single else planar.convex_hull(soles[0] + soles[1])
         # The CoP is kept off the very edge in both modes (the paper's note): at the edge the
         # foot tips onto it, and leg kinematics then loses the pelvis.
