@@ -95,16 +95,27 @@ def icp_control_inside(icp: np.ndarray, desired_icp: np.ndarray, k_ic: float,
     return np.array(planar.nearest_boundary_point(V, tx, ty))
 
 
+#: What icp_control_outside does when the control line misses the foot: the foot vertex
+#: nearest to L_c (the paper's) or the foot point nearest to the ICP.
+OUTSIDE_FALLBACKS = ("line_vertex", "nearest_to_icp")
+
+
 def icp_control_outside(icp: np.ndarray, guide_from: np.ndarray, guide_to: np.ndarray,
-                        k_guide: float, foot) -> np.ndarray:
+                        k_guide: float, foot, fallback: str = "line_vertex") -> np.ndarray:
     """Desired CoP (2,) [m] for an ICP outside the stance foot (Eqs. 3-4, Fig. 11).
 
     The guide line L_g runs from `guide_from` (the stance foot's contact reference point)
     through `guide_to` (the planned footstep's reference point, moved by Eq. 3's offsets).
     The control line L_c is parallel to it, on the ICP's side, at k_guide times the ICP's
     distance from L_g (Eq. 4; k_guide > 1 steers the ICP back onto L_g). The CoP is the
-    intersection of L_c with the (convex) foot polygon closest to the ICP, else the foot
-    vertex closest to L_c.
+    intersection of L_c with the (convex) foot polygon closest to the ICP, else (`fallback`
+    'line_vertex') the foot vertex closest to L_c, or ('nearest_to_icp') the foot point
+    closest to the ICP. After a sideways push while walking L_c misses the foot (the ICP
+    ~0.1 m off a guide line that slants across the foot) and the vertex nearest to it is
+    the heel's inner corner: the CoP jumped 20 cm back within 20 ms, the stance knee's
+    torque doubled past its SEA's limit and the foot tipped (BUILD_NOTES.md, "Push recovery
+    while walking"). The point nearest to the ICP pushes it straight out, no faster than
+    the foot must.
     """
     V = _vertices(foot)
     ix, iy = float(icp[0]), float(icp[1])
@@ -120,6 +131,8 @@ def icp_control_outside(icp: np.ndarray, guide_from: np.ndarray, guide_to: np.nd
     base = (gx + offset * nx, gy + offset * ny)
     chord = planar.line_chord(V, base, (dx, dy))
     if chord is None:
+        if fallback == "nearest_to_icp":
+            return np.array(planar.nearest_boundary_point(V, ix, iy))
         return np.array(planar.nearest_vertex_to_line(V, base, (nx, ny)))
     ends = [(base[0] + s * dx, base[1] + s * dy) for s in chord]
     return np.array(min(ends, key=lambda p: (p[0] - ix) ** 2 + (p[1] - iy) ** 2))
@@ -284,6 +297,8 @@ class StanceParams:
     Jacobian-transpose statics assume. Without it (the paper) the massless-leg statics leave
     the legs' weight to the over-compensation of f_z; we measured the knees then snap
     straight and the height limit-cycles (BUILD_NOTES.md).
+    outside_fallback: icp_control_outside's rule when Eq. 4's control line misses the foot
+    ('line_vertex', the paper's, or 'nearest_to_icp').
     single_support_yaw_arm [m]: on one foot the yaw torque is limited to this times f_z, about
     what the sole's friction can hold (mu ~0.9 over a ~3 cm mean radius): asking more only
     spins the stance foot, which also ruins the leg-kinematics estimate.
@@ -299,6 +314,7 @@ class StanceParams:
     orientation_kd: list[float] = field(default_factory=lambda: [40.0, 40.0, 15.0])
     leg_gravity_compensation: bool = True
     single_support_yaw_arm: float = 0.025
+    outside_fallback: str = "line_vertex"
 
     def validate(self, where: str = "stance") -> None:
         """Raises ValueError naming the bad field by its YAML path."""
@@ -311,6 +327,7 @@ class StanceParams:
         check.vector(where, "orientation_kp", self.orientation_kp, 3, lo=0.0)
         check.vector(where, "orientation_kd", self.orientation_kd, 3, lo=0.0)
         check.nonnegative(where, "single_support_yaw_arm", self.single_support_yaw_arm)
+        check.choice(where, "outside_fallback", self.outside_fallback, OUTSIDE_FALLBACKS)
 
 
 @dataclass
@@ -440,7 +457,7 @@ class StanceController(LeafSystem):
             guide = self._guide.Eval(context)
             ref = feet.reference[legs[0], :2]
             result.cop = icp_control_outside(icp, ref, icp if np.isnan(guide).any() else guide,
-                                             p.k_guide, shrunk)
+                                             p.k_guide, shrunk, p.outside_fallback)
 
         # 4.5.4
         if single:

@@ -342,7 +342,9 @@ class SwingController(LeafSystem):
     """Swing sub-controller (Sec. 4.4, Fig. 8).
 
     Inputs: `estimated_state` ([q; v]); `legs_in_stance` (2); `swing_mode` (1, SwingMode);
-      `step_target` (3: desired swing ankle x, y [m] and foot yaw [rad], world) while stepping.
+      `step_target` (3: desired swing ankle x, y [m] and foot yaw [rad], world) while stepping;
+      optional `speed_scale` (1, >= 1): the step's bang-zero-bang acceleration and velocity
+      limits are this many times SwingParams' (1 when unconnected).
     Outputs (discrete state, refreshed every `period` s): `swing_torque` (12) [N m], zero on
       stance legs; `w_comp` (6, [tau; f] world about the pelvis origin) for the stance
       controller; `swing_foot_desired` (3, desired ankle position [m]) and
@@ -374,6 +376,9 @@ class SwingController(LeafSystem):
         self._stance = self.DeclareVectorInputPort("legs_in_stance", 2)
         self._mode = self.DeclareVectorInputPort("swing_mode", 1)
         self._target = self.DeclareVectorInputPort("step_target", 3)
+        # Optional: how much faster than max_acceleration / max_velocity the step may move
+        # (walking's recovery step after a push); unconnected, 1.
+        self._speed_scale = self.DeclareVectorInputPort("speed_scale", 1)
         memory = np.zeros(_MEMORY_SIZE)
         memory[_SLICES["leg"]] = -1.0
         self._memory = self.DeclareDiscreteState(memory)
@@ -381,6 +386,12 @@ class SwingController(LeafSystem):
         self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._update)
         for name, _ in _OUTPUTS:
             self.DeclareStateOutputPort(name, self._outputs[name])
+
+    def _step_speed_scale(self, context) -> float:
+        """The optional `speed_scale` input (>= 1), or 1 when it is not connected."""
+        if not self._speed_scale.HasValue(context):
+            return 1.0
+        return max(1.0, float(self._speed_scale.Eval(context)[0]))
 
     def _write(self, discrete_state, **values):
         """Sets the named memory slices (one group write for all of them) and outputs."""
@@ -458,8 +469,9 @@ class SwingController(LeafSystem):
         else:
             target = self._target.Eval(context)
             target_xy, yaw = target[:2], target[2]
+            scale = self._step_speed_scale(context)
             pos, vel, acc = bang_zero_bang_step(ref_p, ref_v, target_xy, self._dt,
-                                                p.max_acceleration, p.max_velocity)
+                                                scale * p.max_acceleration, scale * p.max_velocity)
             z_sole = swing_height(start_xy, pos, target_xy, z0, p.cruise_height,
                                   p.takeoff_slope, p.landing_slope, p.landing_height)
         R_des = interpolate_orientation(R0, z_rotation(yaw), s)

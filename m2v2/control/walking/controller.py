@@ -32,6 +32,21 @@ def _walking_swing() -> SwingParams:
                        kd=[1.0, 20.0, 40.0, 20.0, 0.15, 0.15])
 
 
+def recovery_acceleration(params: "WalkingController") -> float:
+    """The swing's acceleration limit [m/s^2] in a recovery step (SwingParams' times the
+    footstep calculator's recovery_speed_scale): what walking's capture region assumes."""
+    return params.swing.max_acceleration * params.footstep.recovery_speed_scale
+
+
+def _walking_stance() -> StanceParams:
+    # When Eq. 4's control line misses the stance foot (after a sideways push) the CoP goes to
+    # the foot point nearest to the ICP, not the vertex nearest to the line: that vertex was
+    # the heel's inner corner, the CoP jumped 20 cm back, the stance knee saturated and the
+    # foot tipped (BUILD_NOTES.md, "Push recovery while walking"). Undisturbed walking never
+    # reaches the fallback.
+    return StanceParams(outside_fallback="nearest_to_icp")
+
+
 @dataclass
 class WalkingController:
     """The walking task's controller type (YAML tag `!WalkingController`, Sec. 4.1-4.5, 5.2):
@@ -40,7 +55,7 @@ class WalkingController:
     commands: WalkSchedule = field(default_factory=WalkSchedule)
     walking: WalkingTaskParams = field(default_factory=WalkingTaskParams)
     footstep: WalkingStepParams = field(default_factory=WalkingStepParams)
-    stance: StanceParams = field(default_factory=StanceParams)
+    stance: StanceParams = field(default_factory=_walking_stance)
     swing: SwingParams = field(default_factory=_walking_swing)
     capture_region: CaptureRegionParams = field(default_factory=CaptureRegionParams)
 
@@ -68,8 +83,9 @@ def build_walking_controller(plant: MultibodyPlant, period: float, posture: Post
     `planned_step` (3: the initial step's contact reference point and yaw).
     """
     blocks = add_capture_point_blocks(
-        DiagramBuilder(), plant, period, posture, WalkingStateMachine(period, params.walking),
-        WalkingFootstepCalculator(period, params.footstep), params.stance, params.swing,
+        DiagramBuilder(), plant, period, posture,
+        WalkingStateMachine(period, params.walking, swing_acceleration=recovery_acceleration(params)),
+        WalkingFootstepCalculator(period, params.footstep, params.walking.min_step_width), params.stance, params.swing,
         params.capture_region)
     b, machine, footstep = blocks.builder, blocks.machine, blocks.footstep
     if command_input:
@@ -84,6 +100,9 @@ def build_walking_controller(plant: MultibodyPlant, period: float, posture: Post
     # The desired ICP leads toward the planned step, the body turns with it (Sec. 4.5.2-3).
     b.Connect(footstep.GetOutputPort("step_target"), machine.GetInputPort("step_target"))
     b.Connect(footstep.GetOutputPort("guide_point"), machine.GetInputPort("guide_point"))
+    # A step the capture region has moved is swung faster (the region assumes it lands soon).
+    b.Connect(footstep.GetOutputPort("swing_speed_scale"), blocks.swing.GetInputPort("speed_scale"))
+    b.Connect(blocks.capture.GetOutputPort("icp"), footstep.GetInputPort("icp"))
     b.Connect(machine.GetOutputPort("desired_pelvis_rpy"), blocks.stance.GetInputPort("desired_pelvis_rpy"))
     # Terminal stance: the stance controller sees the stance foot cut to its toe strip, so
     # the CoP goes to the front edge and the heel may rise (Sec. 4.1).

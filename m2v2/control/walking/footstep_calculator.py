@@ -35,7 +35,15 @@ class WalkingStepParams:
     foot yaw from one step to the next (a turn is spread over several steps); region_margin
     [m]: how far inside the capture region the step is kept once it has to be moved;
     guide_kxx [s], guide_kxy [s]: Eq. 3's gains, the guide point is k_xx v ahead of and
-    k_xy |v| inside the planned step's contact reference point."""
+    k_xy |v| inside the planned step's contact reference point;
+    recovery_speed_scale [-]: once the capture region has moved the step by more than
+    moved_threshold [m] in a swing, the rest of that swing runs this many times faster (the
+    swing controller's `speed_scale`): the region is computed for a step that lands as soon as
+    it can (WalkingStateMachine's time_to_step), the undisturbed swing takes 0.7 s;
+    commit_distance [m]: a moved step is no longer moved once the swing foot is this close to
+    it (the swing cannot follow a late change and hovered over a target that wandered);
+    max_recovery_step [m]: while nothing is capturable in one step, the step goes toward the
+    ICP, at most this far from the stance foot's reference point."""
 
     step_time_gain: float = 0.85
     max_step_length: float = 0.40
@@ -44,6 +52,10 @@ class WalkingStepParams:
     region_margin: float = 0.03
     guide_kxx: float = 0.1
     guide_kxy: float = 0.1
+    recovery_speed_scale: float = 2.0
+    moved_threshold: float = 0.01
+    commit_distance: float = 0.10
+    max_recovery_step: float = 0.55
 
     def validate(self, where: str = "footstep") -> None:
         """Raises ValueError naming the bad field by its YAML path."""
@@ -54,6 +66,10 @@ class WalkingStepParams:
         check.nonnegative(where, "region_margin", self.region_margin)
         check.nonnegative(where, "guide_kxx", self.guide_kxx)
         check.nonnegative(where, "guide_kxy", self.guide_kxy)
+        check.number(where, "recovery_speed_scale", self.recovery_speed_scale, lo=1.0)
+        check.nonnegative(where, "moved_threshold", self.moved_threshold)
+        check.nonnegative(where, "commit_distance", self.commit_distance)
+        check.positive(where, "max_recovery_step", self.max_recovery_step)
 
 
 def walking_step(stance_reference: np.ndarray, stance_yaw: float, swing_side: Side, speed: float,
@@ -82,9 +98,37 @@ def guide_point(step_reference: np.ndarray, step_yaw: float, swing_side: Side, s
 
 #: The walking footstep calculator's discrete state: the initial step's contact reference
 #: point (x, y) [m] and yaw [rad] planned at swing start (NaN: none planned), the speed it
-#: was planned for [m/s], and the current (adjusted) step's ankle target (x, y) [m].
-WalkingStepState = namedview("WalkingStepState", ["init_x", "init_y", "yaw", "speed", "x", "y"])
-_NO_STEP = (math.nan, math.nan, 0.0, 0.0, math.nan, math.nan)
+#: was planned for [m/s], the current (adjusted) step's ankle target (x, y) [m], and whether
+#: the capture region has moved it in this swing (1: the recovery swing's speed).
+WalkingStepState = namedview("WalkingStepState", ["init_x", "init_y", "yaw", "speed", "x", "y", "moved"])
+_NO_STEP = (math.nan, math.nan, 0.0, 0.0, math.nan, math.nan, 0.0)
+
+
+def toward_icp(icp: np.ndarray, stance_reference: np.ndarray, stance_yaw: float, swing_side: Side,
+               min_width: float, max_length: float) -> np.ndarray:
+    """A step's contact reference point (2,) [m] when no step is capturable: the ICP (2,),
+    kept at least `min_width` [m] to the swing side of the stance foot's reference point (in
+    its heading `stance_yaw`, no cross-over) and at most `max_length` [m] from it. The foot
+    then lands as near as it can to where the ICP is going; holding the last capturable
+    target instead left the foot 0.3 m short of the ICP after a sideways push."""
+    c, s = math.cos(stance_yaw), math.sin(stance_yaw)
+    d = np.asarray(icp, dtype=float)[:2] - np.asarray(stance_reference, dtype=float)[:2]
+    ahead, left = c * d[0] + s * d[1], -s * d[0] + c * d[1]
+    lateral = swing_side.sign * max(swing_side.sign * left, min_width)
+    n = math.hypot(ahead, lateral)
+    if n > max_length:
+        ahead, lateral = ahead * max_length / n, lateral * max_length / n
+        if swing_side.sign * lateral < min_width:   # keep the width, shorten the reach ahead
+            lateral = swing_side.sign * min_width
+            ahead = math.copysign(math.sqrt(max(max_length ** 2 - min_width ** 2, 0.0)), ahead)
+    return np.asarray(stance_reference, dtype=float)[:2] + np.array([c * ahead - s * lateral, s * ahead + c * lateral])
+
+
+def step_was_moved(initial_reference: np.ndarray, adjusted_reference: np.ndarray, threshold: float) -> bool:
+    """Whether the capture region moved the step (contact reference points (2,) [m]) by more
+    than `threshold` [m] from the one planned at swing start."""
+    d = np.asarray(adjusted_reference, dtype=float) - np.asarray(initial_reference, dtype=float)
+    return math.hypot(float(d[0]), float(d[1])) > threshold
 
 
 class WalkingFootstepCalculator(LeafSystem):
@@ -93,22 +137,30 @@ class WalkingFootstepCalculator(LeafSystem):
     Inputs: `feet` (abstract FeetState), `support_side` (1: Side value of the stance leg, -1
       none), `stepping` (1: > 0.5 while a swing is under way: mid or terminal swing),
       `walking_command` (2: speed [m/s], heading [rad]), `capture_region` (abstract shapely
-      geometry, already cut to the allowable CoP regions).
+      geometry, already cut to the allowable CoP regions); optional `icp` (2) [m]: while the
+      region is empty, the step goes toward it (toward_icp; unconnected: the step is held).
     Outputs: `step_target` (3: swing ankle x, y [m], yaw [rad]; NaN when no step is planned),
       `guide_point` (2, Eq. 3 [m]; NaN when none), `planned_step` (3: the initial step's
-      contact reference point x, y [m] and yaw [rad], before any adjustment).
+      contact reference point x, y [m] and yaw [rad], before any adjustment),
+      `swing_speed_scale` (1: recovery_speed_scale once the step has been moved in this
+      swing, else 1; for the swing controller's `speed_scale`).
     State: WalkingStepState.
     """
 
-    def __init__(self, period: float, params: WalkingStepParams = WalkingStepParams()):
+    def __init__(self, period: float, params: WalkingStepParams = WalkingStepParams(),
+                 min_step_width: float = 0.15):
         super().__init__()
         params.validate()
         self._params = params
+        self._min_width = min_step_width
         self._feet = self.DeclareAbstractInputPort("feet", AbstractValue.Make(None))
         self._side = self.DeclareVectorInputPort("support_side", 1)
         self._stepping = self.DeclareVectorInputPort("stepping", 1)
         self._command = self.DeclareVectorInputPort("walking_command", 2)
         self._region = self.DeclareAbstractInputPort("capture_region", AbstractValue.Make(Polygon()))
+        # Optional (the walking controller connects it): the ICP, for a step when nothing is
+        # capturable in one step.
+        self._icp = self.DeclareVectorInputPort("icp", 2)
         self._xd = self.DeclareDiscreteState(np.array(_NO_STEP))
         self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._update)
         state_only = {self.xd_ticket()}
@@ -118,6 +170,9 @@ class WalkingFootstepCalculator(LeafSystem):
             self._guide(c)), prerequisites_of_calc={self.xd_ticket(), self._side.ticket()})
         self.DeclareVectorOutputPort("planned_step", 3, lambda c, o: o.SetFromVector(
             np.array([self._step(c).init_x, self._step(c).init_y, self._step(c).yaw])),
+            prerequisites_of_calc=state_only)
+        self.DeclareVectorOutputPort("swing_speed_scale", 1, lambda c, o: o.SetAtIndex(
+            0, params.recovery_speed_scale if self._step(c).moved > 0.5 else 1.0),
             prerequisites_of_calc=state_only)
 
     def _step(self, context) -> WalkingStepState:
@@ -153,7 +208,23 @@ class WalkingFootstepCalculator(LeafSystem):
                                       heading, p)
             x.init_x, x.init_y, x.speed = ref[0], ref[1], max(speed, 0.0)
         # Fig. 20: moved only when the initial step leaves the capture region or nears its edge.
+        if x.moved > 0.5 and not math.isnan(x.x):
+            feet = self._feet.Eval(context)
+            foot = feet.reference[stance.other, :2]
+            here = np.array([x.x, x.y]) + reference_offset(x.yaw)
+            if math.hypot(*(here - foot)) < p.commit_distance:
+                discrete_state.set_value(self._xd, x[:])   # committed: the swing lands there
+                return
         region = self._region.Eval(context)
+        if region.is_empty and not math.isnan(x.x) and self._icp.HasValue(context):
+            feet = self._feet.Eval(context)
+            R = feet.rotation[stance]
+            ref = toward_icp(self._icp.Eval(context), feet.reference[stance, :2], math.atan2(R[1, 0], R[0, 0]),
+                             stance.other, self._min_width, p.max_recovery_step)
+            x.moved = 1.0
+            x.x, x.y = ref - reference_offset(x.yaw)
+            discrete_state.set_value(self._xd, x[:])
+            return
         if region.is_empty and not math.isnan(x.x):
             # Nothing is capturable in one step just now (after a push the region can vanish
             # for a few ticks while the stance foot rolls): hold the step where the region last
@@ -161,6 +232,9 @@ class WalkingFootstepCalculator(LeafSystem):
             # the undisturbed plan, 15 cm from where it was going (walk_push.yaml).
             discrete_state.set_value(self._xd, x[:])
             return
-        ref = keep_in_region(np.array([x.init_x, x.init_y]), region, p.region_margin)
+        initial = np.array([x.init_x, x.init_y])
+        ref = keep_in_region(initial, region, p.region_margin)
+        if step_was_moved(initial, ref, p.moved_threshold):
+            x.moved = 1.0     # latched for the rest of this swing
         x.x, x.y = ref - reference_offset(x.yaw)
         discrete_state.set_value(self._xd, x[:])

@@ -31,7 +31,7 @@ from pydrake.systems.framework import LeafSystem, ValueProducer
 from shapely.geometry import Point, Polygon
 
 from m2v2 import params as check
-from m2v2.control.footsteps import allowable_cop_regions
+from m2v2.control.footsteps import allowable_cop_regions, reference_offset
 from m2v2.control.gait import ControllerState, SwingMode, single_support_state, terminal_state, transfer_state
 from m2v2.control.support_geometry import FeetState, support_polygon
 from m2v2.control.walking.footstep_calculator import wrap_angle
@@ -234,6 +234,27 @@ def _touchdown(stance: Side, m: WalkingMemory) -> tuple[ControllerState, Walking
     return _loading_state(stance.other), m
 
 
+def soonest_landing(swing_reference: np.ndarray, swing_velocity: np.ndarray, step_target: np.ndarray,
+                    acceleration: float) -> float:
+    """The soonest [s] the swing foot (contact reference point (2,) [m], its velocity (2,)
+    [m/s]) can come to rest on the step (`step_target`: ankle x, y [m], yaw [rad]) at
+    `acceleration` [m/s^2]: the bang-bang time along the line to it from the velocity along
+    it, (-v + 2 sqrt(v^2 / 2 + a d)) / a, plus |v across| / a to take out the velocity across.
+    Walking's capture region is computed for this time rather than for t_s,min from the
+    swing's start alone: a step of 0.7 m takes 0.7 s at the swing's own limits, and a region
+    computed for 0.4 s held a pushed step where it was until the ICP had run past it
+    (BUILD_NOTES.md, "Push recovery while walking")."""
+    ref = np.asarray(step_target[:2], dtype=float) + reference_offset(float(step_target[2]))
+    gx, gy = float(ref[0] - swing_reference[0]), float(ref[1] - swing_reference[1])
+    d = math.hypot(gx, gy)
+    vx, vy = float(swing_velocity[0]), float(swing_velocity[1])
+    if d < 1e-9:
+        return math.hypot(vx, vy) / acceleration
+    along = (vx * gx + vy * gy) / d
+    across = abs(vx * gy - vy * gx) / d
+    return (-along + 2.0 * math.sqrt(0.5 * along * along + acceleration * d)) / acceleration + across / acceleration
+
+
 def desired_icp_for_walking(state: ControllerState, feet: FeetState, memory: WalkingMemory,
                             guide: np.ndarray, params: WalkingTaskParams) -> np.ndarray:
     """Sec. 4.5.3, walking: in double support near the toes of the leading foot (the centroid
@@ -275,10 +296,11 @@ class WalkingStateMachine(LeafSystem):
     """
 
     def __init__(self, period: float, params: WalkingTaskParams = WalkingTaskParams(),
-                 allowable_size: float = 1.0):
+                 allowable_size: float = 1.0, swing_acceleration: float = math.inf):
         super().__init__()
         params.validate()
         self._params = params
+        self._swing_acceleration = swing_acceleration
         self._size = allowable_size
         self._feet = self.DeclareAbstractInputPort("feet", AbstractValue.Make(None))
         self._icp = self.DeclareVectorInputPort("icp", 2)
@@ -309,7 +331,8 @@ class WalkingStateMachine(LeafSystem):
         vec("swing_mode", 1, lambda c: float(swing_mode(self._state(c), self._memory(c))))
         vec("stepping", 1, lambda c: float(self._state(c).single_support))
         vec("steps_taken", 1, lambda c: self._x(c).steps_taken)
-        vec("time_to_step", 1, self._time_to_step, timed)
+        vec("time_to_step", 1, self._time_to_step,
+            {self.xd_ticket(), self.time_ticket(), self._feet.ticket(), self._target.ticket()})
         vec("toe_off", 1, lambda c: float(is_terminal(self._state(c))))
         vec("desired_icp", 2, lambda c: desired_icp_for_walking(
             self._state(c), self._feet.Eval(c), self._memory(c), self._guide.Eval(c), self._params),
@@ -344,7 +367,19 @@ class WalkingStateMachine(LeafSystem):
         x = self._x(context)
         if math.isnan(x.swing_since):
             return self._params.min_swing_time
-        return max(0.0, x.swing_since + self._params.min_swing_time - context.get_time())
+        left = max(0.0, x.swing_since + self._params.min_swing_time - context.get_time())
+        if not math.isfinite(self._swing_acceleration):
+            return left
+        state = self._state(context)
+        if not state.single_support:
+            return left
+        target = self._target.Eval(context)
+        if not math.isfinite(target[0]):
+            return left
+        feet = self._feet.Eval(context)
+        swing = state.support_side.other
+        return max(left, soonest_landing(feet.reference[swing, :2], feet.reference_velocity[swing, :2],
+                                         target, self._swing_acceleration))
 
     def _support(self, context) -> tuple[ControllerState, Side | None, bool]:
         state = self._state(context)
