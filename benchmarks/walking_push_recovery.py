@@ -9,11 +9,11 @@ that starts after --after s, and the loading phase before it (the push lands at 
 Built on m2v2.experiments.envelope (one sweep case per bisection step; a rerun into the same
 --out replays finished steps). Prints the table and writes walking_envelope.csv to --out.
 
-    python benchmarks/walking_push_recovery.py [--workers 1] [--high 64] [--iterations 6]
+    python benchmarks/walking_push_recovery.py [--workers 1] [--high 32] [--iterations 5]
         [--directions outward,inward,forward,backward] [--phases 0.2,0.45,0.7,ds]
         [--set YAML]... [--out DIR]
 
-Resolution high / 2^iterations (64 / 2^6 = 1 N s). Check monotonicity near an edge with
+Resolution high / 2^iterations (32 / 2^5 = 1 N s). Check monotonicity near an edge with
 `python -m m2v2 simulate diagrams/walk.yaml --set 'pushes: [...]'` at a few impulses.
 """
 
@@ -26,7 +26,9 @@ import sys
 ROOT = pathlib.Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))  # runnable from any working directory, installed or not
 
-BASE = ROOT / "diagrams" / "walk.yaml"
+# The pushed walk's scenario (the paper's gait, the walking estimator settings), its pushes
+# replaced by the one under test.
+BASE = ROOT / "diagrams" / "walk_push.yaml"
 #: Push directions [deg] in the ground plane for a left swing (the right foot in stance).
 DIRECTIONS = {"outward": 90.0, "inward": -90.0, "forward": 0.0, "backward": 180.0}
 #: The paper's walking pushes and the IHMC descendant's tested ones (on M2V2's mass) [N s].
@@ -66,12 +68,12 @@ def main(argv=None) -> None:
     where = parser.add_mutually_exclusive_group()
     where.add_argument("--workers", type=int, default=1, help="local processes (default 1: the machine is shared)")
     where.add_argument("--dask", metavar="ADDRESS", help="an existing Dask scheduler, e.g. tcp://host:8786")
-    parser.add_argument("--iterations", type=int, default=6, help="bisection steps (resolution high / 2^n)")
-    parser.add_argument("--high", type=float, default=64.0, help="upper end of the search [N s]")
+    parser.add_argument("--iterations", type=int, default=5, help="bisection steps (resolution high / 2^n)")
+    parser.add_argument("--high", type=float, default=32.0, help="upper end of the search [N s]")
     parser.add_argument("--directions", default=",".join(DIRECTIONS),
                         help="comma-separated, of " + ", ".join(DIRECTIONS))
     parser.add_argument("--phases", default="0.2,0.45,0.7,ds", help="fractions of the swing, or ds (double support)")
-    parser.add_argument("--after", type=float, default=5.0, help="push in the first left swing after this [s]")
+    parser.add_argument("--after", type=float, default=3.5, help="push in the first left swing after this [s]")
     parser.add_argument("--settle", type=float, default=3.0, help="still up this long after the push [s]")
     parser.add_argument("--set", action="append", default=[], metavar="YAML", help="scenario override (repeatable)")
     parser.add_argument("--out", default=None, help="output folder (default: out/walking_push_recovery)")

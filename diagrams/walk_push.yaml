@@ -25,7 +25,7 @@ pushes:
 # The walking estimator: each stance foot on the sole point it rolls on, on the ground
 # (StateEstimatorParams; BUILD_NOTES.md "Estimation and the swing leg while walking").
 estimator:
-  state: {rolling_contact: 0.0002, feet_on_ground: true}
+  state: {rolling_contact: 0.0002, feet_on_ground: true, lift_tolerance: 0.01, max_anchor_roll: 0.1}
 controller: !WalkingController
   footstep: {step_time_gain: 1.0}   # 0.35 m steps at 0.35 m/s: the paper's gait
   commands:

@@ -77,13 +77,18 @@ def _vertices(polygon) -> Vertices:
 
 
 def icp_control_inside(icp: np.ndarray, desired_icp: np.ndarray, k_ic: float,
-                       polygon) -> np.ndarray:
+                       polygon, full=None) -> np.ndarray:
     """Desired CoP (2,) [m] for an ICP inside the support polygon (Eq. 2, Fig. 10).
 
     The tentative CoP r_ic + k_ic (r_ic - r_ic,des) is kept if inside `polygon` (the slightly
     shrunk support polygon; convex: a shapely Polygon or vertices); else it is moved back
     along the line through r_ic and r_ic,des to where that line leaves the polygon. An ICP
-    outside the (shrunk) polygon itself gives the polygon point nearest to the tentative CoP.
+    outside the (shrunk) polygon itself gives the polygon point nearest to the tentative CoP;
+    or, with `full` (the unshrunk support polygon) given and the ICP inside it, the point
+    where that line leaves `full`. Near the edge the nearest point to the tentative CoP can
+    lie far along the edge from the ICP: after a sideways recovery step, the ICP 5 cm behind
+    the front foot's heel, it was 16 cm behind and inside the ICP on the rear connecting
+    edge and drove the ICP out sideways (BUILD_NOTES.md, "Push recovery while walking").
     """
     V = _vertices(polygon)
     ix, iy = float(icp[0]), float(icp[1])
@@ -92,6 +97,10 @@ def icp_control_inside(icp: np.ndarray, desired_icp: np.ndarray, k_ic: float,
         return np.array([tx, ty])
     if planar.covers(V, ix, iy):
         return np.array(planar.segment_exit(V, (ix, iy), (tx, ty)))
+    if full is not None:
+        F = _vertices(full)
+        if planar.covers(F, ix, iy):
+            return np.array(planar.segment_exit(F, (ix, iy), (tx, ty)))
     return np.array(planar.nearest_boundary_point(V, tx, ty))
 
 
@@ -299,6 +308,9 @@ class StanceParams:
     straight and the height limit-cycles (BUILD_NOTES.md).
     outside_fallback: icp_control_outside's rule when Eq. 4's control line misses the foot
     ('line_vertex', the paper's, or 'nearest_to_icp').
+    double_support_edge_exit: in double support, an ICP between the shrunk and the full support
+    polygon gets the CoP where Eq. 2's line leaves the full polygon (icp_control_inside's
+    `full`) instead of the shrunk polygon's point nearest to the tentative CoP.
     single_support_yaw_arm [m]: on one foot the yaw torque is limited to this times f_z, about
     what the sole's friction can hold (mu ~0.9 over a ~3 cm mean radius): asking more only
     spins the stance foot, which also ruins the leg-kinematics estimate.
@@ -315,6 +327,7 @@ class StanceParams:
     leg_gravity_compensation: bool = True
     single_support_yaw_arm: float = 0.025
     outside_fallback: str = "line_vertex"
+    double_support_edge_exit: bool = False
 
     def validate(self, where: str = "stance") -> None:
         """Raises ValueError naming the bad field by its YAML path."""
@@ -452,7 +465,8 @@ class StanceController(LeafSystem):
         # foot tips onto it, and leg kinematics then loses the pelvis.
         shrunk = planar.shrink(support, p.polygon_shrink) or support
         if not single or planar.covers(support, float(icp[0]), float(icp[1])):
-            result.cop = icp_control_inside(icp, self._desired_icp.Eval(context), p.k_ic, shrunk)
+            full = support if (p.double_support_edge_exit and not single) else None
+            result.cop = icp_control_inside(icp, self._desired_icp.Eval(context), p.k_ic, shrunk, full)
         else:
             guide = self._guide.Eval(context)
             ref = feet.reference[legs[0], :2]

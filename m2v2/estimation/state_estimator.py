@@ -10,6 +10,7 @@ velocity then come from the controller's own MultibodyPlant at the estimated sta
 """
 
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -59,6 +60,19 @@ class StateEstimatorParams:
     lower than planned, scuffed, and the robot fell (BUILD_NOTES.md). False (the default,
     and for uneven ground of unknown height): heights carried over; the walking scenarios set
     it, with rolling_contact.
+
+    lift_tolerance [m] (with feet_on_ground; 0, the default: off): a contact foot whose
+    standing point leg kinematics puts more than this above the other contact foot's is not
+    on the ground, and counts for nothing while the other foot does (grounded_weights). After
+    a sideways recovery step the rear foot, still a stance foot in loading, rolled -1 rad and
+    rose 12 cm, and averaged in it put the ICP estimate 10 cm off within 20 ms and then a
+    metre (BUILD_NOTES.md, "Push recovery while walking").
+
+    max_anchor_roll [rad] (with rolling_contact; 0, the default: off): likewise a contact foot
+    rolled about its own length by more than this, while the other contact foot is not: the
+    same rear foot rolled -0.18, -0.66 rad in 30 ms about its inner edge, and leg kinematics
+    cannot follow a foot turning that fast about a moving edge (undisturbed walking rolls the
+    feet by 0.02 rad at most; they pitch, heel and toe, which this leaves alone).
     """
 
     velocity_cutoff: float = 25.0
@@ -66,6 +80,8 @@ class StateEstimatorParams:
     touchdown_blend_time: float = 0.05
     rolling_contact: float = 0.0
     feet_on_ground: bool = False
+    lift_tolerance: float = 0.0
+    max_anchor_roll: float = 0.0
 
     def validate(self, where: str = "estimator.state") -> None:
         """Raises ValueError naming the bad field by its YAML path."""
@@ -73,10 +89,45 @@ class StateEstimatorParams:
         check.nonnegative(where, "rolling_contact", self.rolling_contact)
         check.nonnegative(where, "touchdown_settle_time", self.touchdown_settle_time)
         check.nonnegative(where, "touchdown_blend_time", self.touchdown_blend_time)
+        check.nonnegative(where, "lift_tolerance", self.lift_tolerance)
+        check.nonnegative(where, "max_anchor_roll", self.max_anchor_roll)
 
 
 #: The sole's corners (4, 3) in the foot frame [m].
 SOLE_CORNERS = sole_corners_in_foot()
+
+
+def grounded_weights(weight: np.ndarray, rel_p: np.ndarray, contact: np.ndarray, tolerance: float) -> np.ndarray:
+    """The feet's weights (2,) with a contact foot zeroed whose standing point (rel_p (2, 3)
+    [m], relative to the pelvis) is more than `tolerance` [m] above the other contact foot's:
+    on flat ground both stand at z = 0, so the higher one has left it. Unchanged unless both
+    feet are in contact and the other keeps a weight."""
+    if not (contact[0] and contact[1]) or tolerance <= 0:
+        return weight
+    dz = float(rel_p[0][2] - rel_p[1][2])
+    high = 0 if dz > tolerance else 1 if dz < -tolerance else None
+    if high is None or weight[1 - high] <= 0:
+        return weight
+    out = weight.copy()
+    out[high] = 0.0
+    return out
+
+
+def upright_weights(weight: np.ndarray, R_feet: np.ndarray, contact: np.ndarray, max_roll: float) -> np.ndarray:
+    """The feet's weights (2,) with a contact foot zeroed that is rolled about its own x axis
+    (R_feet (2, 3, 3) world-from-foot) by more than `max_roll` [rad] while the other contact
+    foot is not and keeps a weight; unchanged otherwise."""
+    if not (contact[0] and contact[1]) or max_roll <= 0:
+        return weight
+    rolled = [abs(math.atan2(float(R[2, 1]), float(R[2, 2]))) > max_roll for R in R_feet]
+    if rolled[0] == rolled[1]:
+        return weight
+    high = 0 if rolled[0] else 1
+    if weight[1 - high] <= 0:
+        return weight
+    out = weight.copy()
+    out[high] = 0.0
+    return out
 
 
 def rolling_contact_point(R_world_foot: np.ndarray, scale: float) -> np.ndarray:
@@ -161,6 +212,8 @@ class StateEstimator(LeafSystem):
         self._fixed_points = np.tile(self._point, (2, 1))   # both feet on it (rolling off)
         self._rolling = params.rolling_contact
         self._on_ground = params.feet_on_ground
+        self._lift_tolerance = params.lift_tolerance if params.feet_on_ground else 0.0
+        self._max_roll = params.max_anchor_roll if params.rolling_contact > 0 else 0.0
         self._nq, self._nv = plant.num_positions(), plant.num_velocities()
 
         self._orientation_in = self.DeclareVectorInputPort("pelvis_orientation", 4)
@@ -239,6 +292,10 @@ class StateEstimator(LeafSystem):
             weight = np.where(contact, np.clip(age / max(self._blend, 1e-9), 0.0, 1.0), 0.0)
             if weight.sum() == 0:
                 weight = contact.astype(float)            # every foot is new (after a flight)
+            if self._lift_tolerance > 0:
+                weight = grounded_weights(weight, rel_p, contact, self._lift_tolerance)
+            if self._max_roll > 0:
+                weight = upright_weights(weight, R_feet, contact, self._max_roll)
             weight = weight / weight.sum()
             pelvis_p = sum(weight[i] * (anchors[i] - rel_p[i]) for i in Side if contact[i])
             pelvis_v_raw = sum(weight[i] * -rel_v[i] for i in Side if contact[i])

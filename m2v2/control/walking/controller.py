@@ -11,8 +11,8 @@ from pydrake.multibody.plant import MultibodyPlant
 from pydrake.systems.framework import Diagram, DiagramBuilder
 from pydrake.systems.primitives import PassThrough, TrajectorySource
 
-from m2v2.capturability.capture_region import CaptureRegionParams
-from m2v2.control.capture_point_controller import add_capture_point_blocks, finish
+from m2v2.capturability.capture_region import CaptureRegionParams, omega0_of
+from m2v2.control.capture_point_controller import add_capture_point_blocks, finish, with_model_z0
 from m2v2.control.stance_controller import StanceParams
 from m2v2.control.swing_controller import SwingParams
 from m2v2.control.walking.commands import WalkSchedule
@@ -44,7 +44,9 @@ def _walking_stance() -> StanceParams:
     # the heel's inner corner, the CoP jumped 20 cm back, the stance knee saturated and the
     # foot tipped (BUILD_NOTES.md, "Push recovery while walking"). Undisturbed walking never
     # reaches the fallback.
-    return StanceParams(outside_fallback="nearest_to_icp")
+    # In double support an ICP near the hull's edge keeps the CoP on Eq. 2's line (loading
+    # after a sideways recovery step: the ICP behind the front foot's heel).
+    return StanceParams(outside_fallback="nearest_to_icp", double_support_edge_exit=True)
 
 
 @dataclass
@@ -85,7 +87,9 @@ def build_walking_controller(plant: MultibodyPlant, period: float, posture: Post
     blocks = add_capture_point_blocks(
         DiagramBuilder(), plant, period, posture,
         WalkingStateMachine(period, params.walking, swing_acceleration=recovery_acceleration(params)),
-        WalkingFootstepCalculator(period, params.footstep, params.walking.min_step_width), params.stance, params.swing,
+        WalkingFootstepCalculator(period, params.footstep, params.walking.min_step_width,
+                                  omega0_of(with_model_z0(params.capture_region, plant, posture).z0)),
+        params.stance, params.swing,
         params.capture_region)
     b, machine, footstep = blocks.builder, blocks.machine, blocks.footstep
     if command_input:
@@ -103,6 +107,8 @@ def build_walking_controller(plant: MultibodyPlant, period: float, posture: Post
     # A step the capture region has moved is swung faster (the region assumes it lands soon).
     b.Connect(footstep.GetOutputPort("swing_speed_scale"), blocks.swing.GetInputPort("speed_scale"))
     b.Connect(blocks.capture.GetOutputPort("icp"), footstep.GetInputPort("icp"))
+    b.Connect(machine.GetOutputPort("time_to_step"), footstep.GetInputPort("time_to_step"))
+    b.Connect(footstep.GetOutputPort("step_moved"), machine.GetInputPort("step_moved"))
     b.Connect(machine.GetOutputPort("desired_pelvis_rpy"), blocks.stance.GetInputPort("desired_pelvis_rpy"))
     # Terminal stance: the stance controller sees the stance foot cut to its toe strip, so
     # the CoP goes to the front edge and the heel may rise (Sec. 4.1).

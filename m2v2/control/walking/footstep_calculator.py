@@ -14,7 +14,8 @@ import numpy as np
 from pydrake.common.containers import namedview
 from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import LeafSystem
-from shapely.geometry import Polygon
+from shapely.geometry import Point, Polygon
+from shapely.ops import nearest_points
 
 from m2v2 import params as check
 from m2v2.control.footsteps import keep_in_region, reference_offset
@@ -40,8 +41,13 @@ class WalkingStepParams:
     moved_threshold [m] in a swing, the rest of that swing runs this many times faster (the
     swing controller's `speed_scale`): the region is computed for a step that lands as soon as
     it can (WalkingStateMachine's time_to_step), the undisturbed swing takes 0.7 s;
-    commit_distance [m]: a moved step is no longer moved once the swing foot is this close to
-    it (the swing cannot follow a late change and hovered over a target that wandered);
+    commit_distance [m]: a step is no longer moved once the swing foot is this close to it
+    (the swing cannot follow a late change: a moved step's fast swing hovered over a target
+    that wandered, and a late 2 cm change at the end of an undisturbed swing made it a
+    recovery step);
+    recovery_overshoot [m]: a moved step aims this far beyond the ICP predicted for its
+    landing, away from the stance foot (the landing comes later than the soonest, and an ICP
+    at the new foot's centre was already past its shrunk edge once the CoP was there);
     max_recovery_step [m]: while nothing is capturable in one step, the step goes toward the
     ICP, at most this far from the stance foot's reference point."""
 
@@ -53,8 +59,9 @@ class WalkingStepParams:
     guide_kxx: float = 0.1
     guide_kxy: float = 0.1
     recovery_speed_scale: float = 2.0
-    moved_threshold: float = 0.01
+    moved_threshold: float = 0.05
     commit_distance: float = 0.10
+    recovery_overshoot: float = 0.04
     max_recovery_step: float = 0.55
 
     def validate(self, where: str = "footstep") -> None:
@@ -69,6 +76,7 @@ class WalkingStepParams:
         check.number(where, "recovery_speed_scale", self.recovery_speed_scale, lo=1.0)
         check.nonnegative(where, "moved_threshold", self.moved_threshold)
         check.nonnegative(where, "commit_distance", self.commit_distance)
+        check.nonnegative(where, "recovery_overshoot", self.recovery_overshoot)
         check.positive(where, "max_recovery_step", self.max_recovery_step)
 
 
@@ -124,6 +132,20 @@ def toward_icp(icp: np.ndarray, stance_reference: np.ndarray, stance_yaw: float,
     return np.asarray(stance_reference, dtype=float)[:2] + np.array([c * ahead - s * lateral, s * ahead + c * lateral])
 
 
+def predicted_icp(icp: np.ndarray, stance_sole: Polygon, omega0: float, time_to_step: float,
+                  overshoot: float = 0.0) -> np.ndarray:
+    """The ICP (2,) [m] `time_to_step` [s] from now, with the CoP at the point of the stance
+    sole (Polygon) nearest to it (the stance controller's CoP for an ICP outside the foot):
+    r_cop + (icp - r_cop) exp(omega0 t) (3D-LIPM), moved `overshoot` [m] further along
+    icp - r_cop."""
+    p = np.asarray(icp, dtype=float)[:2]
+    cop = np.array(nearest_points(stance_sole, Point(p))[0].coords[0])
+    d = p - cop
+    n = math.hypot(float(d[0]), float(d[1]))
+    ahead = d * (overshoot / n) if n > 1e-9 else np.zeros(2)
+    return cop + d * math.exp(omega0 * max(time_to_step, 0.0)) + ahead
+
+
 def step_was_moved(initial_reference: np.ndarray, adjusted_reference: np.ndarray, threshold: float) -> bool:
     """Whether the capture region moved the step (contact reference points (2,) [m]) by more
     than `threshold` [m] from the one planned at swing start."""
@@ -138,29 +160,34 @@ class WalkingFootstepCalculator(LeafSystem):
       none), `stepping` (1: > 0.5 while a swing is under way: mid or terminal swing),
       `walking_command` (2: speed [m/s], heading [rad]), `capture_region` (abstract shapely
       geometry, already cut to the allowable CoP regions); optional `icp` (2) [m]: while the
-      region is empty, the step goes toward it (toward_icp; unconnected: the step is held).
+      region is empty, the step goes toward it (toward_icp; unconnected: the step is held);
+      optional `time_to_step` (1) [s] (the capture region's): with `icp` and omega0 given, a
+      moved step is the region's point nearest to the ICP predicted for its landing.
     Outputs: `step_target` (3: swing ankle x, y [m], yaw [rad]; NaN when no step is planned),
       `guide_point` (2, Eq. 3 [m]; NaN when none), `planned_step` (3: the initial step's
       contact reference point x, y [m] and yaw [rad], before any adjustment),
+      `step_moved` (1: 1 once the capture region has moved the step in this swing),
       `swing_speed_scale` (1: recovery_speed_scale once the step has been moved in this
       swing, else 1; for the swing controller's `speed_scale`).
     State: WalkingStepState.
     """
 
     def __init__(self, period: float, params: WalkingStepParams = WalkingStepParams(),
-                 min_step_width: float = 0.15):
+                 min_step_width: float = 0.15, omega0: float | None = None):
         super().__init__()
         params.validate()
         self._params = params
         self._min_width = min_step_width
+        self._omega0 = omega0
         self._feet = self.DeclareAbstractInputPort("feet", AbstractValue.Make(None))
         self._side = self.DeclareVectorInputPort("support_side", 1)
         self._stepping = self.DeclareVectorInputPort("stepping", 1)
         self._command = self.DeclareVectorInputPort("walking_command", 2)
         self._region = self.DeclareAbstractInputPort("capture_region", AbstractValue.Make(Polygon()))
-        # Optional (the walking controller connects it): the ICP, for a step when nothing is
-        # capturable in one step.
+        # Optional (the walking controller connects them): the ICP and the capture region's time
+        # to step, for a step that has been moved or when nothing is capturable in one step.
         self._icp = self.DeclareVectorInputPort("icp", 2)
+        self._time_to_step = self.DeclareVectorInputPort("time_to_step", 1)
         self._xd = self.DeclareDiscreteState(np.array(_NO_STEP))
         self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._update)
         state_only = {self.xd_ticket()}
@@ -171,6 +198,8 @@ class WalkingFootstepCalculator(LeafSystem):
         self.DeclareVectorOutputPort("planned_step", 3, lambda c, o: o.SetFromVector(
             np.array([self._step(c).init_x, self._step(c).init_y, self._step(c).yaw])),
             prerequisites_of_calc=state_only)
+        self.DeclareVectorOutputPort("step_moved", 1, lambda c, o: o.SetAtIndex(
+            0, float(self._step(c).moved > 0.5)), prerequisites_of_calc=state_only)
         self.DeclareVectorOutputPort("swing_speed_scale", 1, lambda c, o: o.SetAtIndex(
             0, params.recovery_speed_scale if self._step(c).moved > 0.5 else 1.0),
             prerequisites_of_calc=state_only)
@@ -191,6 +220,17 @@ class WalkingFootstepCalculator(LeafSystem):
         return guide_point(reference, x.yaw, Side(side).other, x.speed, self._params.guide_kxx,
                            self._params.guide_kxy)
 
+    def _recovery_goal(self, context, feet, stance: Side) -> np.ndarray:
+        """Where a recovery step aims (2,) [m]: the ICP predicted for its landing (and the
+        overshoot) when the time to step and omega0 are known, else the ICP itself. The same
+        goal with and without a capture region: aiming at the present ICP while the region was
+        empty and at the predicted one while it was not threw the target between them."""
+        icp = self._icp.Eval(context)
+        if self._omega0 is None or not self._time_to_step.HasValue(context):
+            return np.asarray(icp, dtype=float)
+        return predicted_icp(icp, feet.polygons[stance], self._omega0,
+                             float(self._time_to_step.Eval(context)[0]), self._params.recovery_overshoot)
+
     def _update(self, context, discrete_state):
         p = self._params
         side = int(round(self._side.Eval(context)[0]))
@@ -208,7 +248,7 @@ class WalkingFootstepCalculator(LeafSystem):
                                       heading, p)
             x.init_x, x.init_y, x.speed = ref[0], ref[1], max(speed, 0.0)
         # Fig. 20: moved only when the initial step leaves the capture region or nears its edge.
-        if x.moved > 0.5 and not math.isnan(x.x):
+        if not math.isnan(x.x):
             feet = self._feet.Eval(context)
             foot = feet.reference[stance.other, :2]
             here = np.array([x.x, x.y]) + reference_offset(x.yaw)
@@ -219,8 +259,8 @@ class WalkingFootstepCalculator(LeafSystem):
         if region.is_empty and not math.isnan(x.x) and self._icp.HasValue(context):
             feet = self._feet.Eval(context)
             R = feet.rotation[stance]
-            ref = toward_icp(self._icp.Eval(context), feet.reference[stance, :2], math.atan2(R[1, 0], R[0, 0]),
-                             stance.other, self._min_width, p.max_recovery_step)
+            ref = toward_icp(self._recovery_goal(context, feet, stance), feet.reference[stance, :2],
+                             math.atan2(R[1, 0], R[0, 0]), stance.other, self._min_width, p.max_recovery_step)
             x.moved = 1.0
             x.x, x.y = ref - reference_offset(x.yaw)
             discrete_state.set_value(self._xd, x[:])
@@ -236,5 +276,12 @@ class WalkingFootstepCalculator(LeafSystem):
         ref = keep_in_region(initial, region, p.region_margin)
         if step_was_moved(initial, ref, p.moved_threshold):
             x.moved = 1.0     # latched for the rest of this swing
+        if x.moved > 0.5 and self._icp.HasValue(context):
+            # A recovery step goes where the ICP will be when it lands, kept in the region:
+            # the region's point nearest to the undisturbed step (the paper's) is its far
+            # front, and the pushed step landed 16 cm ahead of the ICP, which was then
+            # behind the new foot's heel, outside the support polygon (BUILD_NOTES.md).
+            feet = self._feet.Eval(context)
+            ref = keep_in_region(self._recovery_goal(context, feet, stance), region, p.region_margin)
         x.x, x.y = ref - reference_offset(x.yaw)
         discrete_state.set_value(self._xd, x[:])

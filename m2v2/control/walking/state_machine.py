@@ -57,6 +57,11 @@ class WalkingTaskParams:
     foot's reference point toward the planned step's guide point (outside the foot; at 0.5
     the ICP lagged and the front foot landed 10 cm ahead of it, which left the loading phase
     to a stretched rear leg);
+    max_loading_time [s]: pre-swing begins at the latest this long into loading, wherever the
+    ICP is, and at once when the ICP leaves the support polygon on the rear foot's side of the
+    front foot (a push in loading took the
+    ICP beside the front foot and the robot waited there for it while it ran out;
+    undisturbed loading lasts 0.1-0.33 s);
     toe_off_depth [m]: in terminal stance the CoP is kept within this of the stance foot's
     front edge; min_step_width [m]: the allowable CoP region keeps the step's reference point
     at least this far to the swing side of the stance foot's (no cross-over, no overlap);
@@ -78,6 +83,7 @@ class WalkingTaskParams:
     loading_fraction: float = 0.5
     swing_icp_fraction: float = 1.0
     toe_off_depth: float = 0.04
+    max_loading_time: float = 0.45
     min_step_width: float = 0.15
     body_yaw_lead: float = 0.5
     body_roll: float = 0.0
@@ -87,7 +93,7 @@ class WalkingTaskParams:
         check.choice(where, "first_stance", self.first_stance, ("left", "right"))
         for name in ("start_speed", "min_stop_time", "pre_swing_time", "min_swing_time",
                      "touchdown_height", "touchdown_min_time", "touchdown_timeout", "icp_inside_offset",
-                     "toe_off_depth", "min_step_width"):
+                     "toe_off_depth", "min_step_width", "max_loading_time"):
             check.nonnegative(where, name, getattr(self, name))
         check.number(where, "icp_toe_offset", self.icp_toe_offset)
         check.number(where, "loading_fraction", self.loading_fraction, lo=0.0, hi=1.0)
@@ -129,12 +135,14 @@ def toe_point(feet: FeetState, side: Side, ahead: float, inside: float) -> np.nd
 class WalkingMemory:
     """What the walking transitions remember besides the state: when pre-swing began (NaN:
     still loading), when the swing began, whether the step under way closes (ends in a
-    stop), and how many steps have been taken."""
+    stop), how many steps have been taken, and whether the step that began this loading was
+    a recovery step (the capture region moved it)."""
 
     pre_swing_since: float = math.nan
     swing_since: float = math.nan
     closing: bool = False
     steps_taken: int = 0
+    recovery: bool = False
 
 
 def legs_in_stance(state: ControllerState, memory: WalkingMemory) -> np.ndarray:
@@ -158,12 +166,14 @@ def swing_mode(state: ControllerState, memory: WalkingMemory) -> SwingMode:
 
 def walking_transition(state: ControllerState, time_in_state: float, t: float, icp: np.ndarray,
                        feet: FeetState, memory: WalkingMemory, params: WalkingTaskParams,
-                       speed: float, swing_sole_height: float, trajectory_done: bool
-                       ) -> tuple[ControllerState, WalkingMemory]:
-    """The walking task's next state (Fig. 3 with the walking transitions). Returns (next
-    state, updated memory)."""
+                       speed: float, swing_sole_height: float, trajectory_done: bool,
+                       step_moved: bool = False) -> tuple[ControllerState, WalkingMemory]:
+    """The walking task's next state (Fig. 3 with the walking transitions). `step_moved`:
+    the capture region has moved the step under way (the footstep calculator's). Returns
+    (next state, updated memory)."""
     p = params
-    m = WalkingMemory(memory.pre_swing_since, memory.swing_since, memory.closing, memory.steps_taken)
+    m = WalkingMemory(memory.pre_swing_since, memory.swing_since, memory.closing, memory.steps_taken,
+                      memory.recovery)
     if state == ControllerState.STOP_IN_DOUBLE_SUPPORT:
         if speed > p.start_speed and time_in_state >= p.min_stop_time:
             return transfer_state(Side.from_name(p.first_stance)), m
@@ -192,9 +202,25 @@ def walking_transition(state: ControllerState, time_in_state: float, t: float, i
             # already beyond its toes (then the step is all the more urgent).
             if ahead >= (p.loading_fraction - 0.5) * length and _within_width(feet, side, icp):
                 m.pre_swing_since = t
+            elif m.recovery and ahead >= -0.25 * length and feet.polygons[side].covers(
+                    Point(float(icp[0]), float(icp[1]))):
+                # After a recovery step the ICP over the front foot's sole, past its rear
+                # quarter, is enough: it may stay behind the foot's middle, and the rear leg,
+                # all its load gone, rose and rolled 0.7 rad while loading waited; lifted with
+                # the ICP at the heel, the swing's push tipped the stance foot over its heel
+                # (BUILD_NOTES.md).
+                m.pre_swing_since = t
+            elif time_in_state >= p.max_loading_time or (_toward_rear_side(feet, side, icp) and not support_polygon(
+                    feet.polygons, np.ones(2, dtype=bool)).covers(Point(float(icp[0]), float(icp[1])))):
+                # Pushed in loading toward the rear foot's side: the ICP beside the front foot
+                # and then out of both feet. Waiting for it to come over the front foot, the
+                # robot watched it run out; the rear leg, on the ICP's side, steps now and the
+                # capture region places it. (Out on the front foot's own side, lifting the rear
+                # foot does not help: it was put down beside the front one, 7 cm away.)
+                m.pre_swing_since = t
             return state, m
         if t - m.pre_swing_since >= p.pre_swing_time:
-            m.pre_swing_since, m.swing_since = math.nan, t
+            m.pre_swing_since, m.swing_since, m.recovery = math.nan, t, False
             m.closing = speed <= p.start_speed
             return single_support_state(side), m
         return state, m
@@ -202,13 +228,13 @@ def walking_transition(state: ControllerState, time_in_state: float, t: float, i
     landed = swing_sole_height <= p.touchdown_height and swing_time >= p.touchdown_min_time
     if state == single_support_state(side):
         if landed:
-            return _touchdown(side, m)
+            return _touchdown(side, m, step_moved)
         if trajectory_done:
             return terminal_state(side), m
         return state, m
     # terminal stance / terminal swing
     if landed or time_in_state >= p.touchdown_timeout:
-        return _touchdown(side, m)
+        return _touchdown(side, m, step_moved)
     return state, m
 
 
@@ -217,6 +243,13 @@ def _foot_length_ahead(feet: FeetState, side: Side) -> float:
     # contact reference point (the sole centroid).
     xs = [foot_frame_x(feet, side, np.array(c)) for c in feet.polygons[side].exterior.coords[:-1]]
     return max(xs) - min(xs)
+
+
+def _toward_rear_side(feet: FeetState, front: Side, point: np.ndarray) -> bool:
+    # Whether `point` is to the rear (other) foot's side of the front foot's centre line.
+    R = feet.rotation[front]
+    lateral = float(np.dot(np.asarray(point) - feet.reference[front, :2], R[:2, 1]))
+    return lateral * front.other.sign > 0
 
 
 def _within_width(feet: FeetState, side: Side, point: np.ndarray) -> bool:
@@ -228,9 +261,10 @@ def _within_width(feet: FeetState, side: Side, point: np.ndarray) -> bool:
     return min(ys) <= lateral <= max(ys)
 
 
-def _touchdown(stance: Side, m: WalkingMemory) -> tuple[ControllerState, WalkingMemory]:
+def _touchdown(stance: Side, m: WalkingMemory, step_moved: bool = False) -> tuple[ControllerState, WalkingMemory]:
     m.steps_taken += 1
     m.swing_since = math.nan
+    m.recovery = step_moved
     return _loading_state(stance.other), m
 
 
@@ -274,7 +308,8 @@ def desired_icp_for_walking(state: ControllerState, feet: FeetState, memory: Wal
 #: The walking state machine's discrete state: the controller state, when it was entered
 #: [s], and the WalkingMemory.
 WalkingMachineState = namedview("WalkingMachineState",
-                                ["state", "entered", "pre_swing_since", "swing_since", "closing", "steps_taken"])
+                                ["state", "entered", "pre_swing_since", "swing_since", "closing", "steps_taken",
+                                 "recovery"])
 
 
 class WalkingStateMachine(LeafSystem):
@@ -308,6 +343,8 @@ class WalkingStateMachine(LeafSystem):
         self._command = self.DeclareVectorInputPort("walking_command", 2)
         self._guide = self.DeclareVectorInputPort("guide_point", 2)
         self._target = self.DeclareVectorInputPort("step_target", 3)
+        # Optional: the footstep calculator's `step_moved` (unconnected: never moved).
+        self._moved = self.DeclareVectorInputPort("step_moved", 1)
         x0 = WalkingMachineState(np.zeros(len(WalkingMachineState._fields)))
         x0.state = float(ControllerState.STOP_IN_DOUBLE_SUPPORT)
         x0.pre_swing_since = x0.swing_since = math.nan
@@ -361,7 +398,8 @@ class WalkingStateMachine(LeafSystem):
 
     def _memory(self, context) -> WalkingMemory:
         x = self._x(context)
-        return WalkingMemory(x.pre_swing_since, x.swing_since, bool(x.closing), int(x.steps_taken))
+        return WalkingMemory(x.pre_swing_since, x.swing_since, bool(x.closing), int(x.steps_taken),
+                             bool(x.recovery))
 
     def _time_to_step(self, context) -> float:
         x = self._x(context)
@@ -418,9 +456,11 @@ class WalkingStateMachine(LeafSystem):
         if state.single_support:
             swing_height = float(feet.reference[state.support_side.other, 2])
         speed, _ = self._command.Eval(context)
+        moved = self._moved.HasValue(context) and self._moved.Eval(context)[0] > 0.5
         nxt, m = walking_transition(state, t - x.entered, t, self._icp.Eval(context), feet,
                                     self._memory(context), self._params, float(speed), swing_height,
-                                    self._done.Eval(context)[0] > 0.5)
+                                    self._done.Eval(context)[0] > 0.5, moved)
         out = WalkingMachineState(np.array([float(nxt), t if nxt != state else x.entered, m.pre_swing_since,
-                                            m.swing_since, float(m.closing), float(m.steps_taken)]))
+                                            m.swing_since, float(m.closing), float(m.steps_taken),
+                                            float(m.recovery)]))
         discrete_state.set_value(self._xd, out[:])

@@ -99,7 +99,7 @@ def test_the_walking_cycle(feet):
     assert state == S.LEFT_LOADING_RIGHT_PRE_SWING
     # Loading: nothing happens while the ICP is behind the front foot's middle ...
     behind = left_ref - [0.03, 0.0]
-    state, m = _t(state, feet, m, behind, t=2.0)
+    state, m = _t(state, feet, m, behind, t=2.0, time_in_state=0.1)
     assert math.isnan(m.pre_swing_since) and swing_mode(state, m) == SwingMode.NONE
     assert list(legs_in_stance(state, m)) == [1.0, 1.0]
     # ... then pre-swing: the right leg stops supporting, for pre_swing_time.
