@@ -79,6 +79,37 @@ def test_guide_line_control_line_intersection():
     assert cop[1] == pytest.approx(-0.1) and abs(cop[0]) == pytest.approx(0.1)
 
 
+def test_guide_line_fallback_nearest_to_the_icp():
+    """A guide line slanting across the foot (through (0.3, 0.1)) and an ICP 0.1 m left of it,
+    ahead of the foot: L_c misses the foot. The paper's fallback is the vertex nearest to L_c,
+    the rear left corner (-0.1, 0.1); 'nearest_to_icp' gives the foot point nearest to the
+    ICP, the front left corner (0.1, 0.1), 20 cm further forward."""
+    foot = box(-0.1, -0.1, 0.1, 0.1)
+    guide = np.array([0.3, 0.1])
+    d = guide / np.linalg.norm(guide)
+    icp = 0.25 * d + 0.1 * np.array([-d[1], d[0]])
+    paper = icp_control_outside(icp, np.zeros(2), guide, 2.0, foot)
+    assert paper == pytest.approx([-0.1, 0.1])
+    nearest = icp_control_outside(icp, np.zeros(2), guide, 2.0, foot, fallback="nearest_to_icp")
+    assert nearest == pytest.approx([0.1, 0.1])
+    # Where L_c meets the foot both rules are Eq. 4's.
+    near_line = 0.25 * d + 0.01 * np.array([-d[1], d[0]])
+    assert icp_control_outside(near_line, np.zeros(2), guide, 2.0, foot, fallback="nearest_to_icp") == \
+        pytest.approx(icp_control_outside(near_line, np.zeros(2), guide, 2.0, foot))
+
+
+def test_eq2_near_the_edge_exits_the_full_polygon_on_the_icp_line():
+    """ICP (0.095, 0) between the shrunk polygon (|x| <= 0.09) and the full one (|x| <= 0.1),
+    desired ICP ahead of it at (0.095, 0.1), k = 1: tentative CoP (0.095, -0.1). Without the
+    full polygon the CoP is the shrunk polygon's point nearest to the tentative one,
+    (0.09, -0.09), 9 cm from the ICP; with it, where the ICP line leaves the full polygon,
+    (0.095, -0.1), straight behind the ICP."""
+    shrunk, full = box(-0.09, -0.09, 0.09, 0.09), box(-0.1, -0.1, 0.1, 0.1)
+    icp, desired = np.array([0.095, 0.0]), np.array([0.095, 0.1])
+    assert icp_control_inside(icp, desired, 1.0, shrunk) == pytest.approx([0.09, -0.09])
+    assert icp_control_inside(icp, desired, 1.0, shrunk, full) == pytest.approx([0.095, -0.1])
+
+
 # ---------------------------------------------------------------- 4.5.4 VTPs
 def test_connecting_edges_of_side_by_side_feet():
     edges = connecting_edges(LEFT, RIGHT)

@@ -4,9 +4,12 @@ import numpy as np
 import pytest
 from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.multibody.tree import MultibodyForces
+from pydrake.systems.analysis import Simulator
 
+from m2v2.control.gait import SwingMode
 from m2v2.control.support_geometry import controller_plant
 from m2v2.control.swing_controller import (
+    SwingController,
     SwingLegModel,
     bang_zero_bang_step,
     damped_least_squares,
@@ -139,3 +142,28 @@ def test_float_rotations_equal_drakes():
             np.concatenate([err.axis() * err.angle(), X1.translation() - X0.translation()]), abs=1e-12)
     # Half a turn: the angle is pi either way round.
     assert np.linalg.norm(rotation_vector(RotationMatrix.MakeZRotation(np.pi).matrix())) == pytest.approx(np.pi)
+
+
+def test_speed_scale_input_makes_the_step_reference_faster():
+    """The optional `speed_scale` input (walking's recovery step): the same step from the
+    same standing state covers more ground in 0.15 s at 2x the limits than unconnected (1x),
+    where the bang-zero-bang reference moves 0.5 a t^2 = 6.75 cm, and twice that at 2x."""
+    plant = controller_plant()
+    x0 = standing_state(plant, plant.GetModelInstanceByName("m2v2"), Posture(), ground_clearance=0.0)
+    travelled = []
+    for scale in (None, 2.0):
+        swing = SwingController(plant, DT)
+        ctx = swing.CreateDefaultContext()
+        swing.GetInputPort("estimated_state").FixValue(ctx, x0)
+        swing.GetInputPort("legs_in_stance").FixValue(ctx, [1.0, 0.0])
+        swing.GetInputPort("swing_mode").FixValue(ctx, [float(SwingMode.STEP)])
+        swing.GetInputPort("step_target").FixValue(ctx, [1.0, -0.1, 0.0])
+        if scale is not None:
+            swing.GetInputPort("speed_scale").FixValue(ctx, [scale])
+        sim = Simulator(swing, ctx)
+        sim.AdvanceTo(0.001)
+        start = swing.GetOutputPort("swing_foot_desired").Eval(sim.get_context())[:2].copy()
+        sim.AdvanceTo(0.151)
+        travelled.append(np.linalg.norm(swing.GetOutputPort("swing_foot_desired").Eval(sim.get_context())[:2] - start))
+    assert travelled[0] == pytest.approx(0.5 * 6.0 * 0.15 ** 2, rel=0.05)
+    assert travelled[1] == pytest.approx(2 * travelled[0], rel=0.05)

@@ -11,7 +11,9 @@ from m2v2.estimation.state_estimator import (
     SOLE_CORNERS,
     StateEstimator,
     StateEstimatorParams,
+    grounded_weights,
     rolling_contact_point,
+    upright_weights,
 )
 from m2v2.model import (
     FOOT_BODIES,
@@ -154,3 +156,28 @@ def test_a_foot_rolling_on_its_toes_gives_the_velocity_of_its_toe_edge():
     assert v_est == pytest.approx(-point_velocity(edge), abs=1e-9)
     centroid = -point_velocity(contact_reference_point_in_foot())
     assert np.linalg.norm(centroid - v_est) > 0.05     # the fixed point would be 5+ cm/s off
+
+
+def test_a_stance_foot_above_the_other_counts_for_nothing():
+    """Both feet in contact; the left one's standing point 3 cm above the right one's: on flat
+    ground it has left it, so the right foot alone places the pelvis. Within the tolerance,
+    or with one foot in contact, the weights stay as they are."""
+    weight, contact = np.array([0.5, 0.5]), np.array([True, True])
+    rel_p = np.array([[0.0, 0.1, -0.87], [0.0, -0.1, -0.90]])
+    assert grounded_weights(weight, rel_p, contact, 0.01) == pytest.approx([0.0, 0.5])
+    assert grounded_weights(weight, rel_p, contact, 0.05) == pytest.approx(weight)
+    assert grounded_weights(np.array([1.0, 0.0]), rel_p, np.array([True, False]), 0.01) == pytest.approx([1.0, 0.0])
+    # The other foot still settling (weight 0): nothing to fall back on, keep the weights.
+    assert grounded_weights(np.array([1.0, 0.0]), rel_p, contact, 0.01) == pytest.approx([1.0, 0.0])
+
+
+def test_a_stance_foot_rolled_onto_its_edge_counts_for_nothing():
+    """The right foot rolled 0.3 rad about its length, the left flat: the left alone counts.
+    Pitched (heel or toe) by 0.3 rad, as a walking foot is, it still counts."""
+    weight, contact = np.array([0.5, 0.5]), np.array([True, True])
+    flat = np.eye(3)
+    rolled = RollPitchYaw(-0.3, 0.0, 0.2).ToRotationMatrix().matrix()
+    pitched = RollPitchYaw(0.0, 0.3, 0.2).ToRotationMatrix().matrix()
+    assert upright_weights(weight, np.array([flat, rolled]), contact, 0.1) == pytest.approx([0.5, 0.0])
+    assert upright_weights(weight, np.array([flat, pitched]), contact, 0.1) == pytest.approx(weight)
+    assert upright_weights(weight, np.array([rolled, rolled]), contact, 0.1) == pytest.approx(weight)

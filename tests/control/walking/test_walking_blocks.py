@@ -1,6 +1,7 @@
 """The walking task's numerics and LeafSystems through their ports: the command schedule,
 the walking footstep calculator (Sec. 4.3.2, Eq. 3) and the walking state machine (Fig. 3)."""
 
+import copy
 import math
 
 import numpy as np
@@ -17,6 +18,9 @@ from m2v2.control.walking.footstep_calculator import (
     WalkingFootstepCalculator,
     WalkingStepParams,
     guide_point,
+    predicted_icp,
+    step_was_moved,
+    toward_icp,
     walking_step,
 )
 from m2v2.control.walking.state_machine import (
@@ -24,6 +28,7 @@ from m2v2.control.walking.state_machine import (
     WalkingStateMachine,
     WalkingTaskParams,
     legs_in_stance,
+    soonest_landing,
     swing_mode,
     walking_transition,
 )
@@ -231,3 +236,130 @@ def test_a_stop_command_in_loading_stops_on_both_feet(feet):
     beyond = feet.reference[Side.LEFT, :2] + [0.3, 0.0]
     state, m = _t(S.LEFT_LOADING_RIGHT_PRE_SWING, feet, WalkingMemory(), beyond, t=2.0, speed=0.0)
     assert state == S.LEFT_LOADING_RIGHT_PRE_SWING
+
+
+def test_soonest_landing_is_the_bang_bang_time():
+    """From rest 0.5 m from the step at 12 m/s^2: 2 sqrt(0.5 / 12) = 0.408 s. Already moving
+    toward it at 1.2 m/s: (-1.2 + 2 sqrt(0.72 + 6)) / 12 = 0.332 s; moving across at 1.2
+    m/s adds 1.2 / 12 = 0.1 s. The target is the ankle: its contact reference point is 4 cm
+    ahead at yaw 0."""
+    target = np.array([0.5 - 0.04, 0.0, 0.0])
+    assert soonest_landing(np.zeros(2), np.zeros(2), target, 12.0) == pytest.approx(2 * math.sqrt(0.5 / 12))
+    assert soonest_landing(np.zeros(2), np.array([1.2, 0.0]), target, 12.0) == \
+        pytest.approx((-1.2 + 2 * math.sqrt(0.72 + 6.0)) / 12)
+    assert soonest_landing(np.zeros(2), np.array([0.0, 1.2]), target, 12.0) == \
+        pytest.approx(2 * math.sqrt(0.5 / 12) + 0.1)
+
+
+def test_a_step_toward_the_icp_keeps_its_width_and_reach():
+    """Right foot in stance at the origin, heading +x, the left leg steps: toward an ICP at
+    (0.2, 0.3) it goes there; at (0.2, 0.05), across no line: 0.15 m to the left; at (0.8, 0.4)
+    no further than 0.55 m."""
+    stance = np.zeros(2)
+    assert toward_icp(np.array([0.2, 0.3]), stance, 0.0, Side.LEFT, 0.15, 0.55) == pytest.approx([0.2, 0.3])
+    assert toward_icp(np.array([0.2, 0.05]), stance, 0.0, Side.LEFT, 0.15, 0.55) == pytest.approx([0.2, 0.15])
+    far = toward_icp(np.array([0.8, 0.4]), stance, 0.0, Side.LEFT, 0.15, 0.55)
+    assert np.hypot(*far) == pytest.approx(0.55) and far[1] / far[0] == pytest.approx(0.5)
+    # Turned by 90 degrees the same geometry turns with the stance foot.
+    turned = toward_icp(np.array([-0.05, 0.2]), stance, math.pi / 2, Side.LEFT, 0.15, 0.55)
+    assert turned == pytest.approx([-0.15, 0.2])
+
+
+def test_predicted_icp_runs_away_from_the_nearest_sole_point():
+    """ICP 0.1 m left of a sole whose left edge is y = 0.05 (CoP there): after t it is
+    0.05 + 0.1 e^(omega0 t) to the left, plus the overshoot along the same line."""
+    sole = box(-0.1, -0.05, 0.1, 0.05)
+    p = predicted_icp(np.array([0.0, 0.15]), sole, 3.0, 0.2)
+    assert p == pytest.approx([0.0, 0.05 + 0.1 * math.exp(0.6)])
+    assert predicted_icp(np.array([0.0, 0.15]), sole, 3.0, 0.2, overshoot=0.04)[1] == pytest.approx(p[1] + 0.04)
+    assert step_was_moved(np.zeros(2), np.array([0.03, 0.04]), 0.04) and not step_was_moved(
+        np.zeros(2), np.array([0.03, 0.0]), 0.04)
+
+
+def test_a_moved_step_swings_faster_aims_at_the_icp_and_is_committed_near_its_target(feet):
+    """A capture region that excludes the planned step moves it by more than moved_threshold:
+    `step_moved` and the recovery `swing_speed_scale` come on and stay on for the swing; the
+    step goes to the region's point nearest to the ICP's prediction rather than the one
+    nearest to the planned step; once the swing foot is within commit_distance the step no
+    longer moves."""
+    params = WalkingStepParams(step_time_gain=1.0, step_width=0.2, region_margin=0.0, recovery_overshoot=0.0)
+    calc = WalkingFootstepCalculator(0.001, params, 0.15, omega0=3.0)
+    ctx = calc.CreateDefaultContext()
+    calc.GetInputPort("feet").FixValue(ctx, AbstractValue.Make(feet))
+    calc.GetInputPort("support_side").FixValue(ctx, [float(Side.LEFT)])
+    calc.GetInputPort("stepping").FixValue(ctx, [1.0])
+    calc.GetInputPort("walking_command").FixValue(ctx, [0.3, 0.0])
+    calc.GetInputPort("capture_region").FixValue(ctx, AbstractValue.Make(box(-1, -1, 1, 1)))
+    left = feet.reference[Side.LEFT, :2]
+    calc.GetInputPort("icp").FixValue(ctx, left)          # over the stance foot: stays there
+    calc.GetInputPort("time_to_step").FixValue(ctx, [0.3])
+    sim = Simulator(calc, ctx)
+    out = lambda name: calc.GetOutputPort(name).Eval(sim.get_context())  # noqa: E731
+    sim.AdvanceTo(0.01)
+    assert out("step_moved")[0] == 0.0 and out("swing_speed_scale")[0] == 1.0
+    planned = out("planned_step")[:2]
+    # A region 0.5 m to the side of the plan, the ICP moving toward its middle.
+    region = box(planned[0] - 0.6, planned[1] - 0.9, planned[0] + 0.2, planned[1] - 0.5)
+    calc.GetInputPort("capture_region").FixValue(sim.get_context(), AbstractValue.Make(region))
+    calc.GetInputPort("icp").FixValue(sim.get_context(), left + [-0.3, -0.7])
+    sim.AdvanceTo(0.02)
+    assert out("step_moved")[0] == 1.0 and out("swing_speed_scale")[0] == params.recovery_speed_scale
+    goal = predicted_icp(left + [-0.3, -0.7], feet.polygons[Side.LEFT], 3.0, 0.3)
+    want = np.array(region.exterior.interpolate(region.exterior.project(Point(goal))).coords[0]) \
+        if not region.covers(Point(goal)) else goal
+    ref = out("step_target")[:2] + [0.04, 0.0]
+    assert ref == pytest.approx(want, abs=1e-6)
+    # The planned step back inside the region: still a recovery step for this swing.
+    calc.GetInputPort("capture_region").FixValue(sim.get_context(), AbstractValue.Make(box(-1, -1, 1, 1)))
+    sim.AdvanceTo(0.03)
+    assert out("swing_speed_scale")[0] == params.recovery_speed_scale
+    # The swing foot within commit_distance of the step: it stays put whatever the region does.
+    moved_feet = copy.deepcopy(feet)
+    moved_feet.reference[Side.RIGHT, :2] = out("step_target")[:2] + [0.04 - 0.05, 0.0]
+    held = out("step_target").copy()
+    calc.GetInputPort("feet").FixValue(sim.get_context(), AbstractValue.Make(moved_feet))
+    calc.GetInputPort("capture_region").FixValue(sim.get_context(), AbstractValue.Make(region.buffer(-0.1)))
+    sim.AdvanceTo(0.04)
+    assert out("step_target") == pytest.approx(held)
+
+
+def test_loading_steps_on_when_a_push_carries_the_icp_out_toward_the_rear_foot(feet):
+    """Left foot in front, loading: an ICP beside it toward the right (rear) foot, outside
+    both feet, lifts the right foot at once; the same ICP inside the feet waits for it (until
+    max_loading_time). Out on the left foot's own side, lifting the right foot would not help:
+    it waits."""
+    S = ControllerState
+    left, right = feet.reference[Side.LEFT, :2], feet.reference[Side.RIGHT, :2]
+    behind_out = np.array([left[0] - 0.25, 0.5 * (left[1] + right[1])])     # behind both heels
+    state, m = _t(S.LEFT_LOADING_RIGHT_PRE_SWING, feet, WalkingMemory(), behind_out, t=2.0, time_in_state=0.1)
+    assert m.pre_swing_since == 2.0
+    between = 0.5 * (left + right)
+    state, m = _t(S.LEFT_LOADING_RIGHT_PRE_SWING, feet, WalkingMemory(), between, t=2.0, time_in_state=0.1)
+    assert math.isnan(m.pre_swing_since)
+    state, m = _t(S.LEFT_LOADING_RIGHT_PRE_SWING, feet, WalkingMemory(), between, t=2.0, time_in_state=0.5)
+    assert m.pre_swing_since == 2.0
+    outside = left + [-0.25, 0.2]
+    state, m = _t(S.LEFT_LOADING_RIGHT_PRE_SWING, feet, WalkingMemory(), outside, t=2.0, time_in_state=0.1)
+    assert math.isnan(m.pre_swing_since)
+
+
+def test_after_a_recovery_step_loading_needs_the_icp_over_the_front_foot_only(feet):
+    """A touchdown of a moved step is remembered; in that loading the ICP over the front
+    foot's sole behind its middle (past its rear quarter) lifts the other foot, where after an
+    ordinary step it waits."""
+    S = ControllerState
+    swing = S.RIGHT_MID_STANCE_LEFT_MID_SWING
+    state, m = _t(swing, feet, WalkingMemory(swing_since=1.0), feet.reference[Side.LEFT, :2], t=1.5,
+                  time_in_state=0.5, height=0.0)
+    assert state == S.LEFT_LOADING_RIGHT_PRE_SWING and not m.recovery
+    state, m = walking_transition(swing, 0.5, 1.5, feet.reference[Side.LEFT, :2], feet, WalkingMemory(swing_since=1.0),
+                                  WalkingTaskParams(), 0.35, 0.0, False, step_moved=True)
+    assert state == S.LEFT_LOADING_RIGHT_PRE_SWING and m.recovery
+    behind_middle = feet.reference[Side.LEFT, :2] - [0.03, 0.0]
+    _, ordinary = _t(state, feet, WalkingMemory(), behind_middle, t=2.0, time_in_state=0.05)
+    assert math.isnan(ordinary.pre_swing_since)
+    _, after = _t(state, feet, m, behind_middle, t=2.0, time_in_state=0.05)
+    assert after.pre_swing_since == 2.0
+    # ... and a swing begun from it is an ordinary one again.
+    state, after = _t(state, feet, after, behind_middle, t=2.1, time_in_state=0.15)
+    assert state == S.LEFT_MID_STANCE_RIGHT_MID_SWING and not after.recovery
