@@ -1,11 +1,14 @@
 # Push recovery while walking (Sec. 5.2, Figs. 17-20): the paper's run. M2V2 walks at the
-# paper's gait from a stop and is pushed to the left three times while its left foot swings,
-# 300 N for 0.05 s (15 N s) at the midpoint between the hips; each push is taken up by one
-# adjusted step into the 1-step capture region, and it is still walking at the end. SEA model,
-# sensor noise and the estimator in the loop. The push times are 20 % into a left swing of the
-# undisturbed walk (its left swings start at 3.61 s and then every 1.66 s). It does not recover
-# yet: after the first push the stance foot rocks about its edges (roll +-0.5 rad) and the
-# robot falls at 4.4 s (BUILD_NOTES.md, "Push recovery while walking").
+# paper's gait from a stop and is pushed to the left three times, 300 N for 0.05 s (15 N s) at
+# the midpoint between the hips; each push is to be taken up by one adjusted step into the
+# 1-step capture region, and it is to be still walking at the end. SEA model, sensor noise
+# and the estimator in the loop. The push times were chosen 20 % into a left swing of the
+# undisturbed walk on the code before the recovery work; on today's gait they land just after
+# a right touchdown (in loading), so the left step that takes each push is a recovery step
+# from double support. On the true state (`--set 'estimator: {use_ground_truth_state: true}'`)
+# it recovers all three pushes, each with one faster, moved left step, and walks on (19 steps
+# in 17 s); with the estimator in the loop it recovers the first push's step and falls at
+# about 5.3 s (BUILD_NOTES.md, "Push recovery while walking").
 name: walk_push
 description: >
   Walk at 0.35 m/s from 1 s; 15 N s pushes to the left at the hips at 3.75, 8.73 and 13.71 s,
@@ -24,6 +27,8 @@ pushes:
   - {start: 13.71, duration: 0.05, impulse: 15.0, direction: [0.0, 1.0, 0.0]}
 # The walking estimator: each stance foot on the sole point it rolls on, on the ground
 # (StateEstimatorParams; BUILD_NOTES.md "Estimation and the swing leg while walking").
+# lift_tolerance, max_anchor_roll: a stance foot that leaves the ground or rolls onto its edge
+# (the rear foot after a wide recovery step) does not place the pelvis.
 estimator:
   state: {rolling_contact: 0.0002, feet_on_ground: true, lift_tolerance: 0.01, max_anchor_roll: 0.1}
 controller: !WalkingController
