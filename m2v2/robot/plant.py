@@ -17,10 +17,10 @@ from pydrake.geometry import (
 from pydrake.math import RigidTransform
 from pydrake.multibody.plant import AddMultibodyPlant, CoulombFriction, MultibodyPlant, MultibodyPlantConfig
 from pydrake.multibody.tree import ModelInstanceIndex
-from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.framework import BasicVector, DiagramBuilder, LeafSystem
 
 from m2v2 import params as check
-from m2v2.model import DEFAULT_MODEL_URL, FOOT_BODIES, Side
+from m2v2.model import DEFAULT_MODEL_URL, FOOT_BODIES, JOINT_NAMES, Side
 from m2v2.robot.model_error import ModelErrorParams, add_m2v2_with_error
 
 FOOT_CONTACT_CHOICES = ("points", "box")
@@ -53,6 +53,72 @@ class GroundParams:
 
 
 @dataclass
+class JointStopParams:
+    """The joints' mechanical stops on a continuous plant (a discrete plant enforces the URDF's
+    limits itself, as constraints; a continuous MultibodyPlant ignores them).
+
+    Past a limit a one-sided spring-damper pushes the joint back: stiffness [N m/rad],
+    damping [N m s/rad], never pulling it in. 1e4 N m/rad: the 78 N m of a knee SEA presses
+    8 mrad into the stop, and the stiffest stop's period (the 0.0023 kg m^2 foot about its
+    ankle, 3 ms) is 30 steps of the 0.1 ms integrator. 20 N m s/rad: the foot's stop is
+    overdamped, the swinging shank's about the knee (~0.3 kg m^2) rebounds at ~0.5 of its
+    speed, as a rubber bumper would. Without stops, walking with the estimator the trailing
+    knee hyperextended 0.3 rad past its straight-knee limit, the swing IK (clipped to the
+    limits) then asked for 0.3 rad at once, the knee's 450 N m command kicked the leg and the
+    integration diverged (BUILD_NOTES.md, "Walking on flat ground").
+    """
+
+    enabled: bool = True
+    stiffness: float = 1.0e4
+    damping: float = 20.0
+
+    def validate(self, where: str = "robot.joint_stops") -> None:
+        """Raises ValueError naming the bad field by its YAML path."""
+        check.positive(where, "stiffness", self.stiffness)
+        check.nonnegative(where, "damping", self.damping)
+
+
+def joint_stop_torque(q: np.ndarray, v: np.ndarray, lower: np.ndarray, upper: np.ndarray,
+                      stiffness: float, damping: float) -> np.ndarray:
+    """Torques [N m] of the stops on joints at q [rad] moving at v [rad/s]: past `lower`
+    k (lower - q) - d v but never negative, past `upper` likewise mirrored, zero between."""
+    below = np.maximum(stiffness * (lower - q) - damping * v, 0.0) * (q < lower)
+    above = np.minimum(stiffness * (upper - q) - damping * v, 0.0) * (q > upper)
+    return below + above
+
+
+class JointStops(LeafSystem):
+    """The leg joints' mechanical stops (`joint_stop_torque`) on a continuous plant.
+
+    Input `state` (the plant's [q; v]); output `generalized_force` (nv) [N m] for the plant's
+    applied generalized force input: zero on the floating base, the stops' torques on the
+    twelve leg joints (m2v2.model.JOINT_NAMES; limits from the model).
+    """
+
+    def __init__(self, plant: MultibodyPlant, instance: ModelInstanceIndex, params: JointStopParams):
+        super().__init__()
+        joints = [plant.GetJointByName(name, instance) for name in JOINT_NAMES]
+        self._iq = np.array([j.position_start() for j in joints])
+        self._iv = plant.num_positions() + np.array([j.velocity_start() for j in joints])
+        self._ov = np.array([j.velocity_start() for j in joints])
+        self._lower = np.array([j.position_lower_limits()[0] for j in joints])
+        self._upper = np.array([j.position_upper_limits()[0] for j in joints])
+        self._k, self._d = params.stiffness, params.damping
+        self._nv = plant.num_velocities()
+        self._state = self.DeclareVectorInputPort("state", plant.num_multibody_states())
+        self.DeclareVectorOutputPort("generalized_force", self._nv, self._calc)
+
+    def _calc(self, context, output: BasicVector):
+        x = self._state.Eval(context)
+        q = x[self._iq]
+        tau = np.zeros(self._nv)
+        # Between the limits (almost always) nothing to compute.
+        if np.any(q < self._lower) or np.any(q > self._upper):
+            tau[self._ov] = joint_stop_torque(q, x[self._iv], self._lower, self._upper, self._k, self._d)
+        output.SetFromVector(tau)
+
+
+@dataclass
 class PlantHandles:
     """What a scenario needs to reach inside the plant half of the diagram."""
 
@@ -64,7 +130,8 @@ class PlantHandles:
 def add_plant(builder: DiagramBuilder, config: MultibodyPlantConfig,
               model: str = DEFAULT_MODEL_URL, foot_contact: str = "points",
               ground: GroundParams | None = GroundParams(), gravity: bool = True,
-              model_error: ModelErrorParams | None = None) -> PlantHandles:
+              model_error: ModelErrorParams | None = None,
+              joint_stops: JointStopParams | None = JointStopParams()) -> PlantHandles:
     """Adds a finalized M2V2 plant and its SceneGraph to `builder`.
 
     foot_contact: "points" uses the four sole-corner spheres (point contact), "box" the
@@ -72,6 +139,8 @@ def add_plant(builder: DiagramBuilder, config: MultibodyPlantConfig,
     ground: None for no ground at all (e.g. floating tests); gravity: False for zero gravity.
     model_error: the simulated robot's inertial error (m2v2.robot.model_error), applied to the
     parsed model before Finalize; None is the nominal model.
+    joint_stops: the joints' mechanical stops (JointStops), added to a continuous plant only
+    (a discrete plant has the URDF's limits as constraints); None or disabled: none.
     """
     if foot_contact not in FOOT_CONTACT_CHOICES:
         raise ValueError(f"foot_contact '{foot_contact}' must be one of {FOOT_CONTACT_CHOICES}")
@@ -92,6 +161,11 @@ def add_plant(builder: DiagramBuilder, config: MultibodyPlantConfig,
     plant.Finalize()
     if ground_id is not None:
         _filter_unused_sole_geometry(plant, scene_graph, instance, foot_contact, ground_id)
+    if joint_stops is not None and joint_stops.enabled and plant.time_step() == 0:
+        joint_stops.validate()
+        stops = builder.AddNamedSystem("joint_stops", JointStops(plant, instance, joint_stops))
+        builder.Connect(plant.get_state_output_port(), stops.get_input_port())
+        builder.Connect(stops.get_output_port(), plant.get_applied_generalized_force_input_port())
     return PlantHandles(plant, scene_graph, instance)
 
 

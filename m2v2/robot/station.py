@@ -16,7 +16,7 @@ from m2v2.model import DEFAULT_MODEL_URL, HIP_MIDPOINT_IN_PELVIS, PELVIS
 from m2v2.robot.contact_observer import CenterOfPressureObserver
 from m2v2.robot.ground_truth import GroundTruthObserver
 from m2v2.robot.model_error import ModelErrorParams
-from m2v2.robot.plant import GroundParams, add_plant
+from m2v2.robot.plant import GroundParams, JointStopParams, add_plant
 from m2v2.robot.push_disturbance import Push, PushDisturbance
 from m2v2.robot.sea_actuators import SeaActuators, SeaParams
 from m2v2.robot.sensors import SensorParams, add_sensors
@@ -37,6 +37,7 @@ class SimulatedRobot:
     plant: Drake's own config (time_step 0 makes the plant continuous). foot_contact:
     "points" (sole-corner spheres) or "box" (hydroelastic sole pad). model_error: how the
     simulated robot's masses and inertias differ from the nominal model the controller keeps.
+    joint_stops: the joints' mechanical stops on a continuous plant (m2v2.robot.plant).
     """
 
     model: str = DEFAULT_MODEL_URL
@@ -46,6 +47,7 @@ class SimulatedRobot:
     actuators: SeaParams = field(default_factory=SeaParams)
     sensors: SensorParams = field(default_factory=SensorParams)
     model_error: ModelErrorParams = field(default_factory=ModelErrorParams)
+    joint_stops: JointStopParams = field(default_factory=JointStopParams)
 
 
 @dataclass
@@ -80,7 +82,7 @@ def make_simulated_robot(robot: SimulatedRobot, pushes: list[Push], sample_perio
     robot.model_error.validate("robot.model_error")
     builder = DiagramBuilder()
     handles = add_plant(builder, robot.plant, robot.model, robot.foot_contact, robot.ground,
-                        model_error=robot.model_error)
+                        model_error=robot.model_error, joint_stops=robot.joint_stops)
     plant = handles.plant
     sea = builder.AddNamedSystem("sea_actuators", SeaActuators(robot.actuators))
     builder.Connect(sea.get_output_port(), plant.get_actuation_input_port())
