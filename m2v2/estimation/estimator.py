@@ -16,11 +16,22 @@ from m2v2.model import PELVIS
 class EstimatorParams:
     """The estimator's two blocks. use_ground_truth_state: the debug switch that feeds the
     controller the plant's true state instead of this estimate (the estimate is still run and
-    logged)."""
+    logged).
+
+    lead [s]: 0 (the default): the estimator samples the sensors at the controller's tick, and
+    the controller acts on that estimate at its next tick, one period later. > 0: the sensors
+    are read and the estimate made this long before the controller's tick (the IMU filter at
+    -lead, the leg kinematics at -lead/2), so the controller acts on sensors lead old, as a
+    real robot's loop does (read, estimate, control in one cycle) and as the true-state switch
+    does. Less than a period, and a whole multiple of the integrator's step on a continuous
+    plant so the events fall on steps. The continuous walking scenario sets it (BUILD_NOTES.md,
+    "Walking on flat ground"); the balancing envelopes were measured without it.
+    """
 
     imu: ImuEstimatorParams = field(default_factory=ImuEstimatorParams)
     state: StateEstimatorParams = field(default_factory=StateEstimatorParams)
     use_ground_truth_state: bool = False
+    lead: float = 0.0
 
 
 def build_estimator(plant: MultibodyPlant, period: float, initial_state: np.ndarray,
@@ -35,16 +46,27 @@ def build_estimator(plant: MultibodyPlant, period: float, initial_state: np.ndar
       `pelvis_orientation` (4, quaternion [w, x, y, z]) and
       `pelvis_angular_velocity` (3) [rad/s, world] of the IMU filter.
     """
+    if not 0.0 <= params.lead < period:
+        raise ValueError(f"estimator.lead: expected 0 <= lead < the control period ({period:g} s), "
+                         f"got {params.lead:g}")
+    # Update offsets within the period: the IMU filter first, then the leg kinematics on its
+    # fresh orientation, both before the controller's tick at the period's end.
+    imu_offset, state_offset = (period - params.lead, period - 0.5 * params.lead) if params.lead > 0 else (0.0, 0.0)
     instance = plant.GetModelInstanceByName("m2v2")
     quaternion = plant.GetBodyByName(PELVIS, instance).floating_positions_start()
     b = DiagramBuilder()
     imu = b.AddNamedSystem("imu_estimator", ImuEstimator(
-        period, params.imu, initial_orientation=initial_state[quaternion:quaternion + 4]))
+        period, params.imu, initial_orientation=initial_state[quaternion:quaternion + 4], offset=imu_offset,
+        velocity_cutoff=params.state.velocity_cutoff))
     state = b.AddNamedSystem("state_estimator", StateEstimator(plant, instance, period,
-                                                               initial_state, params.state))
+                                                               initial_state, params.state, offset=state_offset))
     for name in ("pelvis_orientation", "pelvis_angular_velocity"):
         b.Connect(imu.GetOutputPort(name), state.GetInputPort(name))
         b.ExportOutput(imu.GetOutputPort(name), name)
+    if imu.HasInputPort("pelvis_velocity"):
+        # The tilt filter takes the body's own acceleration out of the accelerometer: the
+        # rate of the leg-kinematics pelvis velocity (a tick old; the state is its output).
+        b.Connect(state.GetOutputPort("pelvis_velocity"), imu.GetInputPort("pelvis_velocity"))
     b.ExportInput(imu.GetInputPort("gyro"), "gyro")
     b.ExportInput(imu.GetInputPort("accel"), "accel")
     b.ExportInput(state.GetInputPort("joint_state"), "joint_state")

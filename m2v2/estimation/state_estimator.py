@@ -131,17 +131,19 @@ class StateEstimator(LeafSystem):
     Outputs: `estimate_valid` (1: 1 until an input or the estimate is not finite, then 0 for
              good, the other outputs holding their last finite values),
              `estimated_state` (nq + nv, the plant's [q; v] layout), `com` (3, m, world),
-             `com_velocity` (3, m/s, world). All are discrete state updated every `period` s
+             `com_velocity` (3, m/s, world), `pelvis_velocity` (3, m/s, world: the linear
+             velocity of estimated_state). All are discrete state updated every `period` s
              (state output ports of their own groups; the foot anchors (2 x 3) [m, world],
              the points of the feet they anchor (2 x 3) [m, foot frames], the last contact
              flags (2) and the contact start times (2) [s] are four more).
     `initial_state` ([q; v]): the known starting configuration, which defines the world frame
-    (where the feet are anchored) and is the output until the first update.
+    (where the feet are anchored) and is the output until the first update. Updates run at
+    `offset` [s] within each period.
     """
 
     def __init__(self, plant: MultibodyPlant, instance: ModelInstanceIndex, period: float,
                  initial_state: np.ndarray,
-                 params: StateEstimatorParams = StateEstimatorParams()):
+                 params: StateEstimatorParams = StateEstimatorParams(), offset: float = 0.0):
         super().__init__()
         self._plant = plant
         self._context = plant.CreateDefaultContext()   # scratch: set every update
@@ -179,10 +181,15 @@ class StateEstimator(LeafSystem):
         self._contact = self.DeclareDiscreteState(np.ones(2))
         self._since = self.DeclareDiscreteState(np.full(2, -np.inf))   # standing since forever: settled
         self._settle, self._blend = params.touchdown_settle_time, params.touchdown_blend_time
-        self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._update)
+        self.DeclarePeriodicDiscreteUpdateEvent(period, offset, self._update)
         self.DeclareStateOutputPort("estimated_state", self._state)
         self.DeclareStateOutputPort("com", self._com)
         self.DeclareStateOutputPort("com_velocity", self._com_velocity)
+        # The pelvis velocity alone, for the IMU filter's acceleration compensation.
+        linear = slice(self._nq + self._linear.start, self._nq + self._linear.stop)
+        self.DeclareVectorOutputPort(
+            "pelvis_velocity", 3, lambda c, o: o.SetFromVector(c.get_discrete_state(self._state).value()[linear]),
+            {self.discrete_state_ticket(self._state)})
         # Latched: once an input or the estimate is not finite, the outputs hold their last
         # finite values (no NaN reaches the controller, whose plant would refuse it) and this
         # says the estimate is no longer to be believed.

@@ -60,3 +60,51 @@ def test_ignores_the_accelerometer_while_it_does_not_measure_gravity():
 
 def test_outputs_have_no_direct_feedthrough():
     assert not ImuEstimator(0.001).HasAnyDirectFeedthrough()
+
+
+def _accelerating_upright_pelvis(params: ImuEstimatorParams, a: float = 2.0, seconds: float = 5.0) -> float:
+    """The tilt [rad] the filter reports after `seconds` of an upright, not rotating pelvis
+    accelerating forward at `a` [m/s^2] from rest: the accelerometer reads (a, 0, g), and the
+    velocity input (when compensating) is the true a t."""
+    from pydrake.systems.framework import DiagramBuilder
+    from pydrake.systems.primitives import ConstantVectorSource, Integrator
+
+    b = DiagramBuilder()
+    est = b.AddSystem(ImuEstimator(0.001, params, velocity_cutoff=25.0))
+    b.Connect(b.AddSystem(ConstantVectorSource(np.zeros(3))).get_output_port(), est.GetInputPort("gyro"))
+    b.Connect(b.AddSystem(ConstantVectorSource(np.array([a, 0.0, 9.81]))).get_output_port(),
+              est.GetInputPort("accel"))
+    if est.HasInputPort("pelvis_velocity"):
+        velocity = b.AddSystem(Integrator(3))
+        b.Connect(b.AddSystem(ConstantVectorSource(np.array([a, 0.0, 0.0]))).get_output_port(),
+                  velocity.get_input_port())
+        b.Connect(velocity.get_output_port(), est.GetInputPort("pelvis_velocity"))
+    diagram = b.Build()
+    simulator = Simulator(diagram)
+    simulator.AdvanceTo(seconds)
+    q = est.GetOutputPort("pelvis_orientation").Eval(est.GetMyContextFromRoot(simulator.get_context()))
+    return _tilt(q, np.eye(3))
+
+
+def test_compensation_keeps_the_tilt_while_the_body_accelerates():
+    """2 m/s^2 forward for 5 s passes the 0.15 g gate (|a| = 10.01 m/s^2): taken for gravity,
+    it tilts the estimate toward atan(2 / 9.81) = 0.2 rad; with the body's acceleration (the
+    rate of its velocity) taken out first, the estimate stays upright."""
+    assert _accelerating_upright_pelvis(ImuEstimatorParams()) > 0.1
+    assert _accelerating_upright_pelvis(ImuEstimatorParams(acceleration_compensation=25.0)) < 2e-3
+
+
+def test_the_velocity_input_exists_only_when_compensating():
+    assert not ImuEstimator(0.001).HasInputPort("pelvis_velocity")
+    est = ImuEstimator(0.001, ImuEstimatorParams(acceleration_compensation=25.0), velocity_cutoff=25.0)
+    assert est.HasInputPort("pelvis_velocity")
+    assert not est.HasAnyDirectFeedthrough()
+
+
+def test_matched_filters_are_two_first_order_lags_in_series():
+    from m2v2.estimation.imu_estimator import match_filters
+
+    accel = np.array([1.0, -2.0, 9.81])
+    assert match_filters(np.zeros(6), accel, 1.0, 1.0) == pytest.approx(np.concatenate([accel, accel]))
+    out = match_filters(np.zeros(6), accel, 0.5, 0.2)
+    assert out == pytest.approx(np.concatenate([0.5 * accel, 0.2 * 0.5 * accel]))
