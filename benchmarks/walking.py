@@ -4,7 +4,9 @@ a fall, heading and lateral drift, touchdown error, estimated vs true ICP, real-
     python benchmarks/walking.py [--scenario diagrams/walk.yaml] [--set YAML]... [--steps 100]
 
 With --steps N the walk is lengthened (by overriding the command schedule) until N steps are
-due at the commanded speed. Runs from any working directory.
+due at the commanded speed. Runs from any working directory. The paper's setting, the
+continuous plant on fixed-step RK3 at 0.1 ms, is `--scenario diagrams/walk_continuous.yaml`
+(~0.05-0.1x real time: a 30 s walk takes 5-12 min).
 """
 
 import argparse

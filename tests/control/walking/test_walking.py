@@ -50,3 +50,18 @@ def test_a_commanded_stop_ends_in_double_support():
     assert states[-1] == ControllerState.STOP_IN_DOUBLE_SUPPORT
     t = result.logs.t("controller_state")
     assert (states[t > 6.0] == ControllerState.STOP_IN_DOUBLE_SUPPORT).all()   # and stays stopped
+
+
+def test_walks_on_the_continuous_plant_with_the_estimator(plant_and_omega0):
+    """The paper's setting (continuous plant, RK3 at 0.1 ms; diagrams/walk_continuous.yaml),
+    estimator in the loop, for its first 5 steps. Before the joint stops and the compensated
+    tilt filter this diverged at 5.26 s (BUILD_NOTES.md); the full walk is in
+    benchmarks/walking.py."""
+    result = run_scenario(load_scenario(DIAGRAMS / "walk_continuous.yaml", data=["duration: 6.0"]))
+    assert result.stood, result.summary()
+    m = walking_metrics(result.logs, *plant_and_omega0)
+    print(f"continuous plant, estimated state: {m.steps} steps, touchdown error max "
+          f"{m.touchdown_error_max * 100:.1f} cm, ICP estimate error {m.icp_error_rms * 100:.2f} cm RMS")
+    assert m.steps >= 5
+    assert m.touchdown_error_max < 0.03
+    assert m.icp_error_rms < 0.02
