@@ -20,7 +20,7 @@ from pydrake.multibody.tree import ModelInstanceIndex
 from pydrake.systems.framework import BasicVector, DiagramBuilder, LeafSystem
 
 from m2v2 import params as check
-from m2v2.model import DEFAULT_MODEL_URL, FOOT_BODIES, JOINT_NAMES, Side
+from m2v2.model import DEFAULT_MODEL_URL, FOOT_BODIES, Side
 from m2v2.robot.model_error import ModelErrorParams, add_m2v2_with_error
 
 FOOT_CONTACT_CHOICES = ("points", "box")
@@ -92,12 +92,13 @@ class JointStops(LeafSystem):
 
     Input `state` (the plant's [q; v]); output `generalized_force` (nv) [N m] for the plant's
     applied generalized force input: zero on the floating base, the stops' torques on the
-    twelve leg joints (m2v2.model.JOINT_NAMES; limits from the model).
+    model's one-degree-of-freedom joints (the twelve leg joints; limits from the model).
     """
 
     def __init__(self, plant: MultibodyPlant, instance: ModelInstanceIndex, params: JointStopParams):
         super().__init__()
-        joints = [plant.GetJointByName(name, instance) for name in JOINT_NAMES]
+        joints = [plant.get_joint(i) for i in plant.GetJointIndices(instance)]
+        joints = [j for j in joints if j.num_positions() == 1 and j.num_velocities() == 1]
         self._iq = np.array([j.position_start() for j in joints])
         self._iv = plant.num_positions() + np.array([j.velocity_start() for j in joints])
         self._ov = np.array([j.velocity_start() for j in joints])
@@ -159,14 +160,18 @@ def add_plant(builder: DiagramBuilder, config: MultibodyPlantConfig,
     if not gravity:
         plant.mutable_gravity_field().set_gravity_vector(np.zeros(3))
     plant.Finalize()
+    if joint_stops is not None and joint_stops.enabled and plant.time_step() == 0:
+        _add_joint_stops(builder, plant, instance, joint_stops)
     if ground_id is not None:
         _filter_unused_sole_geometry(plant, scene_graph, instance, foot_contact, ground_id)
-    if joint_stops is not None and joint_stops.enabled and plant.time_step() == 0:
-        joint_stops.validate()
-        stops = builder.AddNamedSystem("joint_stops", JointStops(plant, instance, joint_stops))
-        builder.Connect(plant.get_state_output_port(), stops.get_input_port())
-        builder.Connect(stops.get_output_port(), plant.get_applied_generalized_force_input_port())
     return PlantHandles(plant, scene_graph, instance)
+
+
+def _add_joint_stops(builder, plant, instance, joint_stops: JointStopParams):
+    joint_stops.validate()
+    stops = builder.AddNamedSystem("joint_stops", JointStops(plant, instance, joint_stops))
+    builder.Connect(plant.get_state_output_port(), stops.get_input_port())
+    builder.Connect(stops.get_output_port(), plant.get_applied_generalized_force_input_port())
 
 
 def _filter_unused_sole_geometry(plant, scene_graph, instance, foot_contact, ground_id):
