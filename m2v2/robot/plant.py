@@ -167,13 +167,6 @@ def add_plant(builder: DiagramBuilder, config: MultibodyPlantConfig,
     return PlantHandles(plant, scene_graph, instance)
 
 
-def _add_joint_stops(builder, plant, instance, joint_stops: JointStopParams):
-    joint_stops.validate()
-    stops = builder.AddNamedSystem("joint_stops", JointStops(plant, instance, joint_stops))
-    builder.Connect(plant.get_state_output_port(), stops.get_input_port())
-    builder.Connect(stops.get_output_port(), plant.get_applied_generalized_force_input_port())
-
-
 def _filter_unused_sole_geometry(plant, scene_graph, instance, foot_contact, ground_id):
     # The URDF carries both sole models; keeping both would double the contact force.
     unused_tag = "sole_box" if foot_contact == "points" else "sole_corner"
@@ -183,3 +176,10 @@ def _filter_unused_sole_geometry(plant, scene_graph, instance, foot_contact, gro
               if unused_tag in inspector.GetName(g)]
     scene_graph.collision_filter_manager().Apply(
         CollisionFilterDeclaration().ExcludeBetween(GeometrySet(unused), GeometrySet(ground_id)))
+
+
+def _add_joint_stops(builder, plant, instance, joint_stops: JointStopParams):
+    joint_stops.validate()
+    stops = builder.AddNamedSystem("joint_stops", JointStops(plant, instance, joint_stops))
+    builder.Connect(plant.get_state_output_port(), stops.get_input_port())
+    builder.Connect(stops.get_output_port(), plant.get_applied_generalized_force_input_port())
