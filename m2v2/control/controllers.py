@@ -42,6 +42,9 @@ class ControllerSetup:
     #: Commands come in through input ports (`walking_command`) instead of the params'
     #: schedule: an interactive run's sliders drive them.
     command_inputs: bool = False
+    #: What the controller knows of the terrain (Sec. 5.2: exact knowledge of the stones),
+    #: the scenario's own m2v2.terrain object; None is flat ground.
+    terrain: object = None
 
 
 Builder = Callable[[typing.Any, ControllerSetup], System]
@@ -51,7 +54,8 @@ CONTROLLERS: dict[type, Builder] = {
     JointPd: lambda p, s: JointPdController(s.posture.joint_positions(), s.period, p),
     BalanceController: lambda p, s: build_balance_controller(s.plant, s.period, s.posture, p),
     WalkingController: lambda p, s: build_walking_controller(s.plant, s.period, s.posture, p,
-                                                             command_input=s.command_inputs),
+                                                             command_input=s.command_inputs,
+                                                             terrain=s.terrain),
     ZmpPreviewController: lambda p, s: build_zmp_preview_controller(s.plant, s.period, s.posture, p),
 }
 

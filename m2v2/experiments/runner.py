@@ -68,7 +68,7 @@ def build_scenario_diagram(scenario: Scenario, meshcat: Meshcat | None = None,
     scenario.validate()
     period = scenario.control_period
     builder = DiagramBuilder()
-    station = make_simulated_robot(scenario.robot, scenario.pushes, period)
+    station = make_simulated_robot(scenario.robot, scenario.pushes, period, terrain=scenario.terrain)
     builder.AddSystem(station.diagram)
     plant = station.plant
     x0 = standing_state(plant, station.instance, scenario.initial.posture,
@@ -80,7 +80,8 @@ def build_scenario_diagram(scenario: Scenario, meshcat: Meshcat | None = None,
         builder.Connect(station.diagram.GetOutputPort(name), estimator.GetInputPort(name))
     commands = controls(builder) if controls is not None else {}
     controller = builder.AddSystem(build_controller(scenario.controller, ControllerSetup(
-        ctrl_plant, period, scenario.initial.posture, command_inputs="walking_command" in commands)))
+        ctrl_plant, period, scenario.initial.posture, command_inputs="walking_command" in commands,
+        terrain=scenario.terrain)))
     if "push_force_command" in commands:
         builder.Connect(commands["push_force_command"], station.diagram.GetInputPort("push_force_command"))
 

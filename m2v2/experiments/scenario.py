@@ -28,6 +28,7 @@ from m2v2.model import Posture, resolve_model
 from m2v2.robot.plant import FOOT_CONTACT_CHOICES
 from m2v2.robot.push_disturbance import Push
 from m2v2.robot.station import SimulatedRobot
+from m2v2.terrain import FlatGround, Terrain
 
 _LOG_PERIOD_MAX = 0.1
 
@@ -77,7 +78,9 @@ class Scenario:
     and state estimators (and the ground-truth debug switch); controller: one controller type,
     chosen by YAML tag (m2v2.control.controllers); pushes: at the hip midpoint (Sec. 5);
     visualization: the Meshcat overlays (ICP, CoP, regions, steps, push) on or off, and their
-    rate, for runs with a Meshcat.
+    rate, for runs with a Meshcat; terrain: what the robot stands on, by YAML tag
+    (`!FlatGround {}`, the default, or `!SteppingStones {...}`: m2v2.terrain), built into the
+    simulated world and told to the controller from the same object.
     """
 
     name: str = "stand"
@@ -94,6 +97,7 @@ class Scenario:
     pushes: list[Push] = field(default_factory=list)
     fall: FallParams = field(default_factory=FallParams)
     visualization: OverlayParams = field(default_factory=OverlayParams)
+    terrain: Terrain = field(default_factory=FlatGround)
 
     def validate(self) -> None:
         """Raises ScenarioError naming the first bad value by its YAML path."""
@@ -126,6 +130,7 @@ class Scenario:
             p.validate(f"pushes[{i}]")
         self.fall.validate("fall")
         self.visualization.validate("visualization")
+        self.terrain.validate("terrain")
 
     def _validate_robot(self) -> None:
         r = self.robot

@@ -1,4 +1,5 @@
-"""The simulated M2V2: MultibodyPlant + SceneGraph on flat ground, used by every scenario."""
+"""The simulated M2V2: MultibodyPlant + SceneGraph on the scenario's terrain (flat ground by
+default, or stepping stones: m2v2.terrain), used by every scenario."""
 
 
 import logging
@@ -10,11 +11,9 @@ from pydrake.geometry import (
     AddRigidHydroelasticProperties,
     CollisionFilterDeclaration,
     GeometrySet,
-    HalfSpace,
     ProximityProperties,
     SceneGraph,
 )
-from pydrake.math import RigidTransform
 from pydrake.multibody.plant import AddMultibodyPlant, CoulombFriction, MultibodyPlant, MultibodyPlantConfig
 from pydrake.multibody.tree import ModelInstanceIndex
 from pydrake.systems.framework import DiagramBuilder
@@ -22,6 +21,7 @@ from pydrake.systems.framework import DiagramBuilder
 from m2v2 import params as check
 from m2v2.model import DEFAULT_MODEL_URL, FOOT_BODIES, Side
 from m2v2.robot.model_error import ModelErrorParams, add_m2v2_with_error
+from m2v2.terrain import FlatGround, register_terrain
 
 FOOT_CONTACT_CHOICES = ("points", "box")
 
@@ -39,7 +39,8 @@ logging.getLogger("drake").addFilter(_NoDeformableHalfSpaceWarning())
 
 @dataclass
 class GroundParams:
-    """Flat ground z = 0. friction: Coulomb coefficient (static = dynamic)."""
+    """The ground's contact material (flat ground, or the stones and the floor under them).
+    friction: Coulomb coefficient (static = dynamic)."""
 
     friction: float = 0.9
     stiffness: float = 1.0e9       # N/m; nearly rigid, so the sole spheres set the compliance
@@ -64,7 +65,7 @@ class PlantHandles:
 def add_plant(builder: DiagramBuilder, config: MultibodyPlantConfig,
               model: str = DEFAULT_MODEL_URL, foot_contact: str = "points",
               ground: GroundParams | None = GroundParams(), gravity: bool = True,
-              model_error: ModelErrorParams | None = None) -> PlantHandles:
+              model_error: ModelErrorParams | None = None, terrain=None) -> PlantHandles:
     """Adds a finalized M2V2 plant and its SceneGraph to `builder`.
 
     foot_contact: "points" uses the four sole-corner spheres (point contact), "box" the
@@ -72,12 +73,14 @@ def add_plant(builder: DiagramBuilder, config: MultibodyPlantConfig,
     ground: None for no ground at all (e.g. floating tests); gravity: False for zero gravity.
     model_error: the simulated robot's inertial error (m2v2.robot.model_error), applied to the
     parsed model before Finalize; None is the nominal model.
+    terrain: m2v2.terrain's FlatGround (None: the same) or SteppingStones, registered with
+    `ground`'s contact material.
     """
     if foot_contact not in FOOT_CONTACT_CHOICES:
         raise ValueError(f"foot_contact '{foot_contact}' must be one of {FOOT_CONTACT_CHOICES}")
     plant, scene_graph = AddMultibodyPlant(config, builder)
     instance = add_m2v2_with_error(plant, model, model_error)
-    ground_id = None
+    ground_ids = []
     if ground is not None:
         props = ProximityProperties()
         AddContactMaterial(dissipation=ground.dissipation, point_stiffness=ground.stiffness,
@@ -85,17 +88,16 @@ def add_plant(builder: DiagramBuilder, config: MultibodyPlantConfig,
                            properties=props)
         if foot_contact == "box":
             AddRigidHydroelasticProperties(props)
-        ground_id = plant.RegisterCollisionGeometry(plant.world_body(), RigidTransform(),
-                                                    HalfSpace(), "ground", props)
+        ground_ids = register_terrain(plant, terrain if terrain is not None else FlatGround(), props)
     if not gravity:
         plant.mutable_gravity_field().set_gravity_vector(np.zeros(3))
     plant.Finalize()
-    if ground_id is not None:
-        _filter_unused_sole_geometry(plant, scene_graph, instance, foot_contact, ground_id)
+    if ground_ids:
+        _filter_unused_sole_geometry(plant, scene_graph, instance, foot_contact, ground_ids)
     return PlantHandles(plant, scene_graph, instance)
 
 
-def _filter_unused_sole_geometry(plant, scene_graph, instance, foot_contact, ground_id):
+def _filter_unused_sole_geometry(plant, scene_graph, instance, foot_contact, ground_ids):
     # The URDF carries both sole models; keeping both would double the contact force.
     unused_tag = "sole_box" if foot_contact == "points" else "sole_corner"
     inspector = scene_graph.model_inspector()
@@ -103,4 +105,4 @@ def _filter_unused_sole_geometry(plant, scene_graph, instance, foot_contact, gro
               for g in plant.GetCollisionGeometriesForBody(plant.GetBodyByName(FOOT_BODIES[s], instance))
               if unused_tag in inspector.GetName(g)]
     scene_graph.collision_filter_manager().Apply(
-        CollisionFilterDeclaration().ExcludeBetween(GeometrySet(unused), GeometrySet(ground_id)))
+        CollisionFilterDeclaration().ExcludeBetween(GeometrySet(unused), GeometrySet(ground_ids)))

@@ -59,11 +59,13 @@ class Station:
 
 
 def make_simulated_robot(robot: SimulatedRobot, pushes: list[Push], sample_period: float,
-                         name: str = "m2v2_station") -> Station:
+                         name: str = "m2v2_station", terrain=None) -> Station:
     """Builds the simulated M2V2 as a Diagram, pushed by `pushes` at the hip midpoint (Sec. 5).
 
     sample_period [s]: the sensors draw fresh noise, and the pushes are sampled, once per
-    period (the controller's tick).
+    period (the controller's tick). terrain: m2v2.terrain's FlatGround (None: the same) or
+    SteppingStones, the world the robot stands in (the controller is told of it separately,
+    from the same object).
 
     Input: `desired_torque` (12) [N m], joint order of m2v2.model.JOINT_NAMES, to the SEAs;
     `push_force_command` (3) [N, world; optional]: a push on top of `pushes` (interactive runs).
@@ -80,7 +82,7 @@ def make_simulated_robot(robot: SimulatedRobot, pushes: list[Push], sample_perio
     robot.model_error.validate("robot.model_error")
     builder = DiagramBuilder()
     handles = add_plant(builder, robot.plant, robot.model, robot.foot_contact, robot.ground,
-                        model_error=robot.model_error)
+                        model_error=robot.model_error, terrain=terrain)
     plant = handles.plant
     sea = builder.AddNamedSystem("sea_actuators", SeaActuators(robot.actuators))
     builder.Connect(sea.get_output_port(), plant.get_actuation_input_port())

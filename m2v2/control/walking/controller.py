@@ -14,12 +14,14 @@ from pydrake.systems.primitives import PassThrough, TrajectorySource
 from m2v2.capturability.capture_region import CaptureRegionParams
 from m2v2.control.capture_point_controller import add_capture_point_blocks, finish
 from m2v2.control.stance_controller import StanceParams
+from m2v2.control.stones import StoneRegions
 from m2v2.control.swing_controller import SwingParams
 from m2v2.control.walking.commands import WalkSchedule
 from m2v2.control.walking.footstep_calculator import WalkingFootstepCalculator, WalkingStepParams
 from m2v2.control.walking.state_machine import WalkingStateMachine, WalkingTaskParams
 from m2v2.control.walking.toe_off import ToeOffSupport
 from m2v2.model import Posture
+from m2v2.terrain import FlatGround
 
 
 def _walking_swing() -> SwingParams:
@@ -56,7 +58,7 @@ class WalkingController:
 
 def build_walking_controller(plant: MultibodyPlant, period: float, posture: Posture = Posture(),
                              params: WalkingController = WalkingController(),
-                             command_input: bool = False) -> Diagram:
+                             command_input: bool = False, terrain=None) -> Diagram:
     """The walking controller Diagram on the controller's own `plant`; `posture` sets the
     desired pelvis height and (unless given) the 3D-LIPM's z0.
 
@@ -66,12 +68,19 @@ def build_walking_controller(plant: MultibodyPlant, period: float, posture: Post
     Outputs: those of m2v2.control.capture_point_controller.finish (`desired_torque`,
     `legs_in_stance`, ...), and `walking_command` (2: speed [m/s], heading [rad]) and
     `planned_step` (3: the initial step's contact reference point and yaw).
+    terrain: the scenario's m2v2.terrain object (None: flat ground); on stepping stones the
+    capture region's allowable CoP regions are the stone tops and the footstep calculator
+    keeps the step in the capture region cut to the footholds, the stones shrunk by the foot
+    (m2v2.control.stones).
     """
+    stones = None if terrain is None or isinstance(terrain, FlatGround) else StoneRegions(terrain, params.walking.stone_margin)
     blocks = add_capture_point_blocks(
-        DiagramBuilder(), plant, period, posture, WalkingStateMachine(period, params.walking),
+        DiagramBuilder(), plant, period, posture, WalkingStateMachine(period, params.walking, stones=stones),
         WalkingFootstepCalculator(period, params.footstep), params.stance, params.swing,
         params.capture_region)
     b, machine, footstep = blocks.builder, blocks.machine, blocks.footstep
+    if stones is not None:
+        b.Connect(machine.GetOutputPort("foothold_regions"), footstep.GetInputPort("foothold_regions"))
     if command_input:
         b.ExportInput(machine.GetInputPort("walking_command"), "walking_command")
         b.ConnectInput("walking_command", footstep.GetInputPort("walking_command"))

@@ -18,6 +18,7 @@ from shapely.geometry import Polygon
 
 from m2v2 import params as check
 from m2v2.control.footsteps import keep_in_region, reference_offset
+from m2v2.control.stones import MAX_SWITCH, keep_on_stones, region_on_stones
 from m2v2.model import Side
 
 
@@ -93,7 +94,11 @@ class WalkingFootstepCalculator(LeafSystem):
     Inputs: `feet` (abstract FeetState), `support_side` (1: Side value of the stance leg, -1
       none), `stepping` (1: > 0.5 while a swing is under way: mid or terminal swing),
       `walking_command` (2: speed [m/s], heading [rad]), `capture_region` (abstract shapely
-      geometry, already cut to the allowable CoP regions).
+      geometry, already cut to the allowable CoP regions); optional `foothold_regions`
+      (abstract list of shapely Polygons, the state machine's on stepping stones: where the
+      step's contact reference point may go, the stones shrunk by the foot; unconnected on
+      flat ground). With it, the initial step is moved onto the nearest foothold, and the
+      step is kept in the capture region cut to the footholds (m2v2.control.stones).
     Outputs: `step_target` (3: swing ankle x, y [m], yaw [rad]; NaN when no step is planned),
       `guide_point` (2, Eq. 3 [m]; NaN when none), `planned_step` (3: the initial step's
       contact reference point x, y [m] and yaw [rad], before any adjustment).
@@ -109,6 +114,7 @@ class WalkingFootstepCalculator(LeafSystem):
         self._stepping = self.DeclareVectorInputPort("stepping", 1)
         self._command = self.DeclareVectorInputPort("walking_command", 2)
         self._region = self.DeclareAbstractInputPort("capture_region", AbstractValue.Make(Polygon()))
+        self._allowable = self.DeclareAbstractInputPort("foothold_regions", AbstractValue.Make([Polygon()]))
         self._xd = self.DeclareDiscreteState(np.array(_NO_STEP))
         self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._update)
         state_only = {self.xd_ticket()}
@@ -151,7 +157,12 @@ class WalkingFootstepCalculator(LeafSystem):
             stance_yaw = math.atan2(R[1, 0], R[0, 0])
             ref, x.yaw = walking_step(feet.reference[stance, :2], stance_yaw, stance.other, speed,
                                       heading, p)
+            if self._allowable.HasValue(context):
+                ref = keep_on_stones(ref, self._allowable.Eval(context), p.region_margin)
             x.init_x, x.init_y, x.speed = ref[0], ref[1], max(speed, 0.0)
+        if self._allowable.HasValue(context):
+            self._update_on_stones(context, x, discrete_state)
+            return
         # Fig. 20: moved only when the initial step leaves the capture region or nears its edge.
         region = self._region.Eval(context)
         if region.is_empty and not math.isnan(x.x):
@@ -163,4 +174,18 @@ class WalkingFootstepCalculator(LeafSystem):
             return
         ref = keep_in_region(np.array([x.init_x, x.init_y]), region, p.region_margin)
         x.x, x.y = ref - reference_offset(x.yaw)
+        discrete_state.set_value(self._xd, x[:])
+
+    def _update_on_stones(self, context, x: WalkingStepState, discrete_state):
+        # Fig. 20 on stepping stones: the step is kept in the capture region cut to the
+        # footholds, on the
+        # piece nearest the initial step (which is already on a foothold). Nothing both
+        # capturable and on a stone near it: hold the step where it was (as on flat ground).
+        pieces = region_on_stones(self._region.Eval(context), self._allowable.Eval(context))
+        init = np.array([x.init_x, x.init_y])
+        ref = keep_on_stones(init, pieces, self._params.region_margin, MAX_SWITCH) if pieces else None
+        if ref is None and math.isnan(x.x):
+            ref = init
+        if ref is not None:
+            x.x, x.y = ref - reference_offset(x.yaw)
         discrete_state.set_value(self._xd, x[:])

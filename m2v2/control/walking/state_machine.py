@@ -33,6 +33,7 @@ from shapely.geometry import Point, Polygon
 from m2v2 import params as check
 from m2v2.control.footsteps import allowable_cop_regions
 from m2v2.control.gait import ControllerState, SwingMode, single_support_state, terminal_state, transfer_state
+from m2v2.control.stones import StoneRegions, allowable_on_stones, support_on_stones
 from m2v2.control.support_geometry import FeetState, support_polygon
 from m2v2.control.walking.footstep_calculator import wrap_angle
 from m2v2.model import Side
@@ -60,6 +61,10 @@ class WalkingTaskParams:
     toe_off_depth [m]: in terminal stance the CoP is kept within this of the stance foot's
     front edge; min_step_width [m]: the allowable CoP region keeps the step's reference point
     at least this far to the swing side of the stance foot's (no cross-over, no overlap);
+    stone_margin [m]: on stepping stones, the allowable regions keep the sole this far inside
+    each stone's edges (Sec. 5.2 shrinks the stones by the foot; a step aimed at the edge of
+    that region landed 1 cm short, its heel's contact points went off the stone and the foot
+    rolled off backward: BUILD_NOTES.md);
     body_yaw_lead [-]: in single support the body's desired yaw is this fraction of the way
     from the stance foot's yaw to the step's; body_roll [rad]: its desired roll toward the
     stance leg in single support (a longer reach for the swing leg, Sec. 4.5.2).
@@ -79,6 +84,7 @@ class WalkingTaskParams:
     swing_icp_fraction: float = 1.0
     toe_off_depth: float = 0.04
     min_step_width: float = 0.15
+    stone_margin: float = 0.02
     body_yaw_lead: float = 0.5
     body_roll: float = 0.0
 
@@ -87,7 +93,7 @@ class WalkingTaskParams:
         check.choice(where, "first_stance", self.first_stance, ("left", "right"))
         for name in ("start_speed", "min_stop_time", "pre_swing_time", "min_swing_time",
                      "touchdown_height", "touchdown_min_time", "touchdown_timeout", "icp_inside_offset",
-                     "toe_off_depth", "min_step_width"):
+                     "toe_off_depth", "min_step_width", "stone_margin"):
             check.nonnegative(where, name, getattr(self, name))
         check.number(where, "icp_toe_offset", self.icp_toe_offset)
         check.number(where, "loading_fraction", self.loading_fraction, lo=0.0, hi=1.0)
@@ -269,17 +275,26 @@ class WalkingStateMachine(LeafSystem):
       `time_to_step` (1) [s]: t_s,min - t for the capture region, `toe_off` (1: 1 in terminal
       stance: the CoP on the stance foot's front edge);
     and reading `feet`: `desired_icp` (2) [m], `support_polygon` (abstract Polygon),
-      `allowable_cop_regions` (abstract list of Polygons), `stance_reference_point` (2) [m],
+      `allowable_cop_regions` (abstract list of Polygons: A of Algorithm 1, where the CoP may
+      be), `foothold_regions` (abstract list of Polygons: where the step's contact reference
+      point may be; the same as A on flat ground), `stance_reference_point` (2) [m],
       `desired_pelvis_rpy` (3) [rad] (world yaw in single support; relative to the feet's mean
       heading in double support, as the stance controller takes it).
+
+    stones: the stepping stones (m2v2.control.stones), or None for flat ground. With stones,
+    A is the stone tops within `allowable_size` [m] of the stance foot, cut to the
+    no-cross-over region; the foothold regions are the stones shrunk by a sole at the
+    commanded heading (and stone_margin), cut the same way; and each stance sole of the
+    support polygon is cut to the stone tops under it (Sec. 4.2, 5.2).
     """
 
     def __init__(self, period: float, params: WalkingTaskParams = WalkingTaskParams(),
-                 allowable_size: float = 1.0):
+                 allowable_size: float = 1.0, stones: StoneRegions | None = None):
         super().__init__()
         params.validate()
         self._params = params
         self._size = allowable_size
+        self._stones = stones
         self._feet = self.DeclareAbstractInputPort("feet", AbstractValue.Make(None))
         self._icp = self.DeclareVectorInputPort("icp", 2)
         self._done = self.DeclareVectorInputPort("trajectory_done", 1)
@@ -318,13 +333,14 @@ class WalkingStateMachine(LeafSystem):
         vec("desired_pelvis_rpy", 3, self._pelvis_rpy,
             {self.xd_ticket(), self._feet.ticket(), self._target.ticket()})
         self.DeclareAbstractOutputPort("support_polygon", lambda: AbstractValue.Make(Polygon()),
-                                       lambda c, o: o.set_value(support_polygon(
-                                           self._feet.Eval(c).polygons,
-                                           legs_in_stance(self._state(c), self._memory(c)) > 0.5)),
+                                       lambda c, o: o.set_value(self._support_polygon(c)),
                                        prerequisites_of_calc=feet_and_state)
         self.DeclareAbstractOutputPort("allowable_cop_regions", lambda: AbstractValue.Make([Polygon()]),
                                        lambda c, o: o.set_value(self._allowable(c)),
                                        prerequisites_of_calc=feet_and_state)
+        self.DeclareAbstractOutputPort("foothold_regions", lambda: AbstractValue.Make([Polygon()]),
+                                       lambda c, o: o.set_value(self._allowable(c, footholds=True)),
+                                       prerequisites_of_calc={*feet_and_state, self._command.ticket()})
 
     def _decode(self, context, value):
         x = WalkingMachineState(context.get_discrete_state(self._xd).value().copy())
@@ -351,11 +367,33 @@ class WalkingStateMachine(LeafSystem):
         single = bool(legs_in_stance(state, self._memory(context)).sum() == 1)
         return state, state.support_side, single
 
-    def _allowable(self, context) -> list[Polygon]:
+    def _support_polygon(self, context) -> Polygon:
+        legs = legs_in_stance(self._state(context), self._memory(context)) > 0.5
+        polygons = self._feet.Eval(context).polygons
+        if self._stones is None:
+            return support_polygon(polygons, legs)
+        return support_on_stones(polygons, legs, self._stones)
+
+    def _allowable(self, context, footholds: bool = False) -> list[Polygon]:
         _, side, single = self._support(context)
         feet = self._feet.Eval(context)
-        return allowable_cop_regions(feet.reference, feet.rotation, side if single else None,
-                                     self._params.min_step_width, self._size)
+        stance = side if single else None
+        A = allowable_cop_regions(feet.reference, feet.rotation, stance, self._params.min_step_width, self._size)
+        if self._stones is None:
+            return A
+        return self._allowable_on_stones(context, feet, stance, A, footholds)
+
+    def _allowable_on_stones(self, context, feet: FeetState, stance: Side | None, A: list[Polygon],
+                             footholds: bool) -> list[Polygon]:
+        # Near the stance foot (or the feet's middle in double support): the stone tops, where
+        # the next CoP may be (Algorithm 1's A), or the footholds for a sole at the commanded
+        # heading (the step's yaw on a straight course), where its reference point may be.
+        x, y = feet.reference[stance, :2] if stance is not None else feet.reference[:, :2].mean(axis=0)
+        x, y = float(x), float(y)
+        if footholds:
+            heading = float(self._command.Eval(context)[1])
+            return allowable_on_stones(A, self._stones.footholds_near(x, y, self._size, heading))
+        return allowable_on_stones(A, self._stones.tops_near(x, y, self._size))
 
     def _stance_reference(self, context) -> np.ndarray:
         feet = self._feet.Eval(context)

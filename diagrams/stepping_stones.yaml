@@ -1,0 +1,40 @@
+# Walking over stepping stones (Sec. 5.2, Fig. 21): 21 stones in seven groups of three on a
+# seeded random course over a pit 0.5 m deep, from a start pad to an end pad, stop on the end
+# pad. The controller knows the stones exactly (the same terrain object builds the simulated
+# stones and its allowable CoP regions: the stones shrunk by the foot). SEA model, sensor
+# noise and the estimator in the loop (BUILD_NOTES.md, "Stepping stones (Sec. 5.2, Fig. 21)").
+name: stepping_stones
+description: >
+  Stand on the start pad, start walking at 1 s at 0.35 m/s (the paper's gait), cross 21
+  stepping stones in groups of three, stop on the end pad.
+duration: 30.0
+control_period: 0.001
+robot:
+  plant:
+    time_step: 0.001
+    contact_model: point
+    discrete_contact_approximation: lagged
+  foot_contact: points
+estimator:
+  state: {rolling_contact: 0.0002, feet_on_ground: true}
+terrain: !SteppingStones
+  floor_depth: 0.5
+  generator:
+    seed: 1
+    groups: 7
+    stone_length: [0.28, 0.32]
+    stone_width: [0.22, 0.28]
+    gap: [0.0, 0.06]
+    group_gap: [0.03, 0.08]
+    lateral_offset: [-0.05, 0.05]
+    yaw: [-0.1, 0.1]
+    end_pad: [3.0, 0.6]
+controller: !WalkingController
+  footstep: {step_time_gain: 1.0}   # 0.35 m steps at 0.35 m/s: the paper's gait
+  commands:
+    keyframes:
+      - {time: 0.0, speed: 0.0, heading: 0.0}
+      - {time: 1.0, speed: 0.0, heading: 0.0}
+      - {time: 1.01, speed: 0.35, heading: 0.0}
+      - {time: 25.0, speed: 0.35, heading: 0.0}
+      - {time: 25.01, speed: 0.0, heading: 0.0}

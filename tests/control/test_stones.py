@@ -1,0 +1,97 @@
+"""The walking controller's stepping-stone geometry (m2v2.control.stones) and the footstep
+calculator's target on stones (port test)."""
+
+import numpy as np
+import pytest
+from pydrake.common.value import AbstractValue
+from pydrake.systems.analysis import Simulator
+from shapely.geometry import Point, box
+
+from m2v2.control.footsteps import reference_offset
+from m2v2.control.stones import StoneRegions, allowable_on_stones, keep_on_stones, support_on_stones
+from m2v2.control.support_geometry import controller_plant, feet_state
+from m2v2.control.walking.footstep_calculator import WalkingFootstepCalculator, WalkingStepParams
+from m2v2.model import Posture, Side, standing_state
+from m2v2.terrain import SteppingStones, Stone, foothold
+
+
+@pytest.fixture(scope="module")
+def feet():
+    plant = controller_plant()
+    x0 = standing_state(plant, plant.GetModelInstanceByName("m2v2"), Posture(), ground_clearance=0.0)
+    ctx = plant.CreateDefaultContext()
+    plant.SetPositionsAndVelocities(ctx, x0)
+    return feet_state(plant, ctx)
+
+
+def _terrain():
+    return SteppingStones(stones=[Stone([0.0, 0.0], [0.6, 0.6]), Stone([0.45, -0.1], [0.3, 0.24]),
+                                  Stone([0.85, 0.1], [0.3, 0.24])])
+
+
+def test_footholds_near_are_the_stones_shrunk_by_the_sole_and_margin():
+    stones = StoneRegions(_terrain(), margin=0.02)
+    holds = stones.footholds_near(0.45, -0.1, 0.1, 0.0)
+    assert len(holds) == 1      # only the stone within reach (by bounding box)
+    expected = foothold(Stone([0.45, -0.1], [0.3, 0.24]).polygon(), 0.0, 0.02)
+    assert holds[0].symmetric_difference(expected).area < 1e-12
+    assert holds[0].bounds == pytest.approx((0.45 - 0.02, -0.1 - 0.045, 0.45 + 0.02, -0.1 + 0.045))
+    assert len(stones.footholds_near(0.45, -0.1, 1.0, 0.0)) == 3
+
+
+def test_allowable_is_footholds_cut_to_the_no_cross_over_region():
+    holds = [box(0, 0, 1, 1), box(2, 2, 3, 3)]
+    A = allowable_on_stones([box(0.5, -5, 5, 5)], holds)
+    assert len(A) == 2 and A[0].bounds == (0.5, 0.0, 1.0, 1.0)
+    assert allowable_on_stones([box(10, 10, 11, 11)], holds) == []
+
+
+def test_keep_on_stones_chooses_the_nearest_piece_and_stays_off_its_edge():
+    near, far = box(0.0, 0.0, 0.04, 0.2), box(0.3, 0.0, 1.0, 1.0)    # near is thinner than 2 margins
+    p = keep_on_stones(np.array([-0.1, 0.1]), [far, near], margin=0.03)
+    assert near.covers(Point(p)) and 0.01 <= p[0] <= 0.03    # off its edge (half the margin), not on it
+    assert keep_on_stones(np.array([-0.1, 0.1]), [far], margin=0.03, max_move=0.15) is None
+    assert keep_on_stones(np.array([0.5, 0.5]), [], margin=0.03) == pytest.approx([0.5, 0.5])
+
+
+def test_support_polygon_is_the_sole_cut_to_its_stone_when_it_overhangs(feet):
+    left = feet.polygons[Side.LEFT]
+    x0, y0, x1, y1 = left.bounds
+    edge = 0.5 * (x0 + x1)     # a stone under the sole's back half only
+    stones = StoneRegions(SteppingStones(stones=[Stone([edge - 0.3, y0 + 0.5 * (y1 - y0)], [0.6, 0.6])]))
+    S = support_on_stones(feet.polygons, [True, False], stones)
+    assert S.bounds == pytest.approx((x0, y0, edge, y1), abs=1e-9)
+    # Off every stone (a wrong estimate, or a fall under way): the whole sole.
+    nowhere = StoneRegions(SteppingStones(stones=[Stone([5.0, 5.0], [0.3, 0.3])]))
+    assert support_on_stones(feet.polygons, [True, False], nowhere).equals(left)
+
+
+def test_footstep_calculator_targets_capture_region_cut_to_the_footholds(feet):
+    calc = WalkingFootstepCalculator(0.001, WalkingStepParams(step_time_gain=1.0, step_width=0.2, region_margin=0.02))
+    ctx = calc.CreateDefaultContext()
+    calc.GetInputPort("feet").FixValue(ctx, AbstractValue.Make(feet))
+    calc.GetInputPort("support_side").FixValue(ctx, [float(Side.LEFT)])
+    calc.GetInputPort("stepping").FixValue(ctx, [1.0])
+    calc.GetInputPort("walking_command").FixValue(ctx, [0.3, 0.0])
+    ref = feet.reference[Side.LEFT, :2]
+    # Two footholds for the right foot: one 6 cm short of the nominal step (0.3 ahead, 0.2
+    # right), one far ahead; the capture region covers the back half of the near one only.
+    near = box(ref[0] + 0.20, ref[1] - 0.25, ref[0] + 0.26, ref[1] - 0.17)
+    far = box(ref[0] + 0.6, ref[1] - 0.25, ref[0] + 0.7, ref[1] - 0.15)
+    C = box(ref[0] - 0.5, ref[1] - 0.5, ref[0] + 0.23, ref[1] + 0.5)
+    calc.GetInputPort("foothold_regions").FixValue(ctx, AbstractValue.Make([far, near]))
+    calc.GetInputPort("capture_region").FixValue(ctx, AbstractValue.Make(C))
+    sim = Simulator(calc, ctx)
+    sim.AdvanceTo(0.01)
+    out = lambda name: calc.GetOutputPort(name).Eval(sim.get_context())  # noqa: E731
+    planned = out("planned_step")
+    assert near.covers(Point(planned[:2]))               # the initial step moved onto the nearest stone
+    target = out("step_target")
+    step_ref = target[:2] + reference_offset(target[2])
+    assert near.intersection(C).covers(Point(step_ref))  # and kept in capture region ∩ footholds
+    # The capture region leaving every foothold near the step: the step is held, not thrown
+    # onto a stone far away.
+    calc.GetInputPort("capture_region").FixValue(sim.get_context(), AbstractValue.Make(
+        box(ref[0] + 0.55, ref[1] - 0.5, ref[0] + 0.8, ref[1] + 0.5)))
+    sim.AdvanceTo(0.02)
+    assert out("step_target") == pytest.approx(target)
