@@ -35,7 +35,8 @@ def test_flat_ground_is_the_default_and_stones_round_trip():
         s = load_scenario(data=text)
         again = load_scenario(data=dump_scenario(s))
         assert again.terrain == s.terrain
-        assert [p.polygon().wkt for p in again.terrain.all_stones()] == [p.polygon().wkt for p in s.terrain.all_stones()]
+        wkt = lambda t: [p.polygon().wkt for p in t.all_stones()]  # noqa: E731
+        assert wkt(again.terrain) == wkt(s.terrain)
     explicit = load_scenario(data=STONES).terrain
     assert explicit.stones[0].center == [0.4, -0.1] and explicit.floor_depth == 0.4
 

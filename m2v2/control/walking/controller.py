@@ -73,7 +73,8 @@ def build_walking_controller(plant: MultibodyPlant, period: float, posture: Post
     keeps the step in the capture region cut to the footholds, the stones shrunk by the foot
     (m2v2.control.stones).
     """
-    stones = None if terrain is None or isinstance(terrain, FlatGround) else StoneRegions(terrain, params.walking.stone_margin)
+    stones = (None if terrain is None or isinstance(terrain, FlatGround)
+              else StoneRegions(terrain, params.walking.stone_margin))
     blocks = add_capture_point_blocks(
         DiagramBuilder(), plant, period, posture, WalkingStateMachine(period, params.walking, stones=stones),
         WalkingFootstepCalculator(period, params.footstep), params.stance, params.swing,
