@@ -12,7 +12,7 @@ the stones: recovered = crossed all the same.
 
     python benchmarks/stepping_stones.py [--seeds 20] [--groups 7] [--workers 2]
         [--gap-max 0.06] [--group-gap-max 0.08] [--offset-max 0.05] [--push-seeds 5]
-        [--push-impulse 10] [--push-time 7.0] [--out out/stepping_stones_bench]
+        [--push-impulse 10] [--push-time 7.0] [--set YAML]... [--out out/stepping_stones_bench]
 
 Writes results.csv (one row per run) to --out and prints the summary. Runs from any
 working directory.
@@ -42,7 +42,7 @@ def _run(case: dict) -> dict:
     terrain = (f"terrain: !SteppingStones {{floor_depth: 0.5, generator: {{seed: {case['seed']}, "
                f"groups: {g['groups']}, gap: [0.0, {g['gap_max']}], group_gap: [0.03, {g['group_gap_max']}], "
                f"lateral_offset: [{-g['offset_max']}, {g['offset_max']}], end_pad: [3.0, 0.6]}}}}")
-    overrides = [terrain, f"seed: {case['seed']}"]
+    overrides = [terrain, f"seed: {case['seed']}", *case["set"]]
     if case["push"]:
         overrides.append(f"pushes: [{{start: {case['push_time']}, duration: 0.05, impulse: {case['push']}, "
                          "direction: [0, 1, 0]}]")
@@ -71,13 +71,15 @@ def main(argv=None) -> None:
     parser.add_argument("--push-impulse", type=float, default=10.0, help="[N s], to the left")
     parser.add_argument("--push-time", type=float, default=7.0, help="[s], on the stones")
     parser.add_argument("--workers", type=int, default=2)
+    parser.add_argument("--set", action="append", default=[], metavar="YAML",
+                        help="scenario override on top of the course (repeatable)")
     parser.add_argument("--out", default=str(ROOT / "out" / "stepping_stones_bench"))
     args = parser.parse_args(argv)
     gen = {"groups": args.groups, "gap_max": args.gap_max, "group_gap_max": args.group_gap_max,
            "offset_max": args.offset_max}
     seeds = range(args.first_seed, args.first_seed + args.seeds)
-    cases = [{"seed": s, "push": 0.0, "push_time": 0.0, "generator": gen} for s in seeds]
-    cases += [{"seed": s, "push": args.push_impulse, "push_time": args.push_time, "generator": gen}
+    cases = [{"seed": s, "push": 0.0, "push_time": 0.0, "generator": gen, "set": args.set} for s in seeds]
+    cases += [{"seed": s, "push": args.push_impulse, "push_time": args.push_time, "generator": gen, "set": args.set}
               for s in list(seeds)[:args.push_seeds]]
     out = pathlib.Path(args.out)
     out.mkdir(parents=True, exist_ok=True)

@@ -31,7 +31,8 @@ from pydrake.systems.framework import LeafSystem, ValueProducer
 from shapely.geometry import Point, Polygon
 
 from m2v2 import params as check
-from m2v2.control.footsteps import allowable_cop_regions
+from m2v2.capturability.geometry import unbounded_ground
+from m2v2.control.footsteps import allowable_cop_regions, no_cross_over_region
 from m2v2.control.gait import ControllerState, SwingMode, single_support_state, terminal_state, transfer_state
 from m2v2.control.stones import StoneRegions, allowable_on_stones, support_on_stones
 from m2v2.control.support_geometry import FeetState, support_polygon
@@ -378,20 +379,30 @@ class WalkingStateMachine(LeafSystem):
         _, side, single = self._support(context)
         feet = self._feet.Eval(context)
         stance = side if single else None
-        A = allowable_cop_regions(feet.reference, feet.rotation, stance, self._params.min_step_width, self._size)
         if self._stones is None:
-            return A
-        return self._allowable_on_stones(context, feet, stance, A, footholds)
+            return allowable_cop_regions(feet.reference, feet.rotation, stance, self._params.min_step_width,
+                                         self._size)
+        return self._allowable_on_stones(context, feet, stance, footholds)
 
-    def _allowable_on_stones(self, context, feet: FeetState, stance: Side | None, A: list[Polygon],
-                             footholds: bool) -> list[Polygon]:
+    def _allowable_on_stones(self, context, feet: FeetState, stance: Side | None, footholds: bool) -> list[Polygon]:
         # Near the stance foot (or the feet's middle in double support): the stone tops, where
         # the next CoP may be (Algorithm 1's A), or the footholds for a sole at the commanded
-        # heading (the step's yaw on a straight course), where its reference point may be.
-        x, y = feet.reference[stance, :2] if stance is not None else feet.reference[:, :2].mean(axis=0)
+        # heading (the step's yaw on a straight course), where its reference point may be;
+        # each cut to the no-cross-over region. That region is laid out along the commanded
+        # heading, not the stance foot's yaw as on flat ground: the stance foot spins by up to
+        # 0.2 rad as the swing starts, and its own yaw tilted the region's edge by 5 cm across
+        # the next stone, cutting its foothold to a 2 cm strip on the outer side (the step
+        # was moved 5 cm outward, and the wide stance fell a step later, seed 103).
+        heading = float(self._command.Eval(context)[1])
+        if stance is None:
+            x, y = feet.reference[:, :2].mean(axis=0)
+            A = unbounded_ground((float(x), float(y)), self._size)
+        else:
+            x, y = feet.reference[stance, :2]
+            A = [no_cross_over_region(feet.reference[stance, :2], heading, stance.other,
+                                      self._params.min_step_width, self._size)]
         x, y = float(x), float(y)
         if footholds:
-            heading = float(self._command.Eval(context)[1])
             return allowable_on_stones(A, self._stones.footholds_near(x, y, self._size, heading))
         return allowable_on_stones(A, self._stones.tops_near(x, y, self._size))
 
