@@ -24,7 +24,7 @@ import math
 import pathlib
 import sys
 import time
-from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures import ProcessPoolExecutor, as_completed
 
 ROOT = pathlib.Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))  # runnable from any working directory, installed or not
@@ -84,14 +84,27 @@ def main(argv=None) -> None:
     out = pathlib.Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     rows = []
-    with ProcessPoolExecutor(max_workers=args.workers) as pool:
-        for row in pool.map(_run, cases):
+    # Rows are written as they finish, so an interrupted benchmark keeps what it measured; a
+    # case whose process died is reported as such, not lost with the pool.
+    with ProcessPoolExecutor(max_workers=args.workers) as pool, open(out / "results.csv", "w", newline="") as f:
+        writer = None
+        futures = {pool.submit(_run, case): case for case in cases}
+        for future in as_completed(futures):
+            case = futures[future]
+            try:
+                row = future.result()
+            except Exception as e:  # noqa: BLE001 -- a dead worker or a crash is a row, not the end
+                print(f"seed={case['seed']} push={case['push']} ERROR {type(e).__name__}: {e}", flush=True)
+                continue
             rows.append(row)
             print(" ".join(f"{k}={v}" for k, v in row.items() if k != "overhangs"), flush=True)
-    with open(out / "results.csv", "w", newline="") as f:
-        writer = csv.DictWriter(f, fieldnames=list(rows[0]))
-        writer.writeheader()
-        writer.writerows(rows)
+            if writer is None:
+                writer = csv.DictWriter(f, fieldnames=list(row))
+                writer.writeheader()
+            writer.writerow(row)
+            f.flush()
+    if not rows:
+        raise SystemExit("no case finished")
     plain = [r for r in rows if not r["push"]]
     pushed = [r for r in rows if r["push"]]
     overhangs = [float(o) for r in plain for o in r["overhangs"].split()]
