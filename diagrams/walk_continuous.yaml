@@ -21,8 +21,12 @@ estimator:
   lead: 0.0002
   imu: {acceleration_compensation: 25.0}
   state: {rolling_contact: 0.0002, feet_on_ground: true}
+# recovery_speed_scale 1: no faster swing for a step the capture region has moved. This walk
+# is not pushed, yet on the continuous plant the region (timed for the soonest landing) moves
+# about one step in four by 3-4 cm, and at the walking default (2x) that step landed 4.5 cm
+# off its target, at 1x within 1.1 cm (BUILD_NOTES.md, "Walking on flat ground").
 controller: !WalkingController
-  footstep: {step_time_gain: 1.0}   # 0.35 m steps at 0.35 m/s: the paper's gait
+  footstep: {step_time_gain: 1.0, recovery_speed_scale: 1.0}   # 0.35 m steps at 0.35 m/s: the paper's gait
   commands:
     keyframes:
       - {time: 0.0, speed: 0.0, heading: 0.0}
