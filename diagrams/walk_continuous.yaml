@@ -21,12 +21,16 @@ estimator:
   lead: 0.0002
   imu: {acceleration_compensation: 25.0}
   state: {rolling_contact: 0.0002, feet_on_ground: true}
-# recovery_speed_scale 1: no faster swing for a step the capture region has moved. This walk
-# is not pushed, yet on the continuous plant the region (timed for the soonest landing) moves
-# about one step in four by 3-4 cm, and at the walking default (2x) that step landed 4.5 cm
-# off its target, at 1x within 1.1 cm (BUILD_NOTES.md, "Walking on flat ground").
+# Two of the walking push-recovery mechanisms are off here (this walk is not pushed; on the
+# continuous plant both act in undisturbed walking and cost the walk, BUILD_NOTES.md "Walking
+# on flat ground"): recovery_speed_scale 1, no faster swing for a step the capture region has
+# moved (the region moves about one step in four by 3-4 cm here, and at 2x that step landed
+# 4.5 cm off its target, at 1x within 1.1 cm); and the paper's Eq. 4 fallback (the foot vertex
+# nearest the control line) instead of the foot point nearest the ICP, with which the walk
+# fell at 7.65 s after 7 steps (heading 23 deg off).
 controller: !WalkingController
   footstep: {step_time_gain: 1.0, recovery_speed_scale: 1.0}   # 0.35 m steps at 0.35 m/s: the paper's gait
+  stance: {outside_fallback: line_vertex, double_support_edge_exit: true}
   commands:
     keyframes:
       - {time: 0.0, speed: 0.0, heading: 0.0}
