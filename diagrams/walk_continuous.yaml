@@ -27,7 +27,9 @@ estimator:
 # moved (the region moves about one step in four by 3-4 cm here, and at 2x that step landed
 # 4.5 cm off its target, at 1x within 1.1 cm); and the paper's Eq. 4 fallback (the foot vertex
 # nearest the control line) instead of the foot point nearest the ICP, with which the walk
-# fell at 7.65 s after 7 steps (heading 23 deg off).
+# fell at 7.65 s after 7 steps (heading 23 deg off). Even so, on this code the walk falls at
+# 11.05 s after 12 steps; before the push-recovery work it walked 22 steps start to stop
+# (stop at 21 s) and fell at 22.34 s on this schedule.
 controller: !WalkingController
   footstep: {step_time_gain: 1.0, recovery_speed_scale: 1.0}   # 0.35 m steps at 0.35 m/s: the paper's gait
   stance: {outside_fallback: line_vertex, double_support_edge_exit: true}
