@@ -2,8 +2,23 @@
 
 import pathlib
 
+import pytest
+
 ROOT = pathlib.Path(__file__).resolve().parent.parent
 DIAGRAMS = ROOT / "diagrams"
+
+
+@pytest.fixture(scope="session")
+def feet():
+    """FeetState of M2V2 standing in the nominal posture, soles on the ground (the controller's
+    own plant): the feet a block test fixes on its `feet` input."""
+    from m2v2.control.support_geometry import controller_plant, feet_state
+    from m2v2.model import Posture, standing_state
+    plant = controller_plant()
+    x0 = standing_state(plant, plant.GetModelInstanceByName("m2v2"), Posture(), ground_clearance=0.0)
+    ctx = plant.CreateDefaultContext()
+    plant.SetPositionsAndVelocities(ctx, x0)
+    return feet_state(plant, ctx)
 
 
 def push(start: float, impulse: float, direction, duration: float = 0.1) -> str:

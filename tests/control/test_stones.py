@@ -9,19 +9,9 @@ from shapely.geometry import Point, box
 
 from m2v2.control.footsteps import reference_offset
 from m2v2.control.stones import StoneRegions, allowable_on_stones, keep_on_stones, support_on_stones
-from m2v2.control.support_geometry import controller_plant, feet_state
 from m2v2.control.walking.footstep_calculator import WalkingFootstepCalculator, WalkingStepParams
-from m2v2.model import Posture, Side, standing_state
+from m2v2.model import Side
 from m2v2.terrain import SteppingStones, Stone, foothold
-
-
-@pytest.fixture(scope="module")
-def feet():
-    plant = controller_plant()
-    x0 = standing_state(plant, plant.GetModelInstanceByName("m2v2"), Posture(), ground_clearance=0.0)
-    ctx = plant.CreateDefaultContext()
-    plant.SetPositionsAndVelocities(ctx, x0)
-    return feet_state(plant, ctx)
 
 
 def _terrain():

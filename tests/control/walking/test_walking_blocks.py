@@ -12,7 +12,6 @@ from pydrake.systems.analysis import Simulator
 from shapely.geometry import Point, box
 
 from m2v2.control.gait import ControllerState, SwingMode
-from m2v2.control.support_geometry import controller_plant, feet_state
 from m2v2.control.walking.commands import WalkCommand, WalkSchedule
 from m2v2.control.walking.footstep_calculator import (
     WalkingFootstepCalculator,
@@ -33,16 +32,19 @@ from m2v2.control.walking.state_machine import (
     walking_transition,
 )
 from m2v2.control.walking.toe_off import ToeOffSupport, toe_strip
-from m2v2.model import Posture, Side, standing_state
+from m2v2.model import Side
 
 
-@pytest.fixture(scope="module")
-def feet():
-    plant = controller_plant()
-    x0 = standing_state(plant, plant.GetModelInstanceByName("m2v2"), Posture(), ground_clearance=0.0)
-    ctx = plant.CreateDefaultContext()
-    plant.SetPositionsAndVelocities(ctx, x0)
-    return feet_state(plant, ctx)
+def _stepping_on_the_left(calc, feet):
+    """A context of the walking footstep calculator `calc` mid swing on the left foot at
+    0.3 m/s straight ahead, the capture region a 2 m square (nothing to move the step)."""
+    ctx = calc.CreateDefaultContext()
+    calc.GetInputPort("feet").FixValue(ctx, AbstractValue.Make(feet))
+    calc.GetInputPort("support_side").FixValue(ctx, [float(Side.LEFT)])
+    calc.GetInputPort("stepping").FixValue(ctx, [1.0])
+    calc.GetInputPort("walking_command").FixValue(ctx, [0.3, 0.0])
+    calc.GetInputPort("capture_region").FixValue(ctx, AbstractValue.Make(box(-1, -1, 1, 1)))
+    return ctx
 
 
 def test_schedule_interpolates_and_holds():
@@ -147,12 +149,7 @@ def test_terminal_swing_times_out(feet):
 def test_footstep_calculator_plans_at_swing_start_and_moves_only_when_it_must(feet):
     calc = WalkingFootstepCalculator(0.001, WalkingStepParams(step_time_gain=1.0, step_width=0.2,
                                                               region_margin=0.02))
-    ctx = calc.CreateDefaultContext()
-    calc.GetInputPort("feet").FixValue(ctx, AbstractValue.Make(feet))
-    calc.GetInputPort("support_side").FixValue(ctx, [float(Side.LEFT)])
-    calc.GetInputPort("stepping").FixValue(ctx, [1.0])
-    calc.GetInputPort("walking_command").FixValue(ctx, [0.3, 0.0])
-    calc.GetInputPort("capture_region").FixValue(ctx, AbstractValue.Make(box(-1, -1, 1, 1)))
+    ctx = _stepping_on_the_left(calc, feet)
     sim = Simulator(calc, ctx)
     sim.AdvanceTo(0.01)
     out = lambda name: calc.GetOutputPort(name).Eval(sim.get_context())  # noqa: E731
@@ -284,12 +281,7 @@ def test_a_moved_step_swings_faster_aims_at_the_icp_and_is_committed_near_its_ta
     longer moves."""
     params = WalkingStepParams(step_time_gain=1.0, step_width=0.2, region_margin=0.0, recovery_overshoot=0.0)
     calc = WalkingFootstepCalculator(0.001, params, 0.15, omega0=3.0)
-    ctx = calc.CreateDefaultContext()
-    calc.GetInputPort("feet").FixValue(ctx, AbstractValue.Make(feet))
-    calc.GetInputPort("support_side").FixValue(ctx, [float(Side.LEFT)])
-    calc.GetInputPort("stepping").FixValue(ctx, [1.0])
-    calc.GetInputPort("walking_command").FixValue(ctx, [0.3, 0.0])
-    calc.GetInputPort("capture_region").FixValue(ctx, AbstractValue.Make(box(-1, -1, 1, 1)))
+    ctx = _stepping_on_the_left(calc, feet)
     left = feet.reference[Side.LEFT, :2]
     calc.GetInputPort("icp").FixValue(ctx, left)          # over the stance foot: stays there
     calc.GetInputPort("time_to_step").FixValue(ctx, [0.3])
