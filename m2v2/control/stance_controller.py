@@ -291,6 +291,20 @@ def leg_wrench_at(fz: float, torque, R_foot: np.ndarray, p_vtp, p_body) -> np.nd
     return np.array([tx, ty, tz, -(b0 * d - c * b1) / det, -(a * b1 - b * b0) / det, fz])
 
 
+def flat_foot_torque(R_foot: np.ndarray, w_foot, kp: float, kd: float) -> np.ndarray:
+    """Torque [N m] (3, world) on a foot that turns its sole toward flat on the ground: PD
+    on the tilt of the foot's z axis from the world's (the rotation vector z_foot x z_world
+    with its angle, roll and pitch together; yaw is left alone) and on the foot's angular
+    velocity w_foot [rad/s] (world) without its vertical part; kp [N m/rad], kd [N m s/rad].
+    """
+    zx, zy, zz = float(R_foot[0, 2]), float(R_foot[1, 2]), float(R_foot[2, 2])
+    # z_foot x (0, 0, 1) = (zy, -zx, 0); its norm is sin(angle).
+    s = math.hypot(zx, zy)
+    k = math.atan2(s, zz) / s if s > 1e-12 else 1.0
+    wx, wy = float(w_foot[0]), float(w_foot[1])
+    return np.array([kp * k * zy - kd * wx, -kp * k * zx - kd * wy, 0.0])
+
+
 @dataclass
 class StanceParams:
     """Stance sub-controller gains (Sec. 4.5). Our values; the paper gives none.
@@ -314,6 +328,14 @@ class StanceParams:
     single_support_yaw_arm [m]: on one foot the yaw torque is limited to this times f_z, about
     what the sole's friction can hold (mu ~0.9 over a ~3 cm mean radius): asking more only
     spins the stance foot, which also ruins the leg-kinematics estimate.
+    flat_foot_fraction [-], flat_foot_kp [N m/rad], flat_foot_kd [N m s/rad]: in double
+    support, a stance leg whose support fraction is below flat_foot_fraction also gets ankle
+    torques that turn its sole flat (flat_foot_torque), scaled by 1 - fraction /
+    flat_foot_fraction (full on an unloaded foot, none at the threshold). Its Eq. 6-11
+    ankle torques are those of a leg that carries next to nothing, so nothing else holds
+    the foot: the rear foot of the wide stance after a sideways recovery step rolled onto
+    its edge and rose (BUILD_NOTES.md, "Push recovery while walking"). 0 gains: off (the
+    paper's).
     """
 
     k_ic: float = 1.5
@@ -328,6 +350,9 @@ class StanceParams:
     single_support_yaw_arm: float = 0.025
     outside_fallback: str = "line_vertex"
     double_support_edge_exit: bool = False
+    flat_foot_fraction: float = 0.0
+    flat_foot_kp: float = 0.0
+    flat_foot_kd: float = 0.0
 
     def validate(self, where: str = "stance") -> None:
         """Raises ValueError naming the bad field by its YAML path."""
@@ -341,6 +366,9 @@ class StanceParams:
         check.vector(where, "orientation_kd", self.orientation_kd, 3, lo=0.0)
         check.nonnegative(where, "single_support_yaw_arm", self.single_support_yaw_arm)
         check.choice(where, "outside_fallback", self.outside_fallback, OUTSIDE_FALLBACKS)
+        check.number(where, "flat_foot_fraction", self.flat_foot_fraction, lo=0.0, hi=1.0)
+        check.nonnegative(where, "flat_foot_kp", self.flat_foot_kp)
+        check.nonnegative(where, "flat_foot_kd", self.flat_foot_kd)
 
 
 @dataclass
@@ -376,7 +404,9 @@ class StanceController(LeafSystem):
       outside the stance foot (NaN: guide toward the ICP); `w_comp` (6, [tau; f] world, on
       the body at the pelvis origin, from the swing sub-controller; zero in double support);
       `desired_pelvis_rpy` (3) [rad], in double support with the yaw relative to the feet's
-      mean heading; `desired_pelvis_height` (1) [m].
+      mean heading; `desired_pelvis_height` (1) [m]; optional `hold_unloaded_feet` (1: > 0.5
+      holds an unloaded stance foot flat in double support, StanceParams.flat_foot_*;
+      unconnected: always, when those gains are set).
     Outputs: `stance_torque` (12) [N m], zero on swing-leg joints; for logging `desired_cop`
       (2), `virtual_toe_points` (4), `leg_support_fractions` (2), `fz` (1) [N], `body_torque` (3).
     """
@@ -418,6 +448,8 @@ class StanceController(LeafSystem):
         self._w_comp = self.DeclareVectorInputPort("w_comp", 6)
         self._rpy = self.DeclareVectorInputPort("desired_pelvis_rpy", 3)
         self._height = self.DeclareVectorInputPort("desired_pelvis_height", 1)
+        # Optional: when to hold an unloaded stance foot flat (walking: after a recovery step).
+        self._hold_flat = self.DeclareVectorInputPort("hold_unloaded_feet", 1)
         self._cache = self.DeclareCacheEntry(
             "stance_output", ValueProducer(allocate=lambda: AbstractValue.Make(StanceOutput()),
                                            calc=self._calc),
@@ -503,6 +535,9 @@ class StanceController(LeafSystem):
         torque = np.zeros(NUM_JOINTS)
         hold_links = (-plant.CalcGravityGeneralizedForces(ctx) if p.leg_gravity_compensation
                       else self._zero_hold)
+        hold_flat = p.flat_foot_fraction if not single and (
+            not self._hold_flat.HasValue(context) or self._hold_flat.Eval(context)[0] > 0.5) else 0.0
+        rates = self._state.Eval(context)[plant.num_positions():] if hold_flat > 0.0 else _NONE
         for i in legs:
             sole_z = feet.reference[i, 2]
             W = leg_wrench_at(fractions[i] * result.fz, fractions[i] * result.body_torque,
@@ -511,5 +546,14 @@ class StanceController(LeafSystem):
                                                       self._origin, self._feet[i], self._world)
             iv = self._leg_v[i]
             torque[6 * i:6 * i + 6] = J_leg[:, iv].T @ W + hold_links[iv]
+            if fractions[i] < hold_flat:
+                # J_leg is the pelvis's velocity relative to the foot: its angular rows for
+                # the ankle joints are minus their axes, and minus J_leg v_leg the foot's
+                # angular velocity relative to the pelvis.
+                w_foot = V_WB.rotational() - J_leg[:3, iv] @ rates[iv]
+                Ja = J_leg[:3, iv][:, 4:]
+                scale = 1.0 - fractions[i] / hold_flat
+                tau_foot = flat_foot_torque(feet.rotation[i], w_foot, p.flat_foot_kp, p.flat_foot_kd)
+                torque[6 * i + 4:6 * i + 6] -= scale * (Ja.T @ tau_foot)
         result.torque = torque
         value.set_value(result)

@@ -15,6 +15,7 @@ from shapely.geometry import Point, box
 
 from m2v2.control.stance_controller import (
     connecting_edges,
+    flat_foot_torque,
     height_force,
     icp_control_inside,
     icp_control_outside,
@@ -225,6 +226,23 @@ def test_jacobian_transpose_torques_produce_the_wrench_on_the_real_robot():
     assert moment == pytest.approx(W[:3], abs=0.5)
     cop, _ = center_of_pressure(results)
     assert cop == pytest.approx(p_vtp[:2], abs=0.005)
+
+
+def test_flat_foot_torque_turns_a_tilted_sole_back_flat():
+    """Rolled or pitched, the torque turns the foot back about the tilt's axis in proportion
+    to the tilt angle, whatever the foot's yaw; flat it is zero; the foot's rate is damped
+    about the horizontal axes only."""
+    kp, kd = 30.0, 0.3
+    assert flat_foot_torque(np.eye(3), np.zeros(3), kp, kd) == pytest.approx(np.zeros(3))
+    rolled = RotationMatrix.MakeXRotation(0.2).matrix()          # left edge up
+    assert flat_foot_torque(rolled, np.zeros(3), kp, kd) == pytest.approx([-kp * 0.2, 0.0, 0.0])
+    pitched = RotationMatrix.MakeYRotation(-0.3).matrix()        # toes up
+    assert flat_foot_torque(pitched, np.zeros(3), kp, kd) == pytest.approx([0.0, kp * 0.3, 0.0])
+    turned = RotationMatrix.MakeZRotation(1.0).multiply(RotationMatrix.MakeXRotation(0.2)).matrix()
+    tau = flat_foot_torque(turned, np.zeros(3), kp, kd)
+    assert np.linalg.norm(tau) == pytest.approx(kp * 0.2) and tau[2] == 0.0
+    assert tau[:2] == pytest.approx(-kp * 0.2 * turned[:2, 0])   # about the foot's own x axis
+    assert flat_foot_torque(np.eye(3), np.array([1.0, -2.0, 5.0]), kp, kd) == pytest.approx([-kd, 2 * kd, 0.0])
 
 
 def test_overlapping_feet_fall_back_to_the_line_between_their_centres():
