@@ -79,6 +79,21 @@ def swing_height(start_xy: np.ndarray, p_xy: np.ndarray, target_xy: np.ndarray, 
     return min(max(cruise_z, start_z), up, down)
 
 
+def within_reach(point: np.ndarray, hip: np.ndarray, reach: float) -> tuple[np.ndarray, bool]:
+    """The desired ankle position (3,) [m] moved along the line to the hip (3,) [m] until it
+    is at most `reach` [m] from it, and whether it had to be. A leg cannot put its ankle
+    farther from its hip than its length: chasing such a target straight-kneed, the IK's
+    answer and the PD torques jumped about (the hip pitch's between +345 and -281 N m from
+    one tick to the next) and the stance foot tipped over (BUILD_NOTES.md, "Push recovery
+    while walking")."""
+    dx, dy, dz = (float(point[k]) - float(hip[k]) for k in range(3))
+    d = math.sqrt(dx * dx + dy * dy + dz * dz)
+    if d <= reach:
+        return point, False
+    k = reach / d
+    return np.array([float(hip[0]) + k * dx, float(hip[1]) + k * dy, float(hip[2]) + k * dz]), True
+
+
 def quintic(s: float) -> float:
     """Quintic time scaling 10 s^3 - 15 s^4 + 6 s^5 on [0, 1] (zero rate and acceleration at
     both ends)."""
@@ -179,7 +194,9 @@ class SwingParams:
     ankle roll went unstable at ~50 Hz); terminal_ankle_gain: scale of the
     ankle gains in terminal swing (softer for impact); pre_swing_hip_torque [N m]: the
     constant hip pitch torque of pre-swing (negative flexes the hip), which unlocks the knee
-    while every other swing-leg torque is zero (Sec. 4.1.2).
+    while every other swing-leg torque is zero (Sec. 4.1.2);
+    max_reach [-]: the desired ankle is kept within this fraction of the straight leg's
+    hip-to-ankle length from the hip (within_reach); 0: not limited (the paper's).
     """
 
     max_acceleration: float = 6.0
@@ -195,6 +212,7 @@ class SwingParams:
     kd: list[float] = field(default_factory=lambda: [1.0, 15.0, 20.0, 10.0, 0.15, 0.15])
     terminal_ankle_gain: float = 0.3
     pre_swing_hip_torque: float = -8.0
+    max_reach: float = 0.0
 
     def validate(self, where: str = "swing") -> None:
         """Raises ValueError naming the bad field by its YAML path."""
@@ -208,6 +226,7 @@ class SwingParams:
         check.vector(where, "kd", self.kd, len(LEG_JOINTS), lo=0.0)
         check.number(where, "terminal_ankle_gain", self.terminal_ankle_gain, lo=0.0, hi=1.0)
         check.number(where, "pre_swing_hip_torque", self.pre_swing_hip_torque)
+        check.number(where, "max_reach", self.max_reach, lo=0.0, hi=1.0)
 
 
 def _as_slice(indices: np.ndarray) -> slice | np.ndarray:
@@ -251,6 +270,11 @@ class SwingLegModel:
         self.held_bodies = [[self.pelvis.index()] + [b.index() for b in self.links[s.other]] for s in Side]
         self.world_frame = plant.world_frame()
         self.forces = MultibodyForces(plant)
+        # The hip (the hip pitch joint's centre) and the straight leg's hip-to-ankle length.
+        self.hips = [plant.GetJointByName(f"{s.prefix}_hip_pitch").frame_on_child() for s in Side]
+        straight = plant.CreateDefaultContext()
+        self.leg_length = [float(np.linalg.norm(plant.CalcRelativeTransform(
+            straight, self.hips[s], self.foot_frames[s]).translation())) for s in Side]
         self._q_ik = plant.GetPositions(self.ik_context)
         self._origin = np.zeros(3)
 
@@ -479,6 +503,19 @@ class SwingController(LeafSystem):
                                   p.takeoff_slope, p.landing_slope, p.landing_height)
         R_des = interpolate_orientation(R0, z_rotation(yaw), s)
         z_prev = desired_prev[2] if previous_mode != SwingMode.NONE else z_sole + SOLE_DEPTH
+        stretched = None
+        if p.max_reach > 0.0:
+            # At the leg's reach (the straight rear leg of a wide stance, the body moving away):
+            # a held foot comes along toward the hip, and no reference asks the straight leg to
+            # extend further (below, its rate and acceleration away from the hip are dropped).
+            hip = plant.CalcRelativeTransform(ctx, m.world_frame, m.hips[leg]).translation()
+            reach = p.max_reach * m.leg_length[leg]
+            if mode == SwingMode.HOLD:
+                reached, _ = within_reach(np.array([pos[0], pos[1], z_sole + SOLE_DEPTH]), hip, reach)
+                pos, z_sole = reached[:2], float(reached[2]) - SOLE_DEPTH
+            out = np.array([pos[0] - hip[0], pos[1] - hip[1], z_sole + SOLE_DEPTH - hip[2]])
+            if float(np.linalg.norm(out)) >= reach:
+                stretched = out / np.linalg.norm(out)
         z_des = z_sole + SOLE_DEPTH
         X_WF_des = RigidTransform(RotationMatrix(R_des), [pos[0], pos[1], z_des])
         vz = (z_des - z_prev) / self._dt
@@ -510,6 +547,11 @@ class SwingController(LeafSystem):
         rhs[:, 0] = (float(vel[0]) - vpx - (wy * rz - wz * ry), float(vel[1]) - vpy - (wz * rx - wx * rz),
                      vz - vpz - (wx * ry - wy * rx))
         rhs[:, 1] = (float(acc[0]), float(acc[1]), az)
+        if stretched is not None:
+            # The foot's rate relative to the pelvis is its rate relative to the hip: drop what
+            # points away from the hip (DLS at the straight knee turns it into large joint rates).
+            radial = stretched @ rhs
+            rhs -= np.outer(stretched, np.maximum(radial, 0.0))
         # Both through one factorization: the two right-hand sides as columns.
         rates = np.zeros((6, 2))
         rates[:3, 0] = R_PW @ -w_P                 # hold the foot's orientation in world

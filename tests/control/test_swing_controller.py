@@ -18,6 +18,7 @@ from m2v2.control.swing_controller import (
     static_wrench_of,
     swing_height,
     swing_inverse_dynamics,
+    within_reach,
 )
 from m2v2.model import Posture, standing_state
 
@@ -89,6 +90,21 @@ def test_ik_converges_and_stays_finite_near_the_straight_knee(model):
     assert np.all(np.isfinite(q_far)) and q_far[3] < 0.1
     dq = damped_least_squares(J, np.ones(6), 0.03)
     assert np.all(np.isfinite(dq)) and np.linalg.norm(dq) < 1e3
+
+
+def test_a_target_beyond_the_legs_reach_comes_toward_the_hip(model):
+    """Within reach the target is kept; beyond it, it moves along the line to the hip until
+    it is `reach` away. The straight leg's hip-to-ankle length is the model's (the thigh and
+    shank of Table A1, about 0.92 m)."""
+    hip = np.array([0.0, -0.09, 1.0])
+    near = np.array([0.1, -0.1, 0.2])
+    point, moved = within_reach(near, hip, 0.9)
+    assert not moved and point is near
+    far = np.array([-0.5, -0.2, 0.1])
+    point, moved = within_reach(far, hip, 0.9)
+    assert moved and np.linalg.norm(point - hip) == pytest.approx(0.9)
+    assert np.cross(point - hip, far - hip) == pytest.approx(np.zeros(3), abs=1e-12)
+    assert model.leg_length[0] == pytest.approx(model.leg_length[1]) and 0.85 < model.leg_length[0] < 1.0
 
 
 def test_inverse_dynamics_agrees_with_drake(model):
