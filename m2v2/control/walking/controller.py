@@ -119,6 +119,10 @@ def build_walking_controller(plant: MultibodyPlant, period: float, posture: Post
     b.Connect(blocks.capture.GetOutputPort("icp"), footstep.GetInputPort("icp"))
     b.Connect(machine.GetOutputPort("time_to_step"), footstep.GetInputPort("time_to_step"))
     b.Connect(footstep.GetOutputPort("step_moved"), machine.GetInputPort("step_moved"))
+    # After a recovery step the unloaded rear foot may be held flat (StanceParams.flat_foot_*)
+    # and the next step planned from where the swing foot is too (max_travel_after_recovery).
+    b.Connect(machine.GetOutputPort("after_recovery"), blocks.stance.GetInputPort("hold_unloaded_feet"))
+    b.Connect(machine.GetOutputPort("after_recovery"), footstep.GetInputPort("after_recovery"))
     b.Connect(machine.GetOutputPort("desired_pelvis_rpy"), blocks.stance.GetInputPort("desired_pelvis_rpy"))
     # Terminal stance: the stance controller sees the stance foot cut to its toe strip, so
     # the CoP goes to the front edge and the heel may rise (Sec. 4.1).

@@ -50,7 +50,14 @@ class WalkingStepParams:
     landing, away from the stance foot (the landing comes later than the soonest, and an ICP
     at the new foot's centre was already past its shrunk edge once the CoP was there);
     max_recovery_step [m]: while nothing is capturable in one step, the step goes toward the
-    ICP, at most this far from the stance foot's reference point."""
+    ICP, at most this far from the stance foot's reference point;
+    max_travel_after_recovery [m]: the step after a recovery step (the `after_recovery`
+    input) is planned from where the swing foot is: shortened so that the swing foot travels
+    no more than this along the walking direction (an undisturbed swing travels two step
+    lengths, 0.7 m; 0, the default: not limited, the paper's). Planned from the stance foot
+    alone it began 0.85 m behind its target, and the desired ICP ran 0.35 m ahead of the
+    stance foot while the swing foot was still behind it (BUILD_NOTES.md, "Push recovery
+    while walking")."""
 
     step_time_gain: float = 0.85
     max_step_length: float = 0.40
@@ -64,6 +71,7 @@ class WalkingStepParams:
     commit_distance: float = 0.10
     recovery_overshoot: float = 0.04
     max_recovery_step: float = 0.55
+    max_travel_after_recovery: float = 0.0
 
     def validate(self, where: str = "footstep") -> None:
         """Raises ValueError naming the bad field by its YAML path."""
@@ -79,18 +87,26 @@ class WalkingStepParams:
         check.nonnegative(where, "commit_distance", self.commit_distance)
         check.nonnegative(where, "recovery_overshoot", self.recovery_overshoot)
         check.positive(where, "max_recovery_step", self.max_recovery_step)
+        check.nonnegative(where, "max_travel_after_recovery", self.max_travel_after_recovery)
 
 
 def walking_step(stance_reference: np.ndarray, stance_yaw: float, swing_side: Side, speed: float,
-                 heading: float, p: WalkingStepParams) -> tuple[np.ndarray, float]:
+                 heading: float, p: WalkingStepParams,
+                 swing_reference: np.ndarray | None = None) -> tuple[np.ndarray, float]:
     """Sec. 4.3.2: the initial step, as (the swing foot's contact reference point (2,) [m],
     its yaw [rad]). The yaw turns toward `heading` by at most max_turn from the stance foot's;
     the step goes gain x speed forward and step_width to the swing side, in the frame halfway
-    between the two feet's yaws (so a turn does not make the feet cross)."""
+    between the two feet's yaws (so a turn does not make the feet cross). With
+    `swing_reference` (the swing foot's contact reference point (2,) [m]; the step after a
+    recovery step), the step is shortened so that the swing foot travels at most
+    max_travel_after_recovery forward, and no shorter than beside the stance foot."""
     yaw = stance_yaw + float(np.clip(wrap_angle(heading - stance_yaw), -p.max_turn, p.max_turn))
     mid = stance_yaw + 0.5 * wrap_angle(yaw - stance_yaw)
     length = min(p.step_time_gain * max(speed, 0.0), p.max_step_length)
     c, s = math.cos(mid), math.sin(mid)
+    if swing_reference is not None and p.max_travel_after_recovery > 0.0:
+        behind = float(c * (stance_reference[0] - swing_reference[0]) + s * (stance_reference[1] - swing_reference[1]))
+        length = min(length, max(p.max_travel_after_recovery - behind, 0.0))
     lateral = swing_side.sign * p.step_width
     offset = np.array([c * length - s * lateral, s * length + c * lateral])
     return np.asarray(stance_reference, dtype=float)[:2] + offset, wrap_angle(yaw)
@@ -167,7 +183,9 @@ class WalkingFootstepCalculator(LeafSystem):
       (abstract list of shapely Polygons, the state machine's on stepping stones: where the
       step's contact reference point may go, the stones shrunk by the foot; unconnected on
       flat ground). With it, the initial step is moved onto the nearest foothold, and the
-      step is kept in the capture region cut to the footholds (m2v2.control.stones).
+      step is kept in the capture region cut to the footholds (m2v2.control.stones);
+      optional `after_recovery` (1, the state machine's: > 0.5 when the step about to be
+      planned follows a recovery step; then walking_step plans it from the swing foot too).
     Outputs: `step_target` (3: swing ankle x, y [m], yaw [rad]; NaN when no step is planned),
       `guide_point` (2, Eq. 3 [m]; NaN when none), `planned_step` (3: the initial step's
       contact reference point x, y [m] and yaw [rad], before any adjustment),
@@ -194,6 +212,7 @@ class WalkingFootstepCalculator(LeafSystem):
         self._icp = self.DeclareVectorInputPort("icp", 2)
         self._time_to_step = self.DeclareVectorInputPort("time_to_step", 1)
         self._allowable = self.DeclareAbstractInputPort("foothold_regions", AbstractValue.Make([Polygon()]))
+        self._after_recovery = self.DeclareVectorInputPort("after_recovery", 1)
         self._xd = self.DeclareDiscreteState(np.array(_NO_STEP))
         self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._update)
         state_only = {self.xd_ticket()}
@@ -250,8 +269,9 @@ class WalkingFootstepCalculator(LeafSystem):
             speed, heading = self._command.Eval(context)
             R = feet.rotation[stance]
             stance_yaw = math.atan2(R[1, 0], R[0, 0])
+            after = self._after_recovery.HasValue(context) and self._after_recovery.Eval(context)[0] > 0.5
             ref, x.yaw = walking_step(feet.reference[stance, :2], stance_yaw, stance.other, speed,
-                                      heading, p)
+                                      heading, p, feet.reference[stance.other, :2] if after else None)
             if self._allowable.HasValue(context):
                 ref = keep_on_stones(ref, self._allowable.Eval(context), p.region_margin)
             x.init_x, x.init_y, x.speed = ref[0], ref[1], max(speed, 0.0)

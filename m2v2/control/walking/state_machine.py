@@ -64,6 +64,13 @@ class WalkingTaskParams:
     front foot (a push in loading took the
     ICP beside the front foot and the robot waited there for it while it ran out;
     undisturbed loading lasts 0.1-0.33 s);
+    recovery_lift_fraction [-]: in the loading after a recovery step, pre-swing begins once
+    the ICP is over the front foot's sole no more than this fraction of the sole's length
+    behind its middle (0.5: anywhere on the sole); recovery_hold: the swing that follows
+    then holds the foot up (SwingMode.HOLD) until the ICP is no more than
+    recovery_swing_fraction [-] behind the middle, at most max_loading_time (tried with
+    lift fraction 0.5 to lift the dragged rear foot at once; not the default: BUILD_NOTES.md,
+    "Push recovery while walking");
     toe_off_depth [m]: in terminal stance the CoP is kept within this of the stance foot's
     front edge; min_step_width [m]: the allowable CoP region keeps the step's reference point
     at least this far to the swing side of the stance foot's (no cross-over, no overlap);
@@ -90,6 +97,9 @@ class WalkingTaskParams:
     swing_icp_fraction: float = 1.0
     toe_off_depth: float = 0.04
     max_loading_time: float = 0.45
+    recovery_lift_fraction: float = 0.25
+    recovery_hold: bool = False
+    recovery_swing_fraction: float = 0.25
     min_step_width: float = 0.15
     stone_margin: float = 0.02
     body_yaw_lead: float = 0.5
@@ -104,6 +114,8 @@ class WalkingTaskParams:
             check.nonnegative(where, name, getattr(self, name))
         check.number(where, "icp_toe_offset", self.icp_toe_offset)
         check.number(where, "loading_fraction", self.loading_fraction, lo=0.0, hi=1.0)
+        check.number(where, "recovery_lift_fraction", self.recovery_lift_fraction, lo=0.0, hi=0.5)
+        check.number(where, "recovery_swing_fraction", self.recovery_swing_fraction, lo=-0.5, hi=0.5)
         check.number(where, "swing_icp_fraction", self.swing_icp_fraction, lo=0.0, hi=2.0)
         check.number(where, "body_yaw_lead", self.body_yaw_lead, lo=0.0, hi=1.0)
         check.number(where, "body_roll", self.body_roll, lo=-0.3, hi=0.3)
@@ -143,13 +155,16 @@ class WalkingMemory:
     """What the walking transitions remember besides the state: when pre-swing began (NaN:
     still loading), when the swing began, whether the step under way closes (ends in a
     stop), how many steps have been taken, and whether the step that began this loading was
-    a recovery step (the capture region moved it)."""
+    a recovery step (the capture region moved it; kept through the swing that follows, until
+    the next touchdown), and whether the swing foot is held up (lifted, not yet stepping)
+    after a recovery step."""
 
     pre_swing_since: float = math.nan
     swing_since: float = math.nan
     closing: bool = False
     steps_taken: int = 0
     recovery: bool = False
+    holding: bool = False
 
 
 def legs_in_stance(state: ControllerState, memory: WalkingMemory) -> np.ndarray:
@@ -168,6 +183,8 @@ def swing_mode(state: ControllerState, memory: WalkingMemory) -> SwingMode:
         return SwingMode.NONE if math.isnan(memory.pre_swing_since) else SwingMode.PRE_SWING
     if is_terminal(state):
         return SwingMode.TERMINAL
+    if state.single_support and memory.holding:
+        return SwingMode.HOLD
     return SwingMode.STEP if state.single_support else SwingMode.NONE
 
 
@@ -180,7 +197,7 @@ def walking_transition(state: ControllerState, time_in_state: float, t: float, i
     (next state, updated memory)."""
     p = params
     m = WalkingMemory(memory.pre_swing_since, memory.swing_since, memory.closing, memory.steps_taken,
-                      memory.recovery)
+                      memory.recovery, memory.holding)
     if state == ControllerState.STOP_IN_DOUBLE_SUPPORT:
         if speed > p.start_speed and time_in_state >= p.min_stop_time:
             return transfer_state(Side.from_name(p.first_stance)), m
@@ -209,13 +226,13 @@ def walking_transition(state: ControllerState, time_in_state: float, t: float, i
             # already beyond its toes (then the step is all the more urgent).
             if ahead >= (p.loading_fraction - 0.5) * length and _within_width(feet, side, icp):
                 m.pre_swing_since = t
-            elif m.recovery and ahead >= -0.25 * length and feet.polygons[side].covers(
+            elif m.recovery and ahead >= -p.recovery_lift_fraction * length and feet.polygons[side].covers(
                     Point(float(icp[0]), float(icp[1]))):
                 # After a recovery step the ICP over the front foot's sole, past its rear
-                # quarter, is enough: it may stay behind the foot's middle, and the rear leg,
-                # all its load gone, rose and rolled 0.7 rad while loading waited; lifted with
-                # the ICP at the heel, the swing's push tipped the stance foot over its heel
-                # (BUILD_NOTES.md).
+                # quarter (recovery_lift_fraction), is enough: it may stay behind the foot's
+                # middle, and the rear leg, all its load gone, rose and rolled 0.7 rad while
+                # loading waited; lifted with the ICP at the heel, the swing's push tipped the
+                # stance foot over its heel (BUILD_NOTES.md).
                 m.pre_swing_since = t
             elif time_in_state >= p.max_loading_time or (_toward_rear_side(feet, side, icp) and not support_polygon(
                     feet.polygons, np.ones(2, dtype=bool)).covers(Point(float(icp[0]), float(icp[1])))):
@@ -227,11 +244,20 @@ def walking_transition(state: ControllerState, time_in_state: float, t: float, i
                 m.pre_swing_since = t
             return state, m
         if t - m.pre_swing_since >= p.pre_swing_time:
-            m.pre_swing_since, m.swing_since, m.recovery = math.nan, t, False
+            m.pre_swing_since, m.swing_since = math.nan, t
             m.closing = speed <= p.start_speed
+            # After a recovery step the foot lifts with the ICP anywhere over the front sole
+            # and is held up until the ICP is far enough along it for the swing to start: a
+            # swing begun with the ICP at the heel tipped the stance foot over it.
+            m.holding = p.recovery_hold and m.recovery and not _far_enough(feet, side, icp,
+                                                                           p.recovery_swing_fraction)
             return single_support_state(side), m
         return state, m
     swing_time = t - m.swing_since
+    if m.holding:
+        if _far_enough(feet, side, icp, p.recovery_swing_fraction) or swing_time >= p.max_loading_time:
+            m.holding = False
+        return state, m
     landed = swing_sole_height <= p.touchdown_height and swing_time >= p.touchdown_min_time
     if state == single_support_state(side):
         if landed:
@@ -243,6 +269,11 @@ def walking_transition(state: ControllerState, time_in_state: float, t: float, i
     if landed or time_in_state >= p.touchdown_timeout:
         return _touchdown(side, m, step_moved)
     return state, m
+
+
+def _far_enough(feet: FeetState, side: Side, icp: np.ndarray, fraction: float) -> bool:
+    # The ICP no more than `fraction` of the sole's length behind `side`'s middle.
+    return foot_frame_x(feet, side, icp) >= -fraction * _foot_length_ahead(feet, side)
 
 
 def _foot_length_ahead(feet: FeetState, side: Side) -> float:
@@ -316,7 +347,7 @@ def desired_icp_for_walking(state: ControllerState, feet: FeetState, memory: Wal
 #: [s], and the WalkingMemory.
 WalkingMachineState = namedview("WalkingMachineState",
                                 ["state", "entered", "pre_swing_since", "swing_since", "closing", "steps_taken",
-                                 "recovery"])
+                                 "recovery", "holding"])
 
 
 class WalkingStateMachine(LeafSystem):
@@ -330,7 +361,9 @@ class WalkingStateMachine(LeafSystem):
       (1) [s], `legs_in_stance` (2), `support_side` (1: Side value, -1 none), `swing_mode`
       (1, SwingMode), `stepping` (1: 1 in mid and terminal swing), `steps_taken` (1),
       `time_to_step` (1) [s]: t_s,min - t for the capture region, `toe_off` (1: 1 in terminal
-      stance: the CoP on the stance foot's front edge);
+      stance: the CoP on the stance foot's front edge), `after_recovery` (1: 1 from the
+      touchdown of a step the capture region moved until the next touchdown: the loading
+      after a recovery step and the swing that follows it);
     and reading `feet`: `desired_icp` (2) [m], `support_polygon` (abstract Polygon),
       `allowable_cop_regions` (abstract list of Polygons: A of Algorithm 1, where the CoP may
       be), `foothold_regions` (abstract list of Polygons: where the step's contact reference
@@ -388,6 +421,7 @@ class WalkingStateMachine(LeafSystem):
         vec("time_to_step", 1, self._time_to_step,
             {self.xd_ticket(), self.time_ticket(), self._feet.ticket(), self._target.ticket()})
         vec("toe_off", 1, lambda c: float(is_terminal(self._state(c))))
+        vec("after_recovery", 1, lambda c: self._x(c).recovery)
         vec("desired_icp", 2, lambda c: desired_icp_for_walking(
             self._state(c), self._feet.Eval(c), self._memory(c), self._guide.Eval(c), self._params),
             {self.xd_ticket(), self._feet.ticket(), self._guide.ticket()})
@@ -417,7 +451,7 @@ class WalkingStateMachine(LeafSystem):
     def _memory(self, context) -> WalkingMemory:
         x = self._x(context)
         return WalkingMemory(x.pre_swing_since, x.swing_since, bool(x.closing), int(x.steps_taken),
-                             bool(x.recovery))
+                             bool(x.recovery), bool(x.holding))
 
     def _time_to_step(self, context) -> float:
         x = self._x(context)
@@ -512,5 +546,5 @@ class WalkingStateMachine(LeafSystem):
                                     self._done.Eval(context)[0] > 0.5, moved)
         out = WalkingMachineState(np.array([float(nxt), t if nxt != state else x.entered, m.pre_swing_since,
                                             m.swing_since, float(m.closing), float(m.steps_taken),
-                                            float(m.recovery)]))
+                                            float(m.recovery), float(m.holding)]))
         discrete_state.set_value(self._xd, out[:])

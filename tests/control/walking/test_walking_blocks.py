@@ -68,6 +68,28 @@ def test_step_length_is_gain_times_speed_and_width_is_constant():
     assert ref == pytest.approx([0.0, 0.2])
 
 
+def test_the_step_after_a_recovery_step_limits_the_swing_foots_travel():
+    """Planned from the swing foot too, the step is shortened so that the foot travels at
+    most max_travel_after_recovery forward, and never lands behind the stance foot; a swing
+    foot no further behind than usual gets the ordinary step."""
+    p = WalkingStepParams(step_time_gain=1.0, step_width=0.2, max_travel_after_recovery=0.7)
+    stance = np.array([1.0, 0.1])
+    ordinary, _ = walking_step(stance, 0.0, Side.RIGHT, 0.35, 0.0, p)
+    off = WalkingStepParams(step_time_gain=1.0, step_width=0.2)      # the default: not limited
+    assert walking_step(stance, 0.0, Side.RIGHT, 0.35, 0.0, off, swing_reference=np.array([0.1, -0.1]))[0] == \
+        pytest.approx(ordinary)
+    ref, _ = walking_step(stance, 0.0, Side.RIGHT, 0.35, 0.0, p, swing_reference=np.array([0.65, -0.1]))
+    assert ref == pytest.approx(ordinary)
+    ref, _ = walking_step(stance, 0.0, Side.RIGHT, 0.35, 0.0, p, swing_reference=np.array([0.4, 0.0]))
+    assert ref == pytest.approx([1.1, -0.1])     # 0.6 m behind: 0.1 m ahead of the stance foot
+    ref, _ = walking_step(stance, 0.0, Side.RIGHT, 0.35, 0.0, p, swing_reference=np.array([0.1, -0.1]))
+    assert ref == pytest.approx([1.0, -0.1])     # beside it, not behind
+    # Along the walking direction: turned 90 degrees, "behind" is -y.
+    ref, _ = walking_step(stance, math.pi / 2, Side.RIGHT, 0.35, math.pi / 2, p,
+                          swing_reference=np.array([1.2, -0.5]))
+    assert ref == pytest.approx([1.2, 0.2])
+
+
 def test_step_yaw_turns_toward_the_heading_at_most_max_turn():
     p = WalkingStepParams(max_turn=0.3)
     _, yaw = walking_step(np.zeros(2), 0.0, Side.LEFT, 0.3, math.pi / 2, p)
@@ -338,7 +360,8 @@ def test_loading_steps_on_when_a_push_carries_the_icp_out_toward_the_rear_foot(f
 def test_after_a_recovery_step_loading_needs_the_icp_over_the_front_foot_only(feet):
     """A touchdown of a moved step is remembered; in that loading the ICP over the front
     foot's sole behind its middle (past its rear quarter) lifts the other foot, where after an
-    ordinary step it waits."""
+    ordinary step it waits. The swing that follows still knows it follows a recovery step (its
+    step may be planned from the swing foot too) until the touchdown of an unmoved step."""
     S = ControllerState
     swing = S.RIGHT_MID_STANCE_LEFT_MID_SWING
     state, m = _t(swing, feet, WalkingMemory(swing_since=1.0), feet.reference[Side.LEFT, :2], t=1.5,
@@ -350,8 +373,46 @@ def test_after_a_recovery_step_loading_needs_the_icp_over_the_front_foot_only(fe
     behind_middle = feet.reference[Side.LEFT, :2] - [0.03, 0.0]
     _, ordinary = _t(state, feet, WalkingMemory(), behind_middle, t=2.0, time_in_state=0.05)
     assert math.isnan(ordinary.pre_swing_since)
+    at_heel = feet.reference[Side.LEFT, :2] - [0.09, 0.0]        # the sole begins 0.11 m behind
+    _, waiting = _t(state, feet, m, at_heel, t=2.0, time_in_state=0.05)
+    assert math.isnan(waiting.pre_swing_since)
     _, after = _t(state, feet, m, behind_middle, t=2.0, time_in_state=0.05)
     assert after.pre_swing_since == 2.0
-    # ... and a swing begun from it is an ordinary one again.
-    state, after = _t(state, feet, after, behind_middle, t=2.1, time_in_state=0.15)
-    assert state == S.LEFT_MID_STANCE_RIGHT_MID_SWING and not after.recovery
+    state, after = _t(state, feet, after, behind_middle, t=2.06, time_in_state=0.1)
+    assert state == S.LEFT_MID_STANCE_RIGHT_MID_SWING and after.recovery and not after.holding
+    state, after = _t(state, feet, after, behind_middle, t=2.8, time_in_state=0.75, height=0.0)
+    assert state == S.RIGHT_LOADING_LEFT_PRE_SWING and not after.recovery
+
+
+def test_after_a_recovery_step_the_rear_foot_may_lift_at_once_and_be_held_until_the_icp_moves_on(feet):
+    """With recovery_lift_fraction 0.5 and recovery_hold, the ICP anywhere over the front
+    sole lifts the other foot after a recovery step, and the swing holds that foot up while
+    the ICP is behind the sole's rear quarter, then steps; a hold ends at the latest
+    max_loading_time into the swing."""
+    S = ControllerState
+    P = WalkingTaskParams(recovery_lift_fraction=0.5, recovery_hold=True)
+    loading = S.LEFT_LOADING_RIGHT_PRE_SWING
+    m = WalkingMemory(recovery=True)
+    at_heel = feet.reference[Side.LEFT, :2] - [0.09, 0.0]
+    _, after = _t(loading, feet, m, at_heel, t=2.0, time_in_state=0.05, params=P)
+    assert after.pre_swing_since == 2.0
+    _, off_the_sole = _t(loading, feet, m, at_heel - [0.03, 0.0], t=2.0, time_in_state=0.05, params=P)
+    assert math.isnan(off_the_sole.pre_swing_since)
+    state, after = _t(loading, feet, after, at_heel, t=2.06, time_in_state=0.1, params=P)
+    assert state == S.LEFT_MID_STANCE_RIGHT_MID_SWING and after.recovery and after.holding
+    assert swing_mode(state, after) == SwingMode.HOLD
+    # Held: no touchdown while the foot is near the ground; released once the ICP is past the
+    # rear quarter (5.5 cm behind the middle).
+    state, after = _t(state, feet, after, at_heel, t=2.3, time_in_state=0.25, height=0.0, params=P)
+    assert state == S.LEFT_MID_STANCE_RIGHT_MID_SWING and after.holding
+    behind_middle = feet.reference[Side.LEFT, :2] - [0.03, 0.0]
+    state, after = _t(state, feet, after, behind_middle, t=2.35, time_in_state=0.3, params=P)
+    assert not after.holding and swing_mode(state, after) == SwingMode.STEP and after.recovery
+    # The ICP past the rear quarter when the swing begins: no hold at all.
+    _, m2 = _t(loading, feet, WalkingMemory(pre_swing_since=2.0, recovery=True), behind_middle, t=2.06,
+               time_in_state=0.1, params=P)
+    assert not m2.holding
+    held = WalkingMemory(swing_since=2.0, recovery=True, holding=True)
+    _, m3 = _t(S.LEFT_MID_STANCE_RIGHT_MID_SWING, feet, held, at_heel, t=2.0 + P.max_loading_time,
+               time_in_state=0.5, params=P)
+    assert not m3.holding
