@@ -20,8 +20,10 @@ from m2v2.model import (
     FOOT_BODIES,
     GRAVITY,
     LEG_JOINTS,
+    MOMENT_ARMS,
     NUM_JOINTS,
     PELVIS,
+    SEA_MAX_FORCE,
     SOLE_DEPTH,
     Side,
     joint_position_indices,
@@ -92,6 +94,18 @@ def within_reach(point: np.ndarray, hip: np.ndarray, reach: float) -> tuple[np.n
         return point, False
     k = reach / d
     return np.array([float(hip[0]) + k * dx, float(hip[1]) + k * dy, float(hip[2]) + k * dz]), True
+
+
+def feasible_share(bias: np.ndarray, dynamic: np.ndarray, limit: np.ndarray) -> float:
+    """The largest k in [0, 1] with |bias + k dynamic| <= limit for every joint (where the
+    bias alone is within its limit; a joint whose bias already exceeds it does not count):
+    how much of the desired swing acceleration's torques the actuators can deliver."""
+    k = 1.0
+    for b, d, lim in zip(bias.tolist(), dynamic.tolist(), limit.tolist()):
+        if abs(b) > lim or abs(b + d) <= lim:
+            continue
+        k = min(k, ((lim if d > 0 else -lim) - b) / d)
+    return max(k, 0.0)
 
 
 def quintic(s: float) -> float:
@@ -197,6 +211,11 @@ class SwingParams:
     while every other swing-leg torque is zero (Sec. 4.1.2);
     max_reach [-]: the desired ankle is kept within this fraction of the straight leg's
     hip-to-ankle length from the hip (within_reach); 0: not limited (the paper's).
+    feasible_feedforward: scale the swing's desired joint accelerations down until their
+    inverse-dynamics torques are within the SEAs' effort limits (feasible_share), in both the
+    swing torques and W_comp. Unscaled, a swing target thrown about by a noisy capture
+    region (the estimator run of walk_push.yaml) put +-1000 N m into W_comp's pitch every
+    few ticks, which the stance leg's saturated joints could not deliver either.
     """
 
     max_acceleration: float = 6.0
@@ -213,6 +232,7 @@ class SwingParams:
     terminal_ankle_gain: float = 0.3
     pre_swing_hip_torque: float = -8.0
     max_reach: float = 0.0
+    feasible_feedforward: bool = False
 
     def validate(self, where: str = "swing") -> None:
         """Raises ValueError naming the bad field by its YAML path."""
@@ -398,6 +418,7 @@ class SwingController(LeafSystem):
         self._kp, self._kd = np.asarray(params.kp, dtype=float), np.asarray(params.kd, dtype=float)
         self._kp_terminal, self._kd_terminal = self._kp.copy(), self._kd.copy()
         self._kp_terminal[4:] *= params.terminal_ankle_gain   # softer ankles for the impact
+        self._effort = SEA_MAX_FORCE * np.asarray(MOMENT_ARMS, dtype=float)
         self._kd_terminal[4:] *= params.terminal_ankle_gain
         self._state = self.DeclareVectorInputPort("estimated_state", plant.num_multibody_states())
         self._stance = self.DeclareVectorInputPort("legs_in_stance", 2)
@@ -559,6 +580,10 @@ class SwingController(LeafSystem):
         qd_d, qdd_d = damped_least_squares(J, rates, p.ik_damping).T
 
         tau_id, w_comp = swing_inverse_dynamics(m, leg, qdd_d, self._forces)
+        if p.feasible_feedforward and np.any(np.abs(tau_id) > self._effort):
+            tau_0, w_0 = swing_inverse_dynamics(m, leg, np.zeros_like(qdd_d), self._forces)
+            k = feasible_share(tau_0, tau_id - tau_0, self._effort)
+            tau_id, w_comp = tau_0 + k * (tau_id - tau_0), w_0 + k * (w_comp - w_0)
         terminal = mode == SwingMode.TERMINAL
         kp = self._kp_terminal if terminal else self._kp
         kd = self._kd_terminal if terminal else self._kd

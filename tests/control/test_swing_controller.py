@@ -13,6 +13,7 @@ from m2v2.control.swing_controller import (
     SwingLegModel,
     bang_zero_bang_step,
     damped_least_squares,
+    feasible_share,
     interpolate_orientation,
     quintic,
     static_wrench_of,
@@ -105,6 +106,16 @@ def test_a_target_beyond_the_legs_reach_comes_toward_the_hip(model):
     assert moved and np.linalg.norm(point - hip) == pytest.approx(0.9)
     assert np.cross(point - hip, far - hip) == pytest.approx(np.zeros(3), abs=1e-12)
     assert model.leg_length[0] == pytest.approx(model.leg_length[1]) and 0.85 < model.leg_length[0] < 1.0
+
+
+def test_the_feasible_share_keeps_every_joint_within_its_limit():
+    limit = np.array([50.0, 80.0])
+    assert feasible_share(np.array([10.0, 0.0]), np.array([20.0, -40.0]), limit) == 1.0
+    k = feasible_share(np.array([10.0, -20.0]), np.array([80.0, -120.0]), limit)
+    assert k == pytest.approx(0.5)        # joint 1 reaches -80 at k = 0.5, joint 0 stays within
+    assert np.all(np.abs(np.array([10.0, -20.0]) + k * np.array([80.0, -120.0])) <= limit + 1e-12)
+    # A bias already beyond its limit does not stop the other joints.
+    assert feasible_share(np.array([60.0, 0.0]), np.array([10.0, 40.0]), limit) == 1.0
 
 
 def test_inverse_dynamics_agrees_with_drake(model):
