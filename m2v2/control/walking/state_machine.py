@@ -70,7 +70,9 @@ class WalkingTaskParams:
     then holds the foot up (SwingMode.HOLD) until the ICP is no more than
     recovery_swing_fraction [-] behind the middle, at most max_loading_time (tried with
     lift fraction 0.5 to lift the dragged rear foot at once; not the default: BUILD_NOTES.md,
-    "Push recovery while walking");
+    "Push recovery while walking"); recovery_lead_distance [m]: in the swing after a
+    recovery step the desired ICP leads toward the guide point only as the swing foot comes
+    within this of its step (desired_icp_for_walking; 0, the default: from the start);
     toe_off_depth [m]: in terminal stance the CoP is kept within this of the stance foot's
     front edge; min_step_width [m]: the allowable CoP region keeps the step's reference point
     at least this far to the swing side of the stance foot's (no cross-over, no overlap);
@@ -100,6 +102,7 @@ class WalkingTaskParams:
     recovery_lift_fraction: float = 0.25
     recovery_hold: bool = False
     recovery_swing_fraction: float = 0.25
+    recovery_lead_distance: float = 0.0
     min_step_width: float = 0.15
     stone_margin: float = 0.02
     body_yaw_lead: float = 0.5
@@ -116,6 +119,7 @@ class WalkingTaskParams:
         check.number(where, "loading_fraction", self.loading_fraction, lo=0.0, hi=1.0)
         check.number(where, "recovery_lift_fraction", self.recovery_lift_fraction, lo=0.0, hi=0.5)
         check.number(where, "recovery_swing_fraction", self.recovery_swing_fraction, lo=-0.5, hi=0.5)
+        check.nonnegative(where, "recovery_lead_distance", self.recovery_lead_distance)
         check.number(where, "swing_icp_fraction", self.swing_icp_fraction, lo=0.0, hi=2.0)
         check.number(where, "body_yaw_lead", self.body_yaw_lead, lo=0.0, hi=1.0)
         check.number(where, "body_roll", self.body_roll, lo=-0.3, hi=0.3)
@@ -328,17 +332,27 @@ def soonest_landing(swing_reference: np.ndarray, swing_velocity: np.ndarray, ste
 
 
 def desired_icp_for_walking(state: ControllerState, feet: FeetState, memory: WalkingMemory,
-                            guide: np.ndarray, params: WalkingTaskParams) -> np.ndarray:
+                            guide: np.ndarray, params: WalkingTaskParams,
+                            step_target: np.ndarray | None = None) -> np.ndarray:
     """Sec. 4.5.3, walking: in double support near the toes of the leading foot (the centroid
     of the support polygon when stopped); in single support outside the stance foot toward
-    the upcoming step (the guide point)."""
+    the upcoming step (the guide point). In the swing after a recovery step, with
+    recovery_lead_distance set and `step_target` (ankle x, y [m], yaw [rad]) given, only
+    the fraction 1 - (the swing foot's distance to the step) / recovery_lead_distance of the
+    way toward it (none while the swing foot is farther than that)."""
     side = state.support_side
     if side is None:
         return np.array(support_polygon(feet.polygons, np.ones(2, dtype=bool)).centroid.coords[0])
     if state.single_support or (is_loading(state) and not math.isnan(memory.pre_swing_since)):
         ref = feet.reference[side, :2]
         if np.all(np.isfinite(guide)):
-            return ref + params.swing_icp_fraction * (guide - ref)
+            lead = params.swing_icp_fraction
+            if (memory.recovery and state.single_support and params.recovery_lead_distance > 0.0
+                    and step_target is not None and math.isfinite(float(step_target[0]))):
+                goal = np.asarray(step_target[:2], dtype=float) + reference_offset(float(step_target[2]))
+                left = math.hypot(*(goal - feet.reference[side.other, :2]))
+                lead *= min(1.0, max(0.0, 1.0 - left / params.recovery_lead_distance))
+            return ref + lead * (guide - ref)
         return toe_point(feet, side, params.icp_toe_offset, params.icp_inside_offset)
     return toe_point(feet, side, params.icp_toe_offset, params.icp_inside_offset)
 
@@ -423,8 +437,9 @@ class WalkingStateMachine(LeafSystem):
         vec("toe_off", 1, lambda c: float(is_terminal(self._state(c))))
         vec("after_recovery", 1, lambda c: self._x(c).recovery)
         vec("desired_icp", 2, lambda c: desired_icp_for_walking(
-            self._state(c), self._feet.Eval(c), self._memory(c), self._guide.Eval(c), self._params),
-            {self.xd_ticket(), self._feet.ticket(), self._guide.ticket()})
+            self._state(c), self._feet.Eval(c), self._memory(c), self._guide.Eval(c), self._params,
+            self._target.Eval(c)),
+            {self.xd_ticket(), self._feet.ticket(), self._guide.ticket(), self._target.ticket()})
         vec("stance_reference_point", 2, self._stance_reference, feet_and_state)
         vec("desired_pelvis_rpy", 3, self._pelvis_rpy,
             {self.xd_ticket(), self._feet.ticket(), self._target.ticket()})

@@ -26,6 +26,7 @@ from m2v2.control.walking.state_machine import (
     WalkingMemory,
     WalkingStateMachine,
     WalkingTaskParams,
+    desired_icp_for_walking,
     legs_in_stance,
     soonest_landing,
     swing_mode,
@@ -416,3 +417,24 @@ def test_after_a_recovery_step_the_rear_foot_may_lift_at_once_and_be_held_until_
     _, m3 = _t(S.LEFT_MID_STANCE_RIGHT_MID_SWING, feet, held, at_heel, t=2.0 + P.max_loading_time,
                time_in_state=0.5, params=P)
     assert not m3.holding
+
+
+def test_after_a_recovery_step_the_desired_icp_leads_only_as_the_swing_foot_nears_its_step(feet):
+    """With recovery_lead_distance, the swing after a recovery step keeps the desired ICP at
+    the stance foot's reference point while the swing foot is farther than that from its
+    step, and leads it toward the guide point as the foot comes closer; an ordinary swing
+    (or the default 0) leads all the way from the start."""
+    S = ControllerState
+    state = S.LEFT_MID_STANCE_RIGHT_MID_SWING
+    ref = feet.reference[Side.LEFT, :2]
+    guide = ref + np.array([0.4, -0.1])
+    swing_ref = feet.reference[Side.RIGHT, :2]
+    near, far = (np.array([*(swing_ref + d - np.array([0.04, 0.0])), 0.0]) for d in ([0.25, 0.0], [0.6, 0.0]))
+    P = WalkingTaskParams(recovery_lead_distance=0.5)
+    after = WalkingMemory(swing_since=1.0, recovery=True)
+    ordinary = WalkingMemory(swing_since=1.0)
+    assert desired_icp_for_walking(state, feet, ordinary, guide, P, far) == pytest.approx(guide)
+    assert desired_icp_for_walking(state, feet, after, guide, WalkingTaskParams(), far) == pytest.approx(guide)
+    assert desired_icp_for_walking(state, feet, after, guide, P, far) == pytest.approx(ref)
+    lead = desired_icp_for_walking(state, feet, after, guide, P, near)
+    assert lead == pytest.approx(ref + 0.5 * (guide - ref), abs=2e-3)
