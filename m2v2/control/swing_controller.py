@@ -84,10 +84,9 @@ def swing_height(start_xy: np.ndarray, p_xy: np.ndarray, target_xy: np.ndarray, 
 def within_reach(point: np.ndarray, hip: np.ndarray, reach: float) -> tuple[np.ndarray, bool]:
     """The desired ankle position (3,) [m] moved along the line to the hip (3,) [m] until it
     is at most `reach` [m] from it, and whether it had to be. A leg cannot put its ankle
-    farther from its hip than its length: chasing such a target straight-kneed, the IK's
-    answer and the PD torques jumped about (the hip pitch's between +345 and -281 N m from
-    one tick to the next) and the stance foot tipped over (BUILD_NOTES.md, "Push recovery
-    while walking")."""
+    farther from its hip than its length: holding such a target straight-kneed, the desired
+    hip pitch torque swung between +345 and -281 N m within 12 ms and the stance knee
+    buckled (BUILD_NOTES.md, "Push recovery while walking")."""
     dx, dy, dz = (float(point[k]) - float(hip[k]) for k in range(3))
     d = math.sqrt(dx * dx + dy * dy + dz * dz)
     if d <= reach:
