@@ -20,8 +20,10 @@ from m2v2.model import (
     FOOT_BODIES,
     GRAVITY,
     LEG_JOINTS,
+    MOMENT_ARMS,
     NUM_JOINTS,
     PELVIS,
+    SEA_MAX_FORCE,
     SOLE_DEPTH,
     Side,
     joint_position_indices,
@@ -77,6 +79,32 @@ def swing_height(start_xy: np.ndarray, p_xy: np.ndarray, target_xy: np.ndarray, 
     up = max(start_z, 0.0) + takeoff_slope * travelled
     down = landing_z + landing_slope * left
     return min(max(cruise_z, start_z), up, down)
+
+
+def within_reach(point: np.ndarray, hip: np.ndarray, reach: float) -> tuple[np.ndarray, bool]:
+    """The desired ankle position (3,) [m] moved along the line to the hip (3,) [m] until it
+    is at most `reach` [m] from it, and whether it had to be. A leg cannot put its ankle
+    farther from its hip than its length: holding such a target straight-kneed, the desired
+    hip pitch torque swung between +345 and -281 N m within 12 ms and the stance knee
+    buckled (BUILD_NOTES.md, "Push recovery while walking")."""
+    dx, dy, dz = (float(point[k]) - float(hip[k]) for k in range(3))
+    d = math.sqrt(dx * dx + dy * dy + dz * dz)
+    if d <= reach:
+        return point, False
+    k = reach / d
+    return np.array([float(hip[0]) + k * dx, float(hip[1]) + k * dy, float(hip[2]) + k * dz]), True
+
+
+def feasible_share(bias: np.ndarray, dynamic: np.ndarray, limit: np.ndarray) -> float:
+    """The largest k in [0, 1] with |bias + k dynamic| <= limit for every joint (where the
+    bias alone is within its limit; a joint whose bias already exceeds it does not count):
+    how much of the desired swing acceleration's torques the actuators can deliver."""
+    k = 1.0
+    for b, d, lim in zip(bias.tolist(), dynamic.tolist(), limit.tolist()):
+        if abs(b) > lim or abs(b + d) <= lim:
+            continue
+        k = min(k, ((lim if d > 0 else -lim) - b) / d)
+    return max(k, 0.0)
 
 
 def quintic(s: float) -> float:
@@ -179,7 +207,14 @@ class SwingParams:
     ankle roll went unstable at ~50 Hz); terminal_ankle_gain: scale of the
     ankle gains in terminal swing (softer for impact); pre_swing_hip_torque [N m]: the
     constant hip pitch torque of pre-swing (negative flexes the hip), which unlocks the knee
-    while every other swing-leg torque is zero (Sec. 4.1.2).
+    while every other swing-leg torque is zero (Sec. 4.1.2);
+    max_reach [-]: the desired ankle is kept within this fraction of the straight leg's
+    hip-to-ankle length from the hip (within_reach); 0: not limited (the paper's).
+    feasible_feedforward: scale the swing's desired joint accelerations down until their
+    inverse-dynamics torques are within the SEAs' effort limits (feasible_share), in both the
+    swing torques and W_comp. Unscaled, a swing target thrown about by a noisy capture
+    region (the estimator run of walk_push.yaml) put +-1000 N m into W_comp's pitch every
+    few ticks, which the stance leg's saturated joints could not deliver either.
     """
 
     max_acceleration: float = 6.0
@@ -195,6 +230,8 @@ class SwingParams:
     kd: list[float] = field(default_factory=lambda: [1.0, 15.0, 20.0, 10.0, 0.15, 0.15])
     terminal_ankle_gain: float = 0.3
     pre_swing_hip_torque: float = -8.0
+    max_reach: float = 0.0
+    feasible_feedforward: bool = False
 
     def validate(self, where: str = "swing") -> None:
         """Raises ValueError naming the bad field by its YAML path."""
@@ -208,6 +245,7 @@ class SwingParams:
         check.vector(where, "kd", self.kd, len(LEG_JOINTS), lo=0.0)
         check.number(where, "terminal_ankle_gain", self.terminal_ankle_gain, lo=0.0, hi=1.0)
         check.number(where, "pre_swing_hip_torque", self.pre_swing_hip_torque)
+        check.number(where, "max_reach", self.max_reach, lo=0.0, hi=1.0)
 
 
 def _as_slice(indices: np.ndarray) -> slice | np.ndarray:
@@ -251,6 +289,11 @@ class SwingLegModel:
         self.held_bodies = [[self.pelvis.index()] + [b.index() for b in self.links[s.other]] for s in Side]
         self.world_frame = plant.world_frame()
         self.forces = MultibodyForces(plant)
+        # The hip (the hip pitch joint's centre) and the straight leg's hip-to-ankle length.
+        self.hips = [plant.GetJointByName(f"{s.prefix}_hip_pitch").frame_on_child() for s in Side]
+        straight = plant.CreateDefaultContext()
+        self.leg_length = [float(np.linalg.norm(plant.CalcRelativeTransform(
+            straight, self.hips[s], self.foot_frames[s]).translation())) for s in Side]
         self._q_ik = plant.GetPositions(self.ik_context)
         self._origin = np.zeros(3)
 
@@ -374,6 +417,7 @@ class SwingController(LeafSystem):
         self._kp, self._kd = np.asarray(params.kp, dtype=float), np.asarray(params.kd, dtype=float)
         self._kp_terminal, self._kd_terminal = self._kp.copy(), self._kd.copy()
         self._kp_terminal[4:] *= params.terminal_ankle_gain   # softer ankles for the impact
+        self._effort = SEA_MAX_FORCE * np.asarray(MOMENT_ARMS, dtype=float)
         self._kd_terminal[4:] *= params.terminal_ankle_gain
         self._state = self.DeclareVectorInputPort("estimated_state", plant.num_multibody_states())
         self._stance = self.DeclareVectorInputPort("legs_in_stance", 2)
@@ -479,6 +523,19 @@ class SwingController(LeafSystem):
                                   p.takeoff_slope, p.landing_slope, p.landing_height)
         R_des = interpolate_orientation(R0, z_rotation(yaw), s)
         z_prev = desired_prev[2] if previous_mode != SwingMode.NONE else z_sole + SOLE_DEPTH
+        stretched = None
+        if p.max_reach > 0.0:
+            # At the leg's reach (the straight rear leg of a wide stance, the body moving away):
+            # a held foot comes along toward the hip, and no reference asks the straight leg to
+            # extend further (below, its rate and acceleration away from the hip are dropped).
+            hip = plant.CalcRelativeTransform(ctx, m.world_frame, m.hips[leg]).translation()
+            reach = p.max_reach * m.leg_length[leg]
+            if mode == SwingMode.HOLD:
+                reached, _ = within_reach(np.array([pos[0], pos[1], z_sole + SOLE_DEPTH]), hip, reach)
+                pos, z_sole = reached[:2], float(reached[2]) - SOLE_DEPTH
+            out = np.array([pos[0] - hip[0], pos[1] - hip[1], z_sole + SOLE_DEPTH - hip[2]])
+            if float(np.linalg.norm(out)) >= reach:
+                stretched = out / np.linalg.norm(out)
         z_des = z_sole + SOLE_DEPTH
         X_WF_des = RigidTransform(RotationMatrix(R_des), [pos[0], pos[1], z_des])
         vz = (z_des - z_prev) / self._dt
@@ -510,6 +567,11 @@ class SwingController(LeafSystem):
         rhs[:, 0] = (float(vel[0]) - vpx - (wy * rz - wz * ry), float(vel[1]) - vpy - (wz * rx - wx * rz),
                      vz - vpz - (wx * ry - wy * rx))
         rhs[:, 1] = (float(acc[0]), float(acc[1]), az)
+        if stretched is not None:
+            # The foot's rate relative to the pelvis is its rate relative to the hip: drop what
+            # points away from the hip (DLS at the straight knee turns it into large joint rates).
+            radial = stretched @ rhs
+            rhs -= np.outer(stretched, np.maximum(radial, 0.0))
         # Both through one factorization: the two right-hand sides as columns.
         rates = np.zeros((6, 2))
         rates[:3, 0] = R_PW @ -w_P                 # hold the foot's orientation in world
@@ -517,6 +579,10 @@ class SwingController(LeafSystem):
         qd_d, qdd_d = damped_least_squares(J, rates, p.ik_damping).T
 
         tau_id, w_comp = swing_inverse_dynamics(m, leg, qdd_d, self._forces)
+        if p.feasible_feedforward and np.any(np.abs(tau_id) > self._effort):
+            tau_0, w_0 = swing_inverse_dynamics(m, leg, np.zeros_like(qdd_d), self._forces)
+            k = feasible_share(tau_0, tau_id - tau_0, self._effort)
+            tau_id, w_comp = tau_0 + k * (tau_id - tau_0), w_0 + k * (w_comp - w_0)
         terminal = mode == SwingMode.TERMINAL
         kp = self._kp_terminal if terminal else self._kp
         kd = self._kd_terminal if terminal else self._kd
