@@ -50,7 +50,14 @@ class WalkingStepParams:
     landing, away from the stance foot (the landing comes later than the soonest, and an ICP
     at the new foot's centre was already past its shrunk edge once the CoP was there);
     max_recovery_step [m]: while nothing is capturable in one step, the step goes toward the
-    ICP, at most this far from the stance foot's reference point."""
+    ICP, at most this far from the stance foot's reference point;
+    disturbance_time [s]: the two recovery triggers (the step moved by more than
+    moved_threshold, the region empty) must hold this long without a break before the step
+    becomes a recovery step or goes toward the ICP: on the continuous plant the estimate's
+    touchdown transient (the ICP estimate 8 cm off for 20 ms) and its noise emptied the
+    nearly empty end-of-swing region for 1-15 ms at a time in undisturbed walking, and
+    answering those as pushes felled the walk; after a push the region stays empty or the
+    step moved for 100-300 ms (BUILD_NOTES.md, "Walking on flat ground")."""
 
     step_time_gain: float = 0.85
     max_step_length: float = 0.40
@@ -64,6 +71,7 @@ class WalkingStepParams:
     commit_distance: float = 0.10
     recovery_overshoot: float = 0.04
     max_recovery_step: float = 0.55
+    disturbance_time: float = 0.03
 
     def validate(self, where: str = "footstep") -> None:
         """Raises ValueError naming the bad field by its YAML path."""
@@ -79,6 +87,7 @@ class WalkingStepParams:
         check.nonnegative(where, "commit_distance", self.commit_distance)
         check.nonnegative(where, "recovery_overshoot", self.recovery_overshoot)
         check.positive(where, "max_recovery_step", self.max_recovery_step)
+        check.nonnegative(where, "disturbance_time", self.disturbance_time)
 
 
 def walking_step(stance_reference: np.ndarray, stance_yaw: float, swing_side: Side, speed: float,
@@ -108,9 +117,21 @@ def guide_point(step_reference: np.ndarray, step_yaw: float, swing_side: Side, s
 #: The walking footstep calculator's discrete state: the initial step's contact reference
 #: point (x, y) [m] and yaw [rad] planned at swing start (NaN: none planned), the speed it
 #: was planned for [m/s], the current (adjusted) step's ankle target (x, y) [m], and whether
-#: the capture region has moved it in this swing (1: the recovery swing's speed).
-WalkingStepState = namedview("WalkingStepState", ["init_x", "init_y", "yaw", "speed", "x", "y", "moved"])
-_NO_STEP = (math.nan, math.nan, 0.0, 0.0, math.nan, math.nan, 0.0)
+#: the capture region has moved it in this swing (1: the recovery swing's speed), and since
+#: when [s] the region has been empty and the step moved beyond moved_threshold without a
+#: break (NaN: not now).
+WalkingStepState = namedview("WalkingStepState", ["init_x", "init_y", "yaw", "speed", "x", "y", "moved",
+                                                  "empty_since", "moved_since"])
+_NO_STEP = (math.nan, math.nan, 0.0, 0.0, math.nan, math.nan, 0.0, math.nan, math.nan)
+
+
+def held_for(since: float, condition: bool, t: float, duration: float) -> tuple[float, bool]:
+    """A condition that must hold `duration` [s] without a break: returns (when it began
+    holding [s], NaN once it does not hold; whether it has held `duration` by time `t` [s])."""
+    if not condition:
+        return math.nan, False
+    since = t if math.isnan(since) else since
+    return since, t - since >= duration - 1e-9
 
 
 def toward_icp(icp: np.ndarray, stance_reference: np.ndarray, stance_yaw: float, swing_side: Side,
@@ -267,7 +288,10 @@ class WalkingFootstepCalculator(LeafSystem):
                 discrete_state.set_value(self._xd, x[:])   # committed: the swing lands there
                 return
         region = self._region.Eval(context)
-        if region.is_empty and not math.isnan(x.x) and self._icp.HasValue(context):
+        t = context.get_time()
+        empty = region.is_empty and not math.isnan(x.x)
+        x.empty_since, empty_held = held_for(x.empty_since, empty, t, p.disturbance_time)
+        if empty_held and self._icp.HasValue(context):
             feet = self._feet.Eval(context)
             R = feet.rotation[stance]
             ref = toward_icp(self._recovery_goal(context, feet, stance), feet.reference[stance, :2],
@@ -276,16 +300,19 @@ class WalkingFootstepCalculator(LeafSystem):
             x.x, x.y = ref - reference_offset(x.yaw)
             discrete_state.set_value(self._xd, x[:])
             return
-        if region.is_empty and not math.isnan(x.x):
+        if empty:
             # Nothing is capturable in one step just now (after a push the region can vanish
-            # for a few ticks while the stance foot rolls): hold the step where the region last
-            # put it. Falling back to the initial step instead threw a pushed step back to
-            # the undisturbed plan, 15 cm from where it was going (walk_push.yaml).
+            # for a few ticks while the stance foot rolls, and the estimate's noise empties a
+            # nearly empty region for a few ticks): hold the step where the region last put
+            # it. Falling back to the initial step instead threw a pushed step back to the
+            # undisturbed plan, 15 cm from where it was going (walk_push.yaml).
             discrete_state.set_value(self._xd, x[:])
             return
         initial = np.array([x.init_x, x.init_y])
         ref = keep_in_region(initial, region, p.region_margin)
-        if step_was_moved(initial, ref, p.moved_threshold):
+        x.moved_since, moved_held = held_for(x.moved_since, step_was_moved(initial, ref, p.moved_threshold), t,
+                                             p.disturbance_time)
+        if moved_held:
             x.moved = 1.0     # latched for the rest of this swing
         if x.moved > 0.5 and self._icp.HasValue(context):
             # A recovery step goes where the ICP will be when it lands, kept in the region:

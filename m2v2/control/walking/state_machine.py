@@ -60,10 +60,12 @@ class WalkingTaskParams:
     the ICP lagged and the front foot landed 10 cm ahead of it, which left the loading phase
     to a stretched rear leg);
     max_loading_time [s]: pre-swing begins at the latest this long into loading, wherever the
-    ICP is, and at once when the ICP leaves the support polygon on the rear foot's side of the
-    front foot (a push in loading took the
+    ICP is, and once the ICP has been out of the support polygon on the rear foot's side of
+    the front foot for pushed_time [s] without a break (a push in loading took the
     ICP beside the front foot and the robot waited there for it while it ran out;
-    undisturbed loading lasts 0.1-0.33 s);
+    undisturbed loading lasts 0.1-0.33 s; at once, the estimate's touchdown transient on the
+    continuous plant, the ICP estimate 8 cm behind for 20 ms with the ICP at the hull's edge,
+    lifted the rear foot with the ICP at the front foot's heel in undisturbed walking);
     toe_off_depth [m]: in terminal stance the CoP is kept within this of the stance foot's
     front edge; min_step_width [m]: the allowable CoP region keeps the step's reference point
     at least this far to the swing side of the stance foot's (no cross-over, no overlap);
@@ -90,6 +92,7 @@ class WalkingTaskParams:
     swing_icp_fraction: float = 1.0
     toe_off_depth: float = 0.04
     max_loading_time: float = 0.45
+    pushed_time: float = 0.03
     min_step_width: float = 0.15
     stone_margin: float = 0.02
     body_yaw_lead: float = 0.5
@@ -100,7 +103,7 @@ class WalkingTaskParams:
         check.choice(where, "first_stance", self.first_stance, ("left", "right"))
         for name in ("start_speed", "min_stop_time", "pre_swing_time", "min_swing_time",
                      "touchdown_height", "touchdown_min_time", "touchdown_timeout", "icp_inside_offset",
-                     "toe_off_depth", "min_step_width", "max_loading_time", "stone_margin"):
+                     "toe_off_depth", "min_step_width", "max_loading_time", "pushed_time", "stone_margin"):
             check.nonnegative(where, name, getattr(self, name))
         check.number(where, "icp_toe_offset", self.icp_toe_offset)
         check.number(where, "loading_fraction", self.loading_fraction, lo=0.0, hi=1.0)
@@ -142,14 +145,16 @@ def toe_point(feet: FeetState, side: Side, ahead: float, inside: float) -> np.nd
 class WalkingMemory:
     """What the walking transitions remember besides the state: when pre-swing began (NaN:
     still loading), when the swing began, whether the step under way closes (ends in a
-    stop), how many steps have been taken, and whether the step that began this loading was
-    a recovery step (the capture region moved it)."""
+    stop), how many steps have been taken, whether the step that began this loading was
+    a recovery step (the capture region moved it), and since when the ICP has been out of the
+    support polygon toward the rear foot in this loading (NaN: it is not)."""
 
     pre_swing_since: float = math.nan
     swing_since: float = math.nan
     closing: bool = False
     steps_taken: int = 0
     recovery: bool = False
+    outside_since: float = math.nan
 
 
 def legs_in_stance(state: ControllerState, memory: WalkingMemory) -> np.ndarray:
@@ -180,7 +185,7 @@ def walking_transition(state: ControllerState, time_in_state: float, t: float, i
     (next state, updated memory)."""
     p = params
     m = WalkingMemory(memory.pre_swing_since, memory.swing_since, memory.closing, memory.steps_taken,
-                      memory.recovery)
+                      memory.recovery, memory.outside_since)
     if state == ControllerState.STOP_IN_DOUBLE_SUPPORT:
         if speed > p.start_speed and time_in_state >= p.min_stop_time:
             return transfer_state(Side.from_name(p.first_stance)), m
@@ -217,14 +222,23 @@ def walking_transition(state: ControllerState, time_in_state: float, t: float, i
                 # the ICP at the heel, the swing's push tipped the stance foot over its heel
                 # (BUILD_NOTES.md).
                 m.pre_swing_since = t
-            elif time_in_state >= p.max_loading_time or (_toward_rear_side(feet, side, icp) and not support_polygon(
-                    feet.polygons, np.ones(2, dtype=bool)).covers(Point(float(icp[0]), float(icp[1])))):
+            else:
                 # Pushed in loading toward the rear foot's side: the ICP beside the front foot
                 # and then out of both feet. Waiting for it to come over the front foot, the
-                # robot watched it run out; the rear leg, on the ICP's side, steps now and the
+                # robot watched it run out; the rear leg, on the ICP's side, steps once it has
+                # been out for pushed_time (not on the estimate's touchdown transient) and the
                 # capture region places it. (Out on the front foot's own side, lifting the rear
                 # foot does not help: it was put down beside the front one, 7 cm away.)
-                m.pre_swing_since = t
+                out = _toward_rear_side(feet, side, icp) and not support_polygon(
+                    feet.polygons, np.ones(2, dtype=bool)).covers(Point(float(icp[0]), float(icp[1])))
+                if not out:
+                    m.outside_since = math.nan
+                elif math.isnan(m.outside_since):
+                    m.outside_since = t
+                if time_in_state >= p.max_loading_time or (out and t - m.outside_since >= p.pushed_time - 1e-9):
+                    m.pre_swing_since = t
+            if not math.isnan(m.pre_swing_since):
+                m.outside_since = math.nan
             return state, m
         if t - m.pre_swing_since >= p.pre_swing_time:
             m.pre_swing_since, m.swing_since, m.recovery = math.nan, t, False
@@ -316,7 +330,7 @@ def desired_icp_for_walking(state: ControllerState, feet: FeetState, memory: Wal
 #: [s], and the WalkingMemory.
 WalkingMachineState = namedview("WalkingMachineState",
                                 ["state", "entered", "pre_swing_since", "swing_since", "closing", "steps_taken",
-                                 "recovery"])
+                                 "recovery", "outside_since"])
 
 
 class WalkingStateMachine(LeafSystem):
@@ -364,7 +378,7 @@ class WalkingStateMachine(LeafSystem):
         self._moved = self.DeclareVectorInputPort("step_moved", 1)
         x0 = WalkingMachineState(np.zeros(len(WalkingMachineState._fields)))
         x0.state = float(ControllerState.STOP_IN_DOUBLE_SUPPORT)
-        x0.pre_swing_since = x0.swing_since = math.nan
+        x0.pre_swing_since = x0.swing_since = x0.outside_since = math.nan
         self._xd = self.DeclareDiscreteState(x0[:])
         self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._update)
         # The state decoded once per change (named view and enum), not in each of the dozen
@@ -417,7 +431,7 @@ class WalkingStateMachine(LeafSystem):
     def _memory(self, context) -> WalkingMemory:
         x = self._x(context)
         return WalkingMemory(x.pre_swing_since, x.swing_since, bool(x.closing), int(x.steps_taken),
-                             bool(x.recovery))
+                             bool(x.recovery), x.outside_since)
 
     def _time_to_step(self, context) -> float:
         x = self._x(context)
@@ -512,5 +526,5 @@ class WalkingStateMachine(LeafSystem):
                                     self._done.Eval(context)[0] > 0.5, moved)
         out = WalkingMachineState(np.array([float(nxt), t if nxt != state else x.entered, m.pre_swing_since,
                                             m.swing_since, float(m.closing), float(m.steps_taken),
-                                            float(m.recovery)]))
+                                            float(m.recovery), m.outside_since]))
         discrete_state.set_value(self._xd, out[:])

@@ -294,7 +294,13 @@ def test_a_moved_step_swings_faster_aims_at_the_icp_and_is_committed_near_its_ta
     region = box(planned[0] - 0.6, planned[1] - 0.9, planned[0] + 0.2, planned[1] - 0.5)
     calc.GetInputPort("capture_region").FixValue(sim.get_context(), AbstractValue.Make(region))
     calc.GetInputPort("icp").FixValue(sim.get_context(), left + [-0.3, -0.7])
-    sim.AdvanceTo(0.02)
+    # Moved for less than disturbance_time: the paper's projection (the region's point nearest
+    # to the plan), not yet a recovery step.
+    sim.AdvanceTo(0.01 + 0.5 * params.disturbance_time)
+    assert out("step_moved")[0] == 0.0 and out("swing_speed_scale")[0] == 1.0
+    nearest = np.array(region.exterior.interpolate(region.exterior.project(Point(planned))).coords[0])
+    assert out("step_target")[:2] + [0.04, 0.0] == pytest.approx(nearest, abs=1e-6)
+    sim.AdvanceTo(0.02 + params.disturbance_time)
     assert out("step_moved")[0] == 1.0 and out("swing_speed_scale")[0] == params.recovery_speed_scale
     goal = predicted_icp(left + [-0.3, -0.7], feet.polygons[Side.LEFT], 3.0, 0.3)
     want = np.array(region.exterior.interpolate(region.exterior.project(Point(goal))).coords[0]) \
@@ -303,7 +309,7 @@ def test_a_moved_step_swings_faster_aims_at_the_icp_and_is_committed_near_its_ta
     assert ref == pytest.approx(want, abs=1e-6)
     # The planned step back inside the region: still a recovery step for this swing.
     calc.GetInputPort("capture_region").FixValue(sim.get_context(), AbstractValue.Make(box(-1, -1, 1, 1)))
-    sim.AdvanceTo(0.03)
+    sim.AdvanceTo(0.03 + params.disturbance_time)
     assert out("swing_speed_scale")[0] == params.recovery_speed_scale
     # The swing foot within commit_distance of the step: it stays put whatever the region does.
     moved_feet = copy.deepcopy(feet)
@@ -311,20 +317,30 @@ def test_a_moved_step_swings_faster_aims_at_the_icp_and_is_committed_near_its_ta
     held = out("step_target").copy()
     calc.GetInputPort("feet").FixValue(sim.get_context(), AbstractValue.Make(moved_feet))
     calc.GetInputPort("capture_region").FixValue(sim.get_context(), AbstractValue.Make(region.buffer(-0.1)))
-    sim.AdvanceTo(0.04)
+    sim.AdvanceTo(0.04 + params.disturbance_time)
     assert out("step_target") == pytest.approx(held)
 
 
 def test_loading_steps_on_when_a_push_carries_the_icp_out_toward_the_rear_foot(feet):
     """Left foot in front, loading: an ICP beside it toward the right (rear) foot, outside
-    both feet, lifts the right foot at once; the same ICP inside the feet waits for it (until
+    both feet for pushed_time, lifts the right foot; the same ICP inside the feet waits for it (until
     max_loading_time). Out on the left foot's own side, lifting the right foot would not help:
     it waits."""
     S = ControllerState
     left, right = feet.reference[Side.LEFT, :2], feet.reference[Side.RIGHT, :2]
     behind_out = np.array([left[0] - 0.25, 0.5 * (left[1] + right[1])])     # behind both heels
+    p = WalkingTaskParams()
     state, m = _t(S.LEFT_LOADING_RIGHT_PRE_SWING, feet, WalkingMemory(), behind_out, t=2.0, time_in_state=0.1)
-    assert m.pre_swing_since == 2.0
+    assert math.isnan(m.pre_swing_since) and m.outside_since == 2.0
+    # Out for less than pushed_time, then back in (the estimate's touchdown transient): waits,
+    # and the clock starts again.
+    state, m = _t(state, feet, m, behind_out, t=2.0 + 0.5 * p.pushed_time, time_in_state=0.11)
+    assert math.isnan(m.pre_swing_since)
+    _, back = _t(state, feet, m, 0.5 * (left + right), t=2.0 + 0.6 * p.pushed_time, time_in_state=0.12)
+    assert math.isnan(back.pre_swing_since) and math.isnan(back.outside_since)
+    # Out for pushed_time without a break: the right foot lifts.
+    state, m = _t(state, feet, m, behind_out, t=2.0 + p.pushed_time, time_in_state=0.13)
+    assert m.pre_swing_since == 2.0 + p.pushed_time
     between = 0.5 * (left + right)
     state, m = _t(S.LEFT_LOADING_RIGHT_PRE_SWING, feet, WalkingMemory(), between, t=2.0, time_in_state=0.1)
     assert math.isnan(m.pre_swing_since)
@@ -355,3 +371,33 @@ def test_after_a_recovery_step_loading_needs_the_icp_over_the_front_foot_only(fe
     # ... and a swing begun from it is an ordinary one again.
     state, after = _t(state, feet, after, behind_middle, t=2.1, time_in_state=0.15)
     assert state == S.LEFT_MID_STANCE_RIGHT_MID_SWING and not after.recovery
+
+
+def test_an_empty_region_sends_the_step_toward_the_icp_only_once_it_stays_empty(feet):
+    """The capture region empty for less than disturbance_time (the estimate's noise at the
+    end of a swing): the step is held where it was, not a recovery step. Empty for longer (a
+    push): the step goes toward the ICP and is a recovery step."""
+    params = WalkingStepParams(step_time_gain=1.0, step_width=0.2, recovery_overshoot=0.0)
+    calc = WalkingFootstepCalculator(0.001, params, 0.15, omega0=3.0)
+    ctx = _stepping_on_the_left(calc, feet)
+    left = feet.reference[Side.LEFT, :2]
+    icp = left + [0.1, -0.3]
+    calc.GetInputPort("icp").FixValue(ctx, icp)
+    calc.GetInputPort("time_to_step").FixValue(ctx, [0.0])
+    sim = Simulator(calc, ctx)
+    out = lambda name: calc.GetOutputPort(name).Eval(sim.get_context())  # noqa: E731
+    sim.AdvanceTo(0.01)
+    held = out("step_target").copy()
+    calc.GetInputPort("capture_region").FixValue(sim.get_context(), AbstractValue.Make(shapely.Polygon()))
+    sim.AdvanceTo(0.01 + 0.5 * params.disturbance_time)
+    assert out("step_target") == pytest.approx(held) and out("step_moved")[0] == 0.0
+    # Back for a tick: the clock starts again.
+    calc.GetInputPort("capture_region").FixValue(sim.get_context(), AbstractValue.Make(box(-1, -1, 1, 1)))
+    sim.AdvanceTo(0.012 + 0.5 * params.disturbance_time)
+    calc.GetInputPort("capture_region").FixValue(sim.get_context(), AbstractValue.Make(shapely.Polygon()))
+    sim.AdvanceTo(0.012 + 1.4 * params.disturbance_time)
+    assert out("step_target") == pytest.approx(held) and out("step_moved")[0] == 0.0
+    sim.AdvanceTo(0.014 + 1.5 * params.disturbance_time)
+    assert out("step_moved")[0] == 1.0
+    want = toward_icp(icp, left, 0.0, Side.RIGHT, 0.15, params.max_recovery_step)
+    assert out("step_target")[:2] + [0.04, 0.0] == pytest.approx(want, abs=1e-6)
