@@ -21,18 +21,12 @@ estimator:
   lead: 0.0002
   imu: {acceleration_compensation: 25.0}
   state: {rolling_contact: 0.0002, feet_on_ground: true}
-# Two of the walking push-recovery mechanisms are off here (this walk is not pushed; on the
-# continuous plant both act in undisturbed walking and cost the walk, BUILD_NOTES.md "Walking
-# on flat ground"): recovery_speed_scale 1, no faster swing for a step the capture region has
-# moved (the region moves about one step in four by 3-4 cm here, and at 2x that step landed
-# 4.5 cm off its target, at 1x within 1.1 cm); and the paper's Eq. 4 fallback (the foot vertex
-# nearest the control line) instead of the foot point nearest the ICP, with which the walk
-# fell at 7.65 s after 7 steps (heading 23 deg off). Even so, on this code the walk falls at
-# 11.05 s after 12 steps; before the push-recovery work it walked 22 steps start to stop
-# (stop at 21 s) and fell at 22.34 s on this schedule.
+# The walking controller's settings are walk.yaml's, push recovery included: its triggers
+# wait for a disturbance to last (footstep.disturbance_time, walking.pushed_time), so the
+# estimate's noise and touchdown transients on this plant do not set it off
+# (BUILD_NOTES.md, "Walking on flat ground").
 controller: !WalkingController
-  footstep: {step_time_gain: 1.0, recovery_speed_scale: 1.0}   # 0.35 m steps at 0.35 m/s: the paper's gait
-  stance: {outside_fallback: line_vertex, double_support_edge_exit: true}
+  footstep: {step_time_gain: 1.0}   # 0.35 m steps at 0.35 m/s: the paper's gait
   commands:
     keyframes:
       - {time: 0.0, speed: 0.0, heading: 0.0}

@@ -131,4 +131,5 @@ def build_walking_controller(plant: MultibodyPlant, period: float, posture: Post
     b.Connect(toe_off.GetOutputPort("feet"), blocks.stance.GetInputPort("feet"))
     b.ExportOutput(command.get_output_port(), "walking_command")
     b.ExportOutput(footstep.GetOutputPort("planned_step"), "planned_step")
+    b.ExportOutput(footstep.GetOutputPort("step_moved"), "step_moved")
     return finish(blocks, "walking_controller")

@@ -53,15 +53,20 @@ def test_a_commanded_stop_ends_in_double_support():
 
 
 def test_walks_on_the_continuous_plant_with_the_estimator(plant_and_omega0):
-    """The paper's setting (continuous plant, RK3 at 0.1 ms; diagrams/walk_continuous.yaml),
-    estimator in the loop, for its first 5 steps. Before the joint stops and the compensated
-    tilt filter this diverged at 5.26 s (BUILD_NOTES.md); the full walk is in
-    benchmarks/walking.py."""
-    result = run_scenario(load_scenario(DIAGRAMS / "walk_continuous.yaml", data=["duration: 6.0"]))
+    """The paper's setting (continuous plant, RK3 at 0.1 ms; diagrams/walk_continuous.yaml,
+    walk.yaml's controller), estimator in the loop, for its first 7 steps, unpushed: no step
+    may be a recovery step. Before the joint stops and the compensated tilt filter this
+    diverged at 5.26 s; before the recovery triggers waited for a disturbance to last, the
+    estimate's noise made the 4th step a recovery step and the walk fell at 8.24 s
+    (BUILD_NOTES.md); the full walk is in benchmarks/walking.py."""
+    result = run_scenario(load_scenario(DIAGRAMS / "walk_continuous.yaml", data=["duration: 8.0"]))
     assert result.stood, result.summary()
     m = walking_metrics(result.logs, *plant_and_omega0)
+    moved = result.logs["step_moved"][:, 0]
     print(f"continuous plant, estimated state: {m.steps} steps, touchdown error max "
-          f"{m.touchdown_error_max * 100:.1f} cm, ICP estimate error {m.icp_error_rms * 100:.2f} cm RMS")
-    assert m.steps >= 5
+          f"{m.touchdown_error_max * 100:.1f} cm, ICP estimate error {m.icp_error_rms * 100:.2f} cm RMS, "
+          f"{int((moved > 0.5).sum())} ticks of a recovery step")
+    assert m.steps >= 7
+    assert not (moved > 0.5).any()
     assert m.touchdown_error_max < 0.03
     assert m.icp_error_rms < 0.02
