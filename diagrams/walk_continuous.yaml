@@ -15,11 +15,14 @@ robot:
   foot_contact: points
 simulator: {integration_scheme: runge_kutta3, max_step_size: 0.0001, use_error_control: false}
 # walk.yaml's estimator; the tilt filter takes the body's own acceleration out of the
-# accelerometer (ImuEstimatorParams.acceleration_compensation), and the sensors are read and
-# the estimate made 0.2 ms before the controller's tick (EstimatorParams.lead).
+# accelerometer (ImuEstimatorParams.acceleration_compensation) and corrects the tilt by what
+# is left over g, gated at 0.6 g (linear_tilt_error, accel_gate: the 0.15 g gate and the
+# normalized error turned the compensation's residuals into a pitch bias of about 0.01 rad
+# from 8 s on), and the sensors are read and the estimate made 0.2 ms before the
+# controller's tick (EstimatorParams.lead).
 estimator:
   lead: 0.0002
-  imu: {acceleration_compensation: 25.0}
+  imu: {acceleration_compensation: 25.0, linear_tilt_error: true, accel_gate: 0.6}
   state: {rolling_contact: 0.0002, feet_on_ground: true}
 # The walking controller's settings are walk.yaml's, push recovery included: its triggers
 # wait for a disturbance to last (footstep.disturbance_time, walking.pushed_time), so the

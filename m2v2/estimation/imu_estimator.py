@@ -33,12 +33,22 @@ class ImuEstimatorParams:
     the continuous plant by 0.01 rad on average, 0.029 rad at worst, and the walk fell in 4-6
     steps; compensated and matched, the replayed tilt error is 0.0017 rad RMS (BUILD_NOTES.md,
     "Walking on flat ground"). The continuous walking scenario sets it.
+
+    linear_tilt_error: False (the default, Mahony's): the tilt error is the measured up
+    direction, a / |a|, crossed with the estimated one. True: a / g instead, linear in the
+    accelerometer, so residual accelerations of zero mean leave no mean tilt; through a / |a|
+    a residual whose horizontal part is correlated with its vertical one tilts the estimate
+    by about -E[a_x a_z] / g^2. With the compensation's residuals of the continuous walk
+    (which the 0.15 g gate also selects from unevenly, the compensation failing most where the
+    accelerometer reads far from g), the replayed pitch error was +0.012 rad from 8 s on; with
+    the linear error and a 0.6 g gate -0.0003 rad (BUILD_NOTES.md, "Walking on flat ground").
     """
 
     kp: float = 0.3
     ki: float = 0.02
     accel_gate: float = 0.15
     acceleration_compensation: float = 0.0
+    linear_tilt_error: bool = False
 
     def validate(self, where: str = "estimator.imu") -> None:
         """Raises ValueError naming the bad field by its YAML path."""
@@ -103,7 +113,8 @@ def mahony_update(q: np.ndarray, bias_integral: np.ndarray, gyro: np.ndarray, ac
     norm_a = math.sqrt(ax * ax + ay * ay + az * az)
     ex = ey = ez = 0.0
     if norm_a > 0 and abs(norm_a - g) < params.accel_gate * g:
-        ux, uy, uz = ax / norm_a, ay / norm_a, az / norm_a            # up, measured
+        scale = g if params.linear_tilt_error else norm_a
+        ux, uy, uz = ax / scale, ay / scale, az / scale               # up, measured
         vx, vy, vz = _rotation(*q)[2]                                  # world z in pelvis coordinates
         ex, ey, ez = uy * vz - uz * vy, uz * vx - ux * vz, ux * vy - uy * vx   # up_measured x up_estimated
         bx, by, bz = bx + ex * dt, by + ey * dt, bz + ez * dt

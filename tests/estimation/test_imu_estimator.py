@@ -108,3 +108,22 @@ def test_matched_filters_are_two_first_order_lags_in_series():
     assert match_filters(np.zeros(6), accel, 1.0, 1.0) == pytest.approx(np.concatenate([accel, accel]))
     out = match_filters(np.zeros(6), accel, 0.5, 0.2)
     assert out == pytest.approx(np.concatenate([0.5 * accel, 0.2 * 0.5 * accel]))
+
+
+def test_a_linear_tilt_error_is_not_biased_by_correlated_residuals():
+    """Held upright, the accelerometer alternating between (h, 0, g + d) and (-h, 0, g - d)
+    (residuals of zero mean, the horizontal one correlated with the vertical one, inside the
+    gate): through a / |a| the filter settles tilted by about h d / g^2 = 0.021 rad; through
+    a / g (linear_tilt_error) it stays upright."""
+    from m2v2.estimation.imu_estimator import mahony_update
+
+    def settled_tilt(params: ImuEstimatorParams) -> float:
+        q, integral, h, d = np.array([1.0, 0.0, 0.0, 0.0]), np.zeros(3), 2.0, 1.0
+        for k in range(40_000):
+            s = 1.0 if k % 2 else -1.0
+            q, integral, _ = mahony_update(q, integral, np.zeros(3), np.array([s * h, 0.0, 9.81 + s * d]),
+                                           0.001, params)
+        return _tilt(q, np.eye(3))
+
+    assert settled_tilt(ImuEstimatorParams(kp=1.0, ki=0.2)) > 0.015
+    assert settled_tilt(ImuEstimatorParams(kp=1.0, ki=0.2, linear_tilt_error=True)) < 2e-3
