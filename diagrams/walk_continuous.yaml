@@ -1,6 +1,7 @@
 # walk.yaml on the paper's setting: a continuous plant integrated by fixed-step RK3 at 0.1 ms
 # (Drake has no RK4). Start from a stop, walk the paper's gait, stop in double support; SEA
-# model, sensor noise and the estimator in the loop (BUILD_NOTES.md, "Walking on flat ground").
+# model, sensor noise and the estimator in the loop. 25 steps start to stop on noise seeds 0,
+# 1 and 2 (BUILD_NOTES.md, "Walking on flat ground").
 name: walk_continuous
 description: >
   walk.yaml on the continuous plant (RK3, 0.1 ms): stand, start walking at 1 s at 0.35 m/s in
