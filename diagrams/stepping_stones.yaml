@@ -31,6 +31,9 @@ terrain: !SteppingStones
     end_pad: [3.0, 0.6]
 controller: !WalkingController
   footstep: {step_time_gain: 1.0}   # 0.35 m steps at 0.35 m/s: the paper's gait
+  # The desired ICP moves to the guide point over the swing's first 0.2 s: its jump at
+  # lift-off put the CoP on the stance heel's corner and the foot spun about it.
+  walking: {swing_icp_ramp: 0.2}
   commands:
     keyframes:
       - {time: 0.0, speed: 0.0, heading: 0.0}

@@ -59,6 +59,11 @@ class WalkingTaskParams:
     foot's reference point toward the planned step's guide point (outside the foot; at 0.5
     the ICP lagged and the front foot landed 10 cm ahead of it, which left the loading phase
     to a stretched rear leg);
+    swing_icp_ramp [s]: over the first this long of a swing the desired ICP moves linearly
+    from loading's (near the stance toes) to the guide point's, instead of jumping there at
+    lift-off (0: the jump). The ICP is at the stance foot's middle at lift-off; Eq. 2 toward a
+    desired ICP 0.4 m ahead puts the CoP on the heel's corner, where the sole holds no yaw,
+    and the stance foot spun about it (BUILD_NOTES.md, "Stepping stones");
     max_loading_time [s]: pre-swing begins at the latest this long into loading, wherever the
     ICP is, and at once when the ICP leaves the support polygon on the rear foot's side of the
     front foot (a push in loading took the
@@ -88,6 +93,7 @@ class WalkingTaskParams:
     icp_inside_offset: float = 0.02
     loading_fraction: float = 0.5
     swing_icp_fraction: float = 1.0
+    swing_icp_ramp: float = 0.0
     toe_off_depth: float = 0.04
     max_loading_time: float = 0.45
     min_step_width: float = 0.15
@@ -100,7 +106,7 @@ class WalkingTaskParams:
         check.choice(where, "first_stance", self.first_stance, ("left", "right"))
         for name in ("start_speed", "min_stop_time", "pre_swing_time", "min_swing_time",
                      "touchdown_height", "touchdown_min_time", "touchdown_timeout", "icp_inside_offset",
-                     "toe_off_depth", "min_step_width", "max_loading_time", "stone_margin"):
+                     "toe_off_depth", "min_step_width", "max_loading_time", "stone_margin", "swing_icp_ramp"):
             check.nonnegative(where, name, getattr(self, name))
         check.number(where, "icp_toe_offset", self.icp_toe_offset)
         check.number(where, "loading_fraction", self.loading_fraction, lo=0.0, hi=1.0)
@@ -297,19 +303,24 @@ def soonest_landing(swing_reference: np.ndarray, swing_velocity: np.ndarray, ste
 
 
 def desired_icp_for_walking(state: ControllerState, feet: FeetState, memory: WalkingMemory,
-                            guide: np.ndarray, params: WalkingTaskParams) -> np.ndarray:
+                            guide: np.ndarray, params: WalkingTaskParams, t: float = math.inf) -> np.ndarray:
     """Sec. 4.5.3, walking: in double support near the toes of the leading foot (the centroid
     of the support polygon when stopped); in single support outside the stance foot toward
-    the upcoming step (the guide point)."""
+    the upcoming step (the guide point), reached `params.swing_icp_ramp` [s] after the swing
+    began (`t` [s]: now; memory.swing_since: the swing's start)."""
     side = state.support_side
     if side is None:
         return np.array(support_polygon(feet.polygons, np.ones(2, dtype=bool)).centroid.coords[0])
+    toe = toe_point(feet, side, params.icp_toe_offset, params.icp_inside_offset)
     if state.single_support or (is_loading(state) and not math.isnan(memory.pre_swing_since)):
         ref = feet.reference[side, :2]
         if np.all(np.isfinite(guide)):
-            return ref + params.swing_icp_fraction * (guide - ref)
-        return toe_point(feet, side, params.icp_toe_offset, params.icp_inside_offset)
-    return toe_point(feet, side, params.icp_toe_offset, params.icp_inside_offset)
+            goal = ref + params.swing_icp_fraction * (guide - ref)
+            if params.swing_icp_ramp > 0 and state.single_support and math.isfinite(memory.swing_since):
+                a = min(1.0, max(0.0, (t - memory.swing_since) / params.swing_icp_ramp))
+                return toe + a * (goal - toe)
+            return goal
+    return toe
 
 
 #: The walking state machine's discrete state: the controller state, when it was entered
@@ -389,8 +400,8 @@ class WalkingStateMachine(LeafSystem):
             {self.xd_ticket(), self.time_ticket(), self._feet.ticket(), self._target.ticket()})
         vec("toe_off", 1, lambda c: float(is_terminal(self._state(c))))
         vec("desired_icp", 2, lambda c: desired_icp_for_walking(
-            self._state(c), self._feet.Eval(c), self._memory(c), self._guide.Eval(c), self._params),
-            {self.xd_ticket(), self._feet.ticket(), self._guide.ticket()})
+            self._state(c), self._feet.Eval(c), self._memory(c), self._guide.Eval(c), self._params,
+            c.get_time()), {self.xd_ticket(), self._feet.ticket(), self._guide.ticket(), self.time_ticket()})
         vec("stance_reference_point", 2, self._stance_reference, feet_and_state)
         vec("desired_pelvis_rpy", 3, self._pelvis_rpy,
             {self.xd_ticket(), self._feet.ticket(), self._target.ticket()})

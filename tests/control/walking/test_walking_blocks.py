@@ -26,9 +26,11 @@ from m2v2.control.walking.state_machine import (
     WalkingMemory,
     WalkingStateMachine,
     WalkingTaskParams,
+    desired_icp_for_walking,
     legs_in_stance,
     soonest_landing,
     swing_mode,
+    toe_point,
     walking_transition,
 )
 from m2v2.control.walking.toe_off import ToeOffSupport, toe_strip
@@ -355,3 +357,17 @@ def test_after_a_recovery_step_loading_needs_the_icp_over_the_front_foot_only(fe
     # ... and a swing begun from it is an ordinary one again.
     state, after = _t(state, feet, after, behind_middle, t=2.1, time_in_state=0.15)
     assert state == S.LEFT_MID_STANCE_RIGHT_MID_SWING and not after.recovery
+
+
+def test_desired_icp_ramps_from_the_toes_to_the_guide_point_at_swing_start(feet):
+    state = ControllerState.LEFT_MID_STANCE_RIGHT_MID_SWING
+    memory = WalkingMemory(swing_since=1.0)
+    guide = feet.reference[Side.LEFT, :2] + np.array([0.4, -0.2])
+    p = WalkingTaskParams(swing_icp_ramp=0.2)
+    toe = toe_point(feet, Side.LEFT, p.icp_toe_offset, p.icp_inside_offset)
+    at = lambda t, params=p: desired_icp_for_walking(state, feet, memory, guide, params, t)  # noqa: E731
+    assert at(1.0) == pytest.approx(toe)
+    assert at(1.1) == pytest.approx(0.5 * (toe + guide))
+    assert at(1.2) == pytest.approx(guide) and at(3.0) == pytest.approx(guide)
+    # Without the ramp (the default) the desired ICP jumps to the guide point at lift-off.
+    assert at(1.0, WalkingTaskParams()) == pytest.approx(guide)
