@@ -8,7 +8,14 @@ from pydrake.systems.analysis import Simulator
 from shapely.geometry import Point, box
 
 from m2v2.control.footsteps import reference_offset
-from m2v2.control.stones import StoneRegions, allowable_on_stones, keep_on_stones, support_on_stones
+from m2v2.control.stones import (
+    StoneRegions,
+    StoneSupport,
+    allowable_on_stones,
+    feet_on_stones,
+    keep_on_stones,
+    support_on_stones,
+)
 from m2v2.control.walking.footstep_calculator import WalkingFootstepCalculator, WalkingStepParams
 from m2v2.model import Side
 from m2v2.terrain import SteppingStones, Stone, foothold
@@ -85,3 +92,54 @@ def test_footstep_calculator_targets_capture_region_cut_to_the_footholds(feet):
         box(ref[0] + 0.55, ref[1] - 0.5, ref[0] + 0.8, ref[1] + 0.5)))
     sim.AdvanceTo(0.02)
     assert out("step_target") == pytest.approx(target)
+
+
+def test_a_step_the_capture_region_moves_on_the_stones_is_a_recovery_step(feet):
+    # After a push the capture region cut to the footholds leaves the planned step: the step
+    # is moved onto the piece left, swung faster, and aimed at where the ICP is going.
+    calc = WalkingFootstepCalculator(0.001, WalkingStepParams(step_time_gain=1.0, step_width=0.2, region_margin=0.02),
+                                     omega0=3.13)
+    ctx = calc.CreateDefaultContext()
+    calc.GetInputPort("feet").FixValue(ctx, AbstractValue.Make(feet))
+    calc.GetInputPort("support_side").FixValue(ctx, [float(Side.LEFT)])
+    calc.GetInputPort("stepping").FixValue(ctx, [1.0])
+    calc.GetInputPort("walking_command").FixValue(ctx, [0.3, 0.0])
+    ref = feet.reference[Side.LEFT, :2]
+    hold = box(ref[0] + 0.25, ref[1] - 0.35, ref[0] + 0.45, ref[1] - 0.05)   # the right foot's stone
+    calc.GetInputPort("foothold_regions").FixValue(ctx, AbstractValue.Make([hold]))
+    calc.GetInputPort("capture_region").FixValue(ctx, AbstractValue.Make(box(-5, -5, 5, 5)))
+    calc.GetInputPort("icp").FixValue(ctx, ref + np.array([0.1, -0.05]))
+    calc.GetInputPort("time_to_step").FixValue(ctx, [0.0])
+    sim = Simulator(calc, ctx)
+    sim.AdvanceTo(0.01)
+    out = lambda name: calc.GetOutputPort(name).Eval(sim.get_context())  # noqa: E731
+    planned = out("planned_step")[:2]
+    assert out("step_moved")[0] == 0.0 and out("swing_speed_scale")[0] == 1.0   # undisturbed
+    C = box(ref[0] + 0.33, ref[1] - 0.12, ref[0] + 0.6, ref[1] + 0.5)          # pushed
+    calc.GetInputPort("capture_region").FixValue(sim.get_context(), AbstractValue.Make(C))
+    calc.GetInputPort("icp").FixValue(sim.get_context(), ref + np.array([0.43, -0.06]))
+    sim.AdvanceTo(0.02)
+    target = out("step_target")
+    step_ref = target[:2] + reference_offset(target[2])
+    assert out("step_moved")[0] == 1.0 and out("swing_speed_scale")[0] == 2.0
+    assert hold.intersection(C).covers(Point(step_ref))
+    assert step_ref[0] - ref[0] > 0.40                        # toward the ICP, not the nearest point
+    assert np.hypot(*(step_ref - planned)) > 0.1
+
+
+def test_the_stance_controller_sees_an_overhanging_sole_cut_to_its_stone(feet):
+    left = feet.polygons[Side.LEFT]
+    x0, y0, x1, y1 = left.bounds
+    edge = 0.5 * (x0 + x1)     # the stone ends under the left sole's middle; the right is on the pad
+    stones = StoneRegions(SteppingStones(stones=[Stone([edge - 0.3, y0 + 0.5 * (y1 - y0)], [0.6, 0.6]),
+                                                 Stone(list(feet.reference[Side.RIGHT, :2]), [0.5, 0.14])]))
+    block = StoneSupport(stones)
+    ctx = block.CreateDefaultContext()
+    block.GetInputPort("feet").FixValue(ctx, AbstractValue.Make(feet))
+    block.GetInputPort("legs_in_stance").FixValue(ctx, [1.0, 1.0])
+    seen = block.GetOutputPort("feet").Eval(ctx)
+    assert seen.polygons[Side.LEFT].bounds == pytest.approx((x0, y0, edge, y1), abs=1e-9)
+    assert seen.polygons[Side.RIGHT].equals(feet.polygons[Side.RIGHT])
+    assert seen.vertices(Side.LEFT) and max(x for x, _ in seen.vertices(Side.LEFT)) == pytest.approx(edge)
+    # A swing foot is not cut; nothing overhangs: the feet themselves (the fast path).
+    assert feet_on_stones(feet, [False, True], stones) is feet

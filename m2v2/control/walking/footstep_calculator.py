@@ -299,12 +299,37 @@ class WalkingFootstepCalculator(LeafSystem):
 
     def _update_on_stones(self, context, x: WalkingStepState, discrete_state):
         # Fig. 20 on stepping stones: the step is kept in the capture region cut to the
-        # footholds, on the
-        # piece nearest the initial step (which is already on a foothold). Nothing both
-        # capturable and on a stone near it: hold the step where it was (as on flat ground).
-        pieces = region_on_stones(self._region.Eval(context), self._allowable.Eval(context))
+        # footholds, on the piece nearest the initial step (which is already on a foothold).
+        # Moved there by more than moved_threshold (a push: undisturbed steps on the stones
+        # move by < 1 cm), it is a recovery step as on flat ground: swung faster (`moved`),
+        # aimed at the ICP predicted for its landing, on the piece nearest that point, and
+        # committed commit_distance before it lands. Nothing both capturable and on a stone
+        # near it: the foothold nearest to where the ICP is going, if within MAX_SWITCH of
+        # the step (on flat ground the step goes toward the ICP; here that is the pit), else
+        # the step is held where it was.
+        p = self._params
+        stance = Side(int(round(self._side.Eval(context)[0])))
+        feet = self._feet.Eval(context)
+        if not math.isnan(x.x):
+            here = np.array([x.x, x.y]) + reference_offset(x.yaw)
+            if math.hypot(*(here - feet.reference[stance.other, :2])) < p.commit_distance:
+                discrete_state.set_value(self._xd, x[:])   # committed: the swing lands there
+                return
+        holds = self._allowable.Eval(context)
+        pieces = region_on_stones(self._region.Eval(context), holds)
         init = np.array([x.init_x, x.init_y])
-        ref = keep_on_stones(init, pieces, self._params.region_margin, MAX_SWITCH) if pieces else None
+        ref = keep_on_stones(init, pieces, p.region_margin, MAX_SWITCH) if pieces else None
+        if ref is not None and step_was_moved(init, ref, p.moved_threshold):
+            x.moved = 1.0     # latched for the rest of this swing
+        recovering = x.moved > 0.5 or (ref is None and not math.isnan(x.x))
+        if recovering and (pieces or holds) and self._icp.HasValue(context):
+            goal = self._recovery_goal(context, feet, stance)
+            current = ref if ref is not None else np.array([x.x, x.y]) + reference_offset(x.yaw)
+            aimed = keep_on_stones(goal, pieces if pieces else holds, p.region_margin)
+            if math.hypot(*(aimed - current)) <= MAX_SWITCH:
+                ref = aimed
+                if step_was_moved(init, ref, p.moved_threshold):
+                    x.moved = 1.0
         if ref is None and math.isnan(x.x):
             ref = init
         if ref is not None:
