@@ -8,13 +8,20 @@ stones, from the scenario's terrain object (m2v2.terrain), never copied.
   note of Sec. 4.2: the foot may overhang an edge); the full sole when the estimate puts it on
   none (a missed stone is a fall, detected by the experimenter's fall detector).
 
+- The stance sub-controller is given each stance sole cut the same way (StoneSupport, a thin
+  LeafSystem on feet_on_stones): the CoP it places stays on the stone, not on the part of
+  the sole over the pit.
+
 Plain functions and one lookup class; the walking state machine and footstep calculator call
 them in their allowable-region parts.
 """
 
 import math
+from dataclasses import replace
 
 import numpy as np
+from pydrake.common.value import AbstractValue
+from pydrake.systems.framework import LeafSystem
 from shapely.geometry import Point, Polygon
 from shapely.geometry.base import BaseGeometry
 
@@ -97,6 +104,46 @@ def support_on_stones(feet_polygons: list[Polygon], legs_in_stance, stones: Ston
     if len(soles) == 1:
         return soles[0]
     return soles[0].union(soles[1]).convex_hull
+
+
+#: A stance sole counts as overhanging (and is cut for the stance controller) once less than
+#: this fraction of its area is off the stones (below it the cut would only cost time).
+OVERHANG_TOLERANCE = 1e-3
+
+
+def feet_on_stones(feet, legs_in_stance, stones: StoneRegions, reach: float = 0.3):
+    """`feet` (FeetState) with each stance sole that overhangs its stone replaced by
+    sole_on_stones (the hull of sole ∩ tops); `feet` itself when none does. A cut foot has
+    no `corners` (its polygon may have up to 8 vertices), so the stance controller reads
+    its polygon."""
+    polygons = None
+    for i in range(2):
+        if legs_in_stance[i]:
+            sole = feet.polygons[i]
+            c = feet.centroid(i)
+            cut = sole_on_stones(sole, stones.tops_near(c[0], c[1], reach))
+            if cut is not sole and cut.area < (1.0 - OVERHANG_TOLERANCE) * sole.area:
+                polygons = list(feet.polygons) if polygons is None else polygons
+                polygons[i] = cut
+    return feet if polygons is None else replace(feet, polygons=polygons, corners=None)
+
+
+class StoneSupport(LeafSystem):
+    """The feet as the stance sub-controller sees them on stepping stones: each stance sole
+    cut to the stone tops under it (feet_on_stones, Sec. 4.2's note); no state.
+
+    Inputs: `feet` (abstract FeetState, world), `legs_in_stance` (2: > 0.5 = stance).
+    Output: `feet` (abstract FeetState)."""
+
+    def __init__(self, stones: StoneRegions):
+        super().__init__()
+        self._stones = stones
+        self._feet = self.DeclareAbstractInputPort("feet", AbstractValue.Make(None))
+        self._legs = self.DeclareVectorInputPort("legs_in_stance", 2)
+        self.DeclareAbstractOutputPort("feet", lambda: AbstractValue.Make(None), self._calc)
+
+    def _calc(self, context, value):
+        value.set_value(feet_on_stones(self._feet.Eval(context), self._legs.Eval(context) > 0.5, self._stones))
 
 
 def region_on_stones(capture_region: BaseGeometry, A: list[Polygon]) -> list[Polygon]:

@@ -14,7 +14,7 @@ from pydrake.systems.primitives import PassThrough, TrajectorySource
 from m2v2.capturability.capture_region import CaptureRegionParams, omega0_of
 from m2v2.control.capture_point_controller import add_capture_point_blocks, finish, with_model_z0
 from m2v2.control.stance_controller import StanceParams
-from m2v2.control.stones import StoneRegions
+from m2v2.control.stones import StoneRegions, StoneSupport
 from m2v2.control.swing_controller import SwingParams
 from m2v2.control.walking.commands import WalkSchedule
 from m2v2.control.walking.footstep_calculator import WalkingFootstepCalculator, WalkingStepParams
@@ -128,7 +128,14 @@ def build_walking_controller(plant: MultibodyPlant, period: float, posture: Post
     b.Connect(feet, toe_off.GetInputPort("feet"))
     for name in ("toe_off", "support_side"):
         b.Connect(machine.GetOutputPort(name), toe_off.GetInputPort(name))
-    b.Connect(toe_off.GetOutputPort("feet"), blocks.stance.GetInputPort("feet"))
+    if stones is None:
+        b.Connect(toe_off.GetOutputPort("feet"), blocks.stance.GetInputPort("feet"))
+    else:
+        # On stones the stance controller's support is each sole cut to its stone (Sec. 4.2).
+        on_stones = b.AddNamedSystem("stone_support", StoneSupport(stones))
+        b.Connect(toe_off.GetOutputPort("feet"), on_stones.GetInputPort("feet"))
+        b.Connect(machine.GetOutputPort("legs_in_stance"), on_stones.GetInputPort("legs_in_stance"))
+        b.Connect(on_stones.GetOutputPort("feet"), blocks.stance.GetInputPort("feet"))
     b.ExportOutput(command.get_output_port(), "walking_command")
     b.ExportOutput(footstep.GetOutputPort("planned_step"), "planned_step")
     return finish(blocks, "walking_controller")
