@@ -301,7 +301,7 @@ class WalkingFootstepCalculator(LeafSystem):
         # Fig. 20 on stepping stones: the step is kept in the capture region cut to the
         # footholds, on the piece nearest the initial step (which is already on a foothold).
         # Moved there by more than moved_threshold (a push: undisturbed steps on the stones
-        # move by < 1 cm), it is a recovery step as on flat ground: swung faster (`moved`),
+        # move by < 2 cm), it is a recovery step as on flat ground: swung faster (`moved`),
         # aimed at the ICP predicted for its landing, on the piece nearest that point, and
         # committed commit_distance before it lands. Nothing both capturable and on a stone
         # near it: the foothold nearest to where the ICP is going, if within MAX_SWITCH of
