@@ -30,6 +30,7 @@ from m2v2.control.walking.state_machine import (
     legs_in_stance,
     soonest_landing,
     swing_mode,
+    toe_point,
     walking_transition,
 )
 from m2v2.control.walking.toe_off import ToeOffSupport, toe_strip
@@ -484,3 +485,17 @@ def test_an_empty_region_sends_the_step_toward_the_icp_only_once_it_stays_empty(
     assert out("step_moved")[0] == 1.0
     want = toward_icp(icp, left, 0.0, Side.RIGHT, 0.15, params.max_recovery_step)
     assert out("step_target")[:2] + [0.04, 0.0] == pytest.approx(want, abs=1e-6)
+
+
+def test_desired_icp_ramps_from_the_toes_to_the_guide_point_at_swing_start(feet):
+    state = ControllerState.LEFT_MID_STANCE_RIGHT_MID_SWING
+    memory = WalkingMemory(swing_since=1.0)
+    guide = feet.reference[Side.LEFT, :2] + np.array([0.4, -0.2])
+    p = WalkingTaskParams(swing_icp_ramp=0.2)
+    toe = toe_point(feet, Side.LEFT, p.icp_toe_offset, p.icp_inside_offset)
+    at = lambda t, params=p: desired_icp_for_walking(state, feet, memory, guide, params, t=t)  # noqa: E731
+    assert at(1.0) == pytest.approx(toe)
+    assert at(1.1) == pytest.approx(0.5 * (toe + guide))
+    assert at(1.2) == pytest.approx(guide) and at(3.0) == pytest.approx(guide)
+    # Without the ramp (the default) the desired ICP jumps to the guide point at lift-off.
+    assert at(1.0, WalkingTaskParams()) == pytest.approx(guide)
