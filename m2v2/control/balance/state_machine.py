@@ -54,7 +54,13 @@ class BalanceTaskParams:
     and the body's yaw, see "Balancing push recovery"), and stepping again on it fell where
     standing recovered (25 N s forward, 0.05 s). second_step_delay [s]: after the touchdown
     of a short first step the second step starts this long into double support if the ICP
-    is then out of the support polygon by the margin (the rule above, for the step owed)."""
+    is then out of the support polygon by the margin (the rule above, for the step owed).
+    transfer_lift_height [m]: in the transfer, the unloading foot's contact reference point
+    this far above the support foot's (leg kinematics alone) has left the ground or tipped
+    onto an edge, and the transfer is over whatever the ICP: with the leg unloaded only the
+    leg's gravity compensation acts on it, from the nominal model, so on a robot whose true
+    leg is lighter the foot floats up; left a stance foot, it dragged the pelvis estimate
+    with it (BUILD_NOTES.md, "Sweeps and robustness")."""
 
     balance_side: str = "none"
     balance_start: float = 0.5
@@ -69,6 +75,7 @@ class BalanceTaskParams:
     double_support_step_delay: float = 0.2
     double_support_step_margin: float = 0.01
     second_step_delay: float = 0.05
+    transfer_lift_height: float = 0.01
 
     def validate(self, where: str = "balance") -> None:
         """Raises ValueError naming the bad field by its YAML path."""
@@ -76,7 +83,8 @@ class BalanceTaskParams:
         for name in ("balance_start", "transfer_tolerance", "transfer_min_time",
                      "transfer_settle_time", "min_swing_time", "touchdown_height",
                      "touchdown_timeout", "min_step_width", "transfer_timeout",
-                     "double_support_step_delay", "double_support_step_margin", "second_step_delay"):
+                     "double_support_step_delay", "double_support_step_margin", "second_step_delay",
+                     "transfer_lift_height"):
             check.nonnegative(where, name, getattr(self, name))
 
 
@@ -160,7 +168,8 @@ def balance_transition(state: ControllerState, time_in_state: float, t: float, i
                        feet_polygons: list[Polygon], memory: BalanceMemory, params: BalanceTaskParams,
                        swing_sole_height: float = math.inf, trajectory_done: bool = False,
                        short_step: bool = False, choose_stance: Callable[[], Side | None] | None = None,
-                       feet: FeetState | None = None) -> tuple[ControllerState, BalanceMemory]:
+                       feet: FeetState | None = None, unloading_lift: float = -math.inf
+                       ) -> tuple[ControllerState, BalanceMemory]:
     """The balancing task's next state (Fig. 3 with the balancing transitions, Sec. 5.1):
     stop -> transfer -> one-leg balance (mid stance, swing leg held) -> a step once the ICP
     leaves the stance foot (mid swing) -> terminal swing once the swing trajectory is done ->
@@ -172,6 +181,9 @@ def balance_transition(state: ControllerState, time_in_state: float, t: float, i
     just put down, and taken after second_step_delay if the ICP is still out of the support
     polygon. feet: the FeetState the polygons came from, if any: then the geometric tests run
     on its corners (planar.py's closed forms; shapely's answers but for ties within ~1e-12 m).
+    unloading_lift [m]: in the transfer, the height of the unloading foot's contact reference
+    point above the support foot's; past transfer_lift_height that foot has left the ground
+    and the robot stands on the support foot (then steps at once if the ICP is outside it).
     Returns (next state, updated memory)."""
     fast = feet is not None and feet.corners is not None
     ix, iy = float(icp[0]), float(icp[1])
@@ -206,6 +218,11 @@ def balance_transition(state: ControllerState, time_in_state: float, t: float, i
         return state, m
     if state in (ControllerState.TRANSFER_TO_LEFT, ControllerState.TRANSFER_TO_RIGHT):
         target = _desired_icp_of(state, feet) if fast else desired_icp_for_balancing(state, feet_polygons)
+        if unloading_lift > params.transfer_lift_height:
+            # The unloaded foot is off the ground: it is a swing foot now, held by the swing
+            # controller; kept in stance, nothing holds it and the estimator anchors on it.
+            m.settled_since = math.nan
+            return single_support_state(state.support_side), m
         if time_in_state >= params.transfer_timeout and covers(state.support_side):
             m.settled_since = math.nan
             return single_support_state(state.support_side), m
@@ -363,9 +380,11 @@ class StateMachine(LeafSystem):
         x = self._x(context)
         state, t = self._state(context), context.get_time()
         feet = self._feet.Eval(context)
-        swing_height = math.inf
+        swing_height, lift = math.inf, -math.inf
         if state.single_support:
             swing_height = float(feet.reference[state.support_side.other, 2])
+        elif state.support_side is not None:   # the transfer: how far the unloading foot rose
+            lift = float(feet.reference[state.support_side.other, 2] - feet.reference[state.support_side, 2])
         icp = self._icp.Eval(context)
         short = self._short.HasValue(context) and self._short.Eval(context)[0] > 0.5
         choose = None
@@ -375,7 +394,7 @@ class StateMachine(LeafSystem):
                                                 width, self._params.min_swing_time, c)
         nxt, memory = balance_transition(state, t - x.entered, t, icp, feet.polygons,
                                          self._memory(context), self._params, swing_height,
-                                         self._done.Eval(context)[0] > 0.5, short, choose, feet)
+                                         self._done.Eval(context)[0] > 0.5, short, choose, feet, lift)
         out = MachineState(np.array([float(nxt), t if nxt != state else x.entered, memory.settled_since,
                                      memory.step_start, float(memory.steps_taken),
                                      -1.0 if memory.second_step_stance is None

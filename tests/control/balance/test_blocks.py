@@ -318,3 +318,33 @@ def test_the_state_machine_on_vertices_equals_it_on_shapely_polygons(plant, x0):
                 b = balance_transition(state, t_in, 2.0 + t_in, icp, feet.polygons, memory, params, 0.05,
                                        feet=feet)
                 assert a[0] == b[0] and str(a[1]) == str(b[1])
+
+
+def test_the_transfer_ends_once_the_unloading_foot_has_left_the_ground(plant, x0):
+    """On a robot whose true leg is lighter than the model, the unloaded leg's gravity
+    compensation floats its foot up in the transfer: once that foot is transfer_lift_height
+    above the support foot, the robot stands on the support foot, settled or not."""
+    from m2v2.control.balance.state_machine import BalanceMemory, balance_transition
+    feet = _feet(plant, x0)
+    params = BalanceTaskParams(balance_side="left", transfer_lift_height=0.01)
+    state = ControllerState.TRANSFER_TO_LEFT
+    far = np.array(feet.polygons[Side.LEFT].centroid.coords[0]) + [0.03, 0.0]   # not settled
+    assert balance_transition(state, 0.3, 0.8, far, feet.polygons, BalanceMemory(), params,
+                              unloading_lift=0.009)[0] == state
+    assert balance_transition(state, 0.3, 0.8, far, feet.polygons, BalanceMemory(), params,
+                              unloading_lift=0.011)[0] == ControllerState.LEFT_MID_STANCE_RIGHT_MID_SWING
+
+
+def test_the_state_machine_measures_the_unloading_foot_from_the_support_foot(plant, x0):
+    """Through the ports: the right foot raised 2 cm above the left in the transfer to the
+    left ends the transfer; raised 5 mm it does not."""
+    params = BalanceTaskParams(balance_side="left", balance_start=0.0, transfer_min_time=10.0)
+    for rise, expected in ((0.005, ControllerState.TRANSFER_TO_LEFT),
+                           (0.02, ControllerState.LEFT_MID_STANCE_RIGHT_MID_SWING)):
+        feet = _feet(plant, x0)
+        feet.reference[Side.RIGHT, 2] += rise
+        machine = StateMachine(0.001, params)
+        target = np.array(feet.polygons[Side.LEFT].centroid.coords[0]) + [0.03, 0.0]
+        sim = Simulator(machine, _machine_context(machine, feet, target))
+        sim.AdvanceTo(0.05)
+        assert ControllerState(int(machine.GetOutputPort("controller_state").Eval(sim.get_context())[0])) == expected
