@@ -61,12 +61,14 @@ class StateEstimatorParams:
     and for uneven ground of unknown height): heights carried over; the walking scenarios set
     it, with rolling_contact.
 
-    lift_tolerance [m] (with feet_on_ground; 0, the default: off): a contact foot whose
-    standing point leg kinematics puts more than this above the other contact foot's is not
-    on the ground, and counts for nothing while the other foot does (grounded_weights). After
-    a sideways recovery step the rear foot, still a stance foot in loading, rolled -1 rad and
-    rose 12 cm, and averaged in it put the ICP estimate 10 cm off within 20 ms and then a
-    metre (BUILD_NOTES.md, "Push recovery while walking").
+    lift_tolerance [m] (0, the default: off): a contact foot whose standing point leg
+    kinematics puts more than this above the other contact foot's -- beyond the difference
+    of their anchors' heights, 0 with feet_on_ground -- is not on the ground, and counts for
+    nothing while the other foot does (grounded_weights). After a sideways recovery step the
+    rear foot, still a stance foot in loading, rolled -1 rad and rose 12 cm, and averaged in
+    it put the ICP estimate 10 cm off within 20 ms and then a metre (BUILD_NOTES.md, "Push
+    recovery while walking"). Balancing, the unloaded rear foot after a recovery step rose
+    and slid 20 cm (BUILD_NOTES.md, "Sweeps and robustness").
 
     max_anchor_roll [rad] (with rolling_contact; 0, the default: off): likewise a contact foot
     rolled about its own length by more than this, while the other contact foot is not: the
@@ -99,9 +101,10 @@ SOLE_CORNERS = sole_corners_in_foot()
 
 def grounded_weights(weight: np.ndarray, rel_p: np.ndarray, contact: np.ndarray, tolerance: float) -> np.ndarray:
     """The feet's weights (2,) with a contact foot zeroed whose standing point (rel_p (2, 3)
-    [m], relative to the pelvis) is more than `tolerance` [m] above the other contact foot's:
-    on flat ground both stand at z = 0, so the higher one has left it. Unchanged unless both
-    feet are in contact and the other keeps a weight."""
+    [m], relative to the pelvis, less the foot's anchor where that is not at z = 0) is more
+    than `tolerance` [m] above the other contact foot's: on the ground both are at their
+    anchors, so the higher one has left it. Unchanged unless both feet are in contact and
+    the other keeps a weight."""
     if not (contact[0] and contact[1]) or tolerance <= 0:
         return weight
     dz = float(rel_p[0][2] - rel_p[1][2])
@@ -214,7 +217,7 @@ class StateEstimator(LeafSystem):
         self._fixed_points = np.tile(self._point, (2, 1))   # both feet on it (rolling off)
         self._rolling = params.rolling_contact
         self._on_ground = params.feet_on_ground
-        self._lift_tolerance = params.lift_tolerance if params.feet_on_ground else 0.0
+        self._lift_tolerance = params.lift_tolerance
         self._max_roll = params.max_anchor_roll if params.rolling_contact > 0 else 0.0
         self._nq, self._nv = plant.num_positions(), plant.num_velocities()
 
@@ -300,7 +303,8 @@ class StateEstimator(LeafSystem):
             if weight.sum() == 0:
                 weight = contact.astype(float)            # every foot is new (after a flight)
             if self._lift_tolerance > 0:
-                weight = grounded_weights(weight, rel_p, contact, self._lift_tolerance)
+                # Heights above each foot's anchor: on the ground both are the anchors'.
+                weight = grounded_weights(weight, rel_p - anchors, contact, self._lift_tolerance)
             if self._max_roll > 0:
                 weight = upright_weights(weight, R_feet, contact, self._max_roll)
             weight = weight / weight.sum()

@@ -181,3 +181,28 @@ def test_a_stance_foot_rolled_onto_its_edge_counts_for_nothing():
     assert upright_weights(weight, np.array([flat, rolled]), contact, 0.1) == pytest.approx([0.5, 0.0])
     assert upright_weights(weight, np.array([flat, pitched]), contact, 0.1) == pytest.approx(weight)
     assert upright_weights(weight, np.array([rolled, rolled]), contact, 0.1) == pytest.approx(weight)
+
+
+def test_a_lifted_stance_foot_is_no_anchor_with_heights_carried_over():
+    """feet_on_ground off (the balancing estimator): both feet in contact, the right knee
+    bent 0.1 rad so that the right foot rises off the ground while the left leg, and so the
+    pelvis, stay put. With lift_tolerance the left foot alone places the pelvis, where it
+    is; without, the pelvis estimate goes half-way toward what the raised foot says."""
+    plant = controller_plant()
+    instance = plant.GetModelInstanceByName("m2v2")
+    x0 = standing_state(plant, instance, Posture())
+    joints_q = Posture().joint_positions().copy()
+    joints_q[JOINT_NAMES.index("r_knee")] += 0.1
+    pelvis = {}
+    for tolerance in (0.0, 0.005):
+        est = StateEstimator(plant, instance, 0.001, x0,
+                             StateEstimatorParams(velocity_cutoff=0.0, lift_tolerance=tolerance))
+        ctx = est.CreateDefaultContext()
+        est.GetInputPort("pelvis_orientation").FixValue(ctx, x0[:4])
+        est.GetInputPort("pelvis_angular_velocity").FixValue(ctx, np.zeros(3))
+        est.GetInputPort("joint_state").FixValue(ctx, np.concatenate([joints_q, np.zeros(NUM_JOINTS)]))
+        est.GetInputPort("feet_in_contact").FixValue(ctx, np.ones(2))
+        ctx.SetDiscreteState(est.EvalUniquePeriodicDiscreteUpdate(ctx))
+        pelvis[tolerance] = est.GetOutputPort("estimated_state").Eval(ctx)[4:7]
+    assert pelvis[0.005] == pytest.approx(x0[4:7], abs=1e-9)
+    assert np.linalg.norm(pelvis[0.0] - x0[4:7]) > 0.005
