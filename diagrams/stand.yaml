@@ -12,4 +12,9 @@ robot:
     contact_model: point
     discrete_contact_approximation: lagged
   foot_contact: points
+# A stance foot more than 5 mm higher than leg kinematics puts it beside the other is off the
+# ground (unloaded, it floats on the nominal model's leg gravity compensation) and is no
+# anchor for the pelvis (BUILD_NOTES.md, "Sweeps and robustness").
+estimator:
+  state: {lift_tolerance: 0.005}
 controller: !BalanceController {}
