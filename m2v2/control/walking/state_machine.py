@@ -61,12 +61,12 @@ class WalkingTaskParams:
     to a stretched rear leg);
     swing_icp_ramp [s]: over the first this long of a swing the desired ICP moves linearly
     from loading's (near the stance toes) to the guide point's, instead of jumping there at
-    lift-off (0: the jump, the paper's). The ICP is at the stance foot's middle at lift-off;
-    Eq. 2 toward a desired ICP 0.4 m ahead puts the CoP on the heel's corner, where the sole
-    holds no yaw, and the stance foot spun about it: walk.yaml with the jump fell at 4.6 and
-    5.1 s on noise seeds 101 and 102, with a 0.1 s ramp it walks 25 steps start to stop on
-    seeds 0, 101 and 102 at 0.351 m/s (0.357 with the jump, seed 0); a 0.2 s ramp costs the
-    gait's speed (0.343 m/s) (BUILD_NOTES.md, "Walking on flat ground", "Stepping stones");
+    lift-off (0, the default: the jump, the paper's). The ICP is at the stance foot's middle
+    at lift-off; Eq. 2 toward a desired ICP 0.4 m ahead puts the CoP on the heel's corner,
+    where the sole holds no yaw, and the stance foot spun about it (stepping_stones.yaml sets
+    0.2 s). walk.yaml with the jump falls on noise seeds 101 and 102, with a 0.1 s ramp it
+    walks them start to stop, but the pushed walk on the true state then falls after its
+    first push: not the default yet (BUILD_NOTES.md, "Walking on flat ground");
     max_loading_time [s]: pre-swing begins at the latest this long into loading, wherever the
     ICP is, and once the ICP has been out of the support polygon on the rear foot's side of
     the front foot for pushed_time [s] without a break (a push in loading took the
@@ -107,7 +107,7 @@ class WalkingTaskParams:
     icp_inside_offset: float = 0.02
     loading_fraction: float = 0.5
     swing_icp_fraction: float = 1.0
-    swing_icp_ramp: float = 0.1
+    swing_icp_ramp: float = 0.0
     toe_off_depth: float = 0.04
     max_loading_time: float = 0.45
     recovery_lift_fraction: float = 0.25

@@ -497,7 +497,6 @@ def test_desired_icp_ramps_from_the_toes_to_the_guide_point_at_swing_start(feet)
     assert at(1.0) == pytest.approx(toe)
     assert at(1.1) == pytest.approx(0.5 * (toe + guide))
     assert at(1.2) == pytest.approx(guide) and at(3.0) == pytest.approx(guide)
-    # Without a ramp (the paper's) the desired ICP jumps to the guide point at lift-off; the
-    # default ramp (0.1 s) is half way there 0.05 s into the swing.
-    assert at(1.0, WalkingTaskParams(swing_icp_ramp=0.0)) == pytest.approx(guide)
-    assert at(1.05, WalkingTaskParams()) == pytest.approx(0.5 * (toe + guide))
+    # Without the ramp (the default, the paper's) the desired ICP jumps to the guide point at
+    # lift-off.
+    assert at(1.0, WalkingTaskParams()) == pytest.approx(guide)
