@@ -8,7 +8,7 @@
 # from double support. On the true state (`--set 'estimator: {use_ground_truth_state: true}'`)
 # it recovers all three pushes, each with one faster, moved left step, and walks on (19 steps
 # in 17 s); with the estimator in the loop it recovers the first push's step and falls at
-# about 5.3 s (BUILD_NOTES.md, "Push recovery while walking").
+# 5.12 s (BUILD_NOTES.md, "Push recovery while walking").
 name: walk_push
 description: >
   Walk at 0.35 m/s from 1 s; 15 N s pushes to the left at the hips at 3.75, 8.73 and 13.71 s,
@@ -31,8 +31,14 @@ pushes:
 # (the rear foot after a wide recovery step) does not place the pelvis.
 estimator:
   state: {rolling_contact: 0.0002, feet_on_ground: true, lift_tolerance: 0.01, max_anchor_roll: 0.1}
+# The recovery triggers act at once here (footstep.disturbance_time, walking.pushed_time 0; the
+# walking default waits 30 ms, which the continuous plant's estimate transients need): with
+# the 30 ms wait this run on the true state falls at 9.98 s, at the second push (either wait
+# alone: 10.1 / 10.9 s; 15 ms: 15.18 s, at the third). One rule that serves both is not found
+# yet (BUILD_NOTES.md, "Push recovery while walking").
 controller: !WalkingController
-  footstep: {step_time_gain: 1.0}   # 0.35 m steps at 0.35 m/s: the paper's gait
+  footstep: {step_time_gain: 1.0, disturbance_time: 0.0}   # 0.35 m steps at 0.35 m/s: the paper's gait
+  walking: {pushed_time: 0.0}
   commands:
     keyframes:
       - {time: 0.0, speed: 0.0, heading: 0.0}
