@@ -106,7 +106,7 @@ def support_on_stones(feet_polygons: list[Polygon], legs_in_stance, stones: Ston
     return soles[0].union(soles[1]).convex_hull
 
 
-#: A stance sole counts as overhanging (and is cut for the stance controller) once less than
+#: A stance sole counts as overhanging (and is cut for the stance controller) once more than
 #: this fraction of its area is off the stones (below it the cut would only cost time).
 OVERHANG_TOLERANCE = 1e-3
 
