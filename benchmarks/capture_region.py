@@ -42,6 +42,7 @@ from m2v2.capturability.geometry import unbounded_ground
 FOOT = box(-0.07, -0.055, 0.15, 0.055)
 REFERENCE = np.array([0.04, 0.0])
 ICP = np.array([0.30, 0.12])
+ICP_IN_FOOT = np.array([0.05, 0.01])
 STONES = [box(x, y, x + 0.12, y + 0.12) for x in (-0.4, -0.15, 0.1, 0.35) for y in (-0.35, 0.05, 0.3)]
 
 
@@ -68,8 +69,8 @@ def main() -> None:
     window = (REFERENCE, p.l_max + p.r_max)
     ground = unbounded_ground(REFERENCE, p.l_max + p.r_max)
 
-    def plain(A):
-        return lambda: capture_region(capture_polygons(FOOT, ICP, A, 0.25, w, p.r_max, p.l_max,
+    def plain(A, icp=ICP):
+        return lambda: capture_region(capture_polygons(FOOT, icp, A, 0.25, w, p.r_max, p.l_max,
                                                        keep_within=window), REFERENCE)
 
     calc = CaptureRegionCalculator(p)
@@ -104,7 +105,9 @@ def main() -> None:
             ("twelve stepping stones: functions", plain(STONES)),
             ("twelve stepping stones: LeafSystem port", system(True)),
             ("one foot: port + capture_region geometry", None),
-            ("one foot: port, support polygon moving", None)]
+            ("one foot: port, support polygon moving", None),
+            # The hold (one-leg balance): the region is the l_max disk cut to A, no bound.
+            ("one foot, ICP in the foot: functions", plain(ground, ICP_IN_FOOT))]
     print(f"capture region, median of {args.repeats} x {args.calls} calls: wall | CPU")
     for i, (label, fn) in enumerate(rows):
         if i == 4:  # the stepping stones stay connected otherwise

@@ -21,6 +21,22 @@ def feet():
     return feet_state(plant, ctx)
 
 
+def stepping_on_the_left(calc, feet):
+    """A context of the walking footstep calculator `calc` mid swing on the left foot at
+    0.3 m/s straight ahead, the capture region a 2 m square (nothing to move the step)."""
+    from pydrake.common.value import AbstractValue
+    from shapely.geometry import box
+
+    from m2v2.model import Side
+    ctx = calc.CreateDefaultContext()
+    calc.GetInputPort("feet").FixValue(ctx, AbstractValue.Make(feet))
+    calc.GetInputPort("support_side").FixValue(ctx, [float(Side.LEFT)])
+    calc.GetInputPort("stepping").FixValue(ctx, [1.0])
+    calc.GetInputPort("walking_command").FixValue(ctx, [0.3, 0.0])
+    calc.GetInputPort("capture_region").FixValue(ctx, AbstractValue.Make(box(-1, -1, 1, 1)))
+    return ctx
+
+
 def push(start: float, impulse: float, direction, duration: float = 0.1) -> str:
     """A scenario override (YAML text) replacing the pushes with one push at the hips."""
     d = ", ".join(f"{float(c):g}" for c in (*direction, 0.0)[:3])

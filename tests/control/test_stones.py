@@ -20,6 +20,8 @@ from m2v2.control.walking.footstep_calculator import WalkingFootstepCalculator, 
 from m2v2.model import Side
 from m2v2.terrain import SteppingStones, Stone, foothold
 
+from conftest import stepping_on_the_left
+
 
 def _terrain():
     return SteppingStones(stones=[Stone([0.0, 0.0], [0.6, 0.6]), Stone([0.45, -0.1], [0.3, 0.24]),
@@ -65,11 +67,7 @@ def test_support_polygon_is_the_sole_cut_to_its_stone_when_it_overhangs(feet):
 
 def test_footstep_calculator_targets_capture_region_cut_to_the_footholds(feet):
     calc = WalkingFootstepCalculator(0.001, WalkingStepParams(step_time_gain=1.0, step_width=0.2, region_margin=0.02))
-    ctx = calc.CreateDefaultContext()
-    calc.GetInputPort("feet").FixValue(ctx, AbstractValue.Make(feet))
-    calc.GetInputPort("support_side").FixValue(ctx, [float(Side.LEFT)])
-    calc.GetInputPort("stepping").FixValue(ctx, [1.0])
-    calc.GetInputPort("walking_command").FixValue(ctx, [0.3, 0.0])
+    ctx = stepping_on_the_left(calc, feet)
     ref = feet.reference[Side.LEFT, :2]
     # Two footholds for the right foot: one 6 cm short of the nominal step (0.3 ahead, 0.2
     # right), one far ahead; the capture region covers the back half of the near one only.
@@ -99,11 +97,7 @@ def test_a_step_the_capture_region_moves_on_the_stones_is_a_recovery_step(feet):
     # is moved onto the piece left, swung faster, and aimed at where the ICP is going.
     calc = WalkingFootstepCalculator(0.001, WalkingStepParams(step_time_gain=1.0, step_width=0.2, region_margin=0.02),
                                      omega0=3.13)
-    ctx = calc.CreateDefaultContext()
-    calc.GetInputPort("feet").FixValue(ctx, AbstractValue.Make(feet))
-    calc.GetInputPort("support_side").FixValue(ctx, [float(Side.LEFT)])
-    calc.GetInputPort("stepping").FixValue(ctx, [1.0])
-    calc.GetInputPort("walking_command").FixValue(ctx, [0.3, 0.0])
+    ctx = stepping_on_the_left(calc, feet)
     ref = feet.reference[Side.LEFT, :2]
     hold = box(ref[0] + 0.25, ref[1] - 0.35, ref[0] + 0.45, ref[1] - 0.05)   # the right foot's stone
     calc.GetInputPort("foothold_regions").FixValue(ctx, AbstractValue.Make([hold]))

@@ -369,7 +369,6 @@ def desired_icp_for_walking(state: ControllerState, feet: FeetState, memory: Wal
     side = state.support_side
     if side is None:
         return np.array(support_polygon(feet.polygons, np.ones(2, dtype=bool)).centroid.coords[0])
-    toe = toe_point(feet, side, params.icp_toe_offset, params.icp_inside_offset)
     if state.single_support or (is_loading(state) and not math.isnan(memory.pre_swing_since)):
         ref = feet.reference[side, :2]
         if np.all(np.isfinite(guide)):
@@ -382,9 +381,11 @@ def desired_icp_for_walking(state: ControllerState, feet: FeetState, memory: Wal
             goal = ref + lead * (guide - ref)
             if params.swing_icp_ramp > 0 and state.single_support and math.isfinite(memory.swing_since):
                 a = min(1.0, max(0.0, (t - memory.swing_since) / params.swing_icp_ramp))
-                return toe + a * (goal - toe)
+                if a < 1.0:
+                    toe = toe_point(feet, side, params.icp_toe_offset, params.icp_inside_offset)
+                    return toe + a * (goal - toe)
             return goal
-    return toe
+    return toe_point(feet, side, params.icp_toe_offset, params.icp_inside_offset)
 
 
 #: The walking state machine's discrete state: the controller state, when it was entered

@@ -36,17 +36,7 @@ from m2v2.control.walking.state_machine import (
 from m2v2.control.walking.toe_off import ToeOffSupport, toe_strip
 from m2v2.model import Side
 
-
-def _stepping_on_the_left(calc, feet):
-    """A context of the walking footstep calculator `calc` mid swing on the left foot at
-    0.3 m/s straight ahead, the capture region a 2 m square (nothing to move the step)."""
-    ctx = calc.CreateDefaultContext()
-    calc.GetInputPort("feet").FixValue(ctx, AbstractValue.Make(feet))
-    calc.GetInputPort("support_side").FixValue(ctx, [float(Side.LEFT)])
-    calc.GetInputPort("stepping").FixValue(ctx, [1.0])
-    calc.GetInputPort("walking_command").FixValue(ctx, [0.3, 0.0])
-    calc.GetInputPort("capture_region").FixValue(ctx, AbstractValue.Make(box(-1, -1, 1, 1)))
-    return ctx
+from conftest import stepping_on_the_left
 
 
 def test_schedule_interpolates_and_holds():
@@ -173,7 +163,7 @@ def test_terminal_swing_times_out(feet):
 def test_footstep_calculator_plans_at_swing_start_and_moves_only_when_it_must(feet):
     calc = WalkingFootstepCalculator(0.001, WalkingStepParams(step_time_gain=1.0, step_width=0.2,
                                                               region_margin=0.02))
-    ctx = _stepping_on_the_left(calc, feet)
+    ctx = stepping_on_the_left(calc, feet)
     sim = Simulator(calc, ctx)
     sim.AdvanceTo(0.01)
     out = lambda name: calc.GetOutputPort(name).Eval(sim.get_context())  # noqa: E731
@@ -305,7 +295,7 @@ def test_a_moved_step_swings_faster_aims_at_the_icp_and_is_committed_near_its_ta
     longer moves."""
     params = WalkingStepParams(step_time_gain=1.0, step_width=0.2, region_margin=0.0, recovery_overshoot=0.0)
     calc = WalkingFootstepCalculator(0.001, params, 0.15, omega0=3.0)
-    ctx = _stepping_on_the_left(calc, feet)
+    ctx = stepping_on_the_left(calc, feet)
     left = feet.reference[Side.LEFT, :2]
     calc.GetInputPort("icp").FixValue(ctx, left)          # over the stance foot: stays there
     calc.GetInputPort("time_to_step").FixValue(ctx, [0.3])
@@ -463,7 +453,7 @@ def test_an_empty_region_sends_the_step_toward_the_icp_only_once_it_stays_empty(
     push): the step goes toward the ICP and is a recovery step."""
     params = WalkingStepParams(step_time_gain=1.0, step_width=0.2, recovery_overshoot=0.0)
     calc = WalkingFootstepCalculator(0.001, params, 0.15, omega0=3.0)
-    ctx = _stepping_on_the_left(calc, feet)
+    ctx = stepping_on_the_left(calc, feet)
     left = feet.reference[Side.LEFT, :2]
     icp = left + [0.1, -0.3]
     calc.GetInputPort("icp").FixValue(ctx, icp)
