@@ -10,6 +10,7 @@ from pydrake.systems.framework import Diagram, DiagramBuilder
 from m2v2.estimation.imu_estimator import ImuEstimator, ImuEstimatorParams
 from m2v2.estimation.state_estimator import StateEstimator, StateEstimatorParams
 from m2v2.model import PELVIS
+from m2v2.terrain import stone_tops
 
 
 @dataclass
@@ -35,10 +36,13 @@ class EstimatorParams:
 
 
 def build_estimator(plant: MultibodyPlant, period: float, initial_state: np.ndarray,
-                    params: EstimatorParams = EstimatorParams()) -> Diagram:
+                    params: EstimatorParams = EstimatorParams(), terrain=None) -> Diagram:
     """The estimator Diagram on the controller's own `plant`, ticking every `period` s.
 
-    `initial_state` ([q; v]): the known start, which defines the world frame.
+    `initial_state` ([q; v]): the known start, which defines the world frame. `terrain`
+    (m2v2.terrain's FlatGround or SteppingStones; None: flat): on stepping stones the state
+    estimator is given the stone tops (StateEstimatorParams.anchor_on_stones), and the
+    Diagram has one more output, `terrain_correction` (2) [m].
     Inputs: `gyro` (3) [rad/s], `accel` (3) [m/s^2] (pelvis frame), `joint_state` (24),
       `feet_in_contact` (2: left, right; > 0.5 in contact, from the controller's state machine).
     Outputs: `estimated_state` ([q; v] of the plant layout), `com` (3) [m], `com_velocity`
@@ -59,7 +63,8 @@ def build_estimator(plant: MultibodyPlant, period: float, initial_state: np.ndar
         period, params.imu, initial_orientation=initial_state[quaternion:quaternion + 4], offset=imu_offset,
         velocity_cutoff=params.state.velocity_cutoff))
     state = b.AddNamedSystem("state_estimator", StateEstimator(plant, instance, period,
-                                                               initial_state, params.state, offset=state_offset))
+                                                               initial_state, params.state, offset=state_offset,
+                                                               stone_tops=stone_tops(terrain) if terrain else None))
     for name in ("pelvis_orientation", "pelvis_angular_velocity"):
         b.Connect(imu.GetOutputPort(name), state.GetInputPort(name))
         b.ExportOutput(imu.GetOutputPort(name), name)
@@ -73,6 +78,8 @@ def build_estimator(plant: MultibodyPlant, period: float, initial_state: np.ndar
     b.ExportInput(state.GetInputPort("feet_in_contact"), "feet_in_contact")
     for name in ("estimated_state", "com", "com_velocity", "estimate_valid"):
         b.ExportOutput(state.GetOutputPort(name), name)
+    if state.HasOutputPort("terrain_correction"):
+        b.ExportOutput(state.GetOutputPort("terrain_correction"), "terrain_correction")
     diagram = b.Build()
     diagram.set_name("estimator")
     return diagram

@@ -17,6 +17,9 @@ import numpy as np
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import ModelInstanceIndex
 from pydrake.systems.framework import LeafSystem
+from shapely.affinity import translate
+from shapely.geometry import Point, Polygon
+from shapely.ops import nearest_points
 
 from m2v2 import params as check
 from m2v2.model import (
@@ -29,6 +32,7 @@ from m2v2.model import (
     joint_velocity_indices,
     sole_corners_in_foot,
 )
+from m2v2.terrain import RegionsNear, foothold
 
 
 @dataclass
@@ -75,6 +79,19 @@ class StateEstimatorParams:
     same rear foot rolled -0.18, -0.66 rad in 30 ms about its inner edge, and leg kinematics
     cannot follow a foot turning that fast about a moving edge (undisturbed walking rolls the
     feet by 0.02 rad at most; they pitch, heel and toe, which this leaves alone).
+
+    anchor_on_stones [bool] (True, the default; it acts only on stepping stones, where the
+    estimator is given the stone tops: on flat ground there is nothing to act on): the
+    stones are known exactly (Sec. 5.2), and a foot that has landed and settled flat stands
+    on one, so its estimated footprint must lie on that stone's top. When the foot's settling
+    ends, an estimate that puts a flat contact foot's sole off its stone (by more than
+    stone_slack [m]) is wrong by at least that much: the whole estimate (every anchor, the
+    pelvis) is moved by the smallest horizontal shift that puts each flat contact foot back
+    (terrain_correction). Leg kinematics drifts by about 2 mm a step, and the controller
+    aims the steps at stones known in the world through it (BUILD_NOTES.md, "Stepping
+    stones"). stone_slack: the true sole may overhang its stone a little (up to 3 % of its
+    area, about 6 mm of its length, in the measured runs), and the estimated yaw is a few
+    mrad off; within that no correction is made.
     """
 
     velocity_cutoff: float = 25.0
@@ -84,6 +101,8 @@ class StateEstimatorParams:
     feet_on_ground: bool = False
     lift_tolerance: float = 0.0
     max_anchor_roll: float = 0.0
+    anchor_on_stones: bool = True
+    stone_slack: float = 0.005
 
     def validate(self, where: str = "estimator.state") -> None:
         """Raises ValueError naming the bad field by its YAML path."""
@@ -93,6 +112,7 @@ class StateEstimatorParams:
         check.nonnegative(where, "touchdown_blend_time", self.touchdown_blend_time)
         check.nonnegative(where, "lift_tolerance", self.lift_tolerance)
         check.nonnegative(where, "max_anchor_roll", self.max_anchor_roll)
+        check.nonnegative(where, "stone_slack", self.stone_slack)
 
 
 #: The sole's corners (4, 3) in the foot frame [m].
@@ -131,6 +151,50 @@ def upright_weights(weight: np.ndarray, R_feet: np.ndarray, contact: np.ndarray,
     out = weight.copy()
     out[high] = 0.0
     return out
+
+
+#: A contact foot counts as flat (its footprint is its sole, level, at its yaw) while its sole's
+#: normal is within this [rad] of vertical; a foot pitched onto its toes or heel is not
+#: constrained by its stone's footprint.
+FLAT_TILT = 0.05
+#: Stone tops are looked up this far [m] (bounding boxes) around a foot's reference point.
+STONE_REACH = 0.3
+
+
+def foothold_correction(points: list[np.ndarray], holds: list[Polygon]) -> np.ndarray:
+    """The smallest horizontal shift d (2,) [m] with every points[k] + d in holds[k] (each
+    foot's reference point (2,) [m, world] and the region it must lie in: its stone shrunk
+    by the sole, grown by the slack): the point nearest the origin of the intersection of
+    the holds each moved back by its point. Zero when every point is already in its hold.
+    If the holds cannot all be met, the first alone (the foot that has just settled: the
+    others were checked when they settled). No holds: zero."""
+    if not holds:
+        return np.zeros(2)
+    moved = [translate(h, -float(p[0]), -float(p[1])) for p, h in zip(points, holds)]
+    feasible = moved[0]
+    for m in moved[1:]:
+        both = feasible.intersection(m)
+        if both.is_empty:
+            feasible = moved[0]
+            break
+        feasible = both
+    origin = Point(0.0, 0.0)
+    if feasible.is_empty or feasible.covers(origin):
+        return np.zeros(2)
+    return np.array(nearest_points(feasible, origin)[0].coords[0])
+
+
+def hold_of(point: np.ndarray, yaw: float, tops: list[Polygon], slack: float) -> Polygon | None:
+    """The region a level foot at `yaw` [rad] whose reference point is near `point` (2,) [m]
+    stands in: the foothold (m2v2.terrain.foothold, margin 0) of the stone top nearest the
+    point, grown by `slack` [m]; None when no stone is near or the sole does not fit."""
+    if not tops:
+        return None
+    p = Point(float(point[0]), float(point[1]))
+    hold = foothold(min(tops, key=p.distance), yaw)
+    if hold.is_empty:
+        return None
+    return hold.buffer(slack, join_style="mitre") if slack > 0 else hold
 
 
 def rolling_contact_point(R_world_foot: np.ndarray, scale: float) -> np.ndarray:
@@ -193,11 +257,17 @@ class StateEstimator(LeafSystem):
     `initial_state` ([q; v]): the known starting configuration, which defines the world frame
     (where the feet are anchored) and is the output until the first update. Updates run at
     `offset` [s] within each period.
+    `stone_tops` (world x-y Polygons [m] of the stepping stones' tops, m2v2.terrain.stone_tops;
+    None or [] on flat ground): with params.anchor_on_stones, a settled flat foot's estimated
+    footprint is kept on its stone (foothold_correction), and one more output,
+    `terrain_correction` (2) [m, world x, y], is the sum of the shifts made so far (a state
+    output port; not declared when there are no stones, so flat-ground diagrams are unchanged).
     """
 
     def __init__(self, plant: MultibodyPlant, instance: ModelInstanceIndex, period: float,
                  initial_state: np.ndarray,
-                 params: StateEstimatorParams = StateEstimatorParams(), offset: float = 0.0):
+                 params: StateEstimatorParams = StateEstimatorParams(), offset: float = 0.0,
+                 stone_tops: list[Polygon] | None = None):
         super().__init__()
         self._plant = plant
         self._context = plant.CreateDefaultContext()   # scratch: set every update
@@ -251,6 +321,32 @@ class StateEstimator(LeafSystem):
         # says the estimate is no longer to be believed.
         self._valid = self.DeclareDiscreteState(np.ones(1))
         self.DeclareStateOutputPort("estimate_valid", self._valid)
+        self._stones = RegionsNear(stone_tops) if (stone_tops and params.anchor_on_stones) else None
+        self._slack = params.stone_slack
+        if self._stones is not None:
+            self._correction = self.DeclareDiscreteState(np.zeros(2))
+            self.DeclareStateOutputPort("terrain_correction", self._correction)
+
+    def _on_stones(self, pelvis_p, rel_p, pivots, R_feet, contact, settled) -> np.ndarray:
+        """The shift (2,) [m] that puts the flat contact feet's footprints back on their stones,
+        when the foot `settled` (its index) has just finished settling; zero if it is not flat."""
+        points, holds = [], []
+        for i in [settled, *(j for j in Side if j != settled and contact[j])]:
+            R = R_feet[i]
+            if R[2, 2] < math.cos(FLAT_TILT):
+                if i == settled:
+                    return np.zeros(2)
+                continue
+            ref = (pelvis_p + rel_p[i] + R @ (self._point - pivots[i]))[:2]
+            hold = hold_of(ref, math.atan2(R[1, 0], R[0, 0]),
+                           self._stones.near(float(ref[0]), float(ref[1]), STONE_REACH), self._slack)
+            if hold is None:
+                if i == settled:
+                    return np.zeros(2)
+                continue
+            points.append(ref)
+            holds.append(hold)
+        return foothold_correction(points, holds)
 
     def _update(self, context, discrete_state):
         xd = context.get_discrete_state()
@@ -286,10 +382,11 @@ class StateEstimator(LeafSystem):
             shift = np.einsum("fij,fj->fi", R_feet, pivots - xd.value(self._pivots).reshape(2, 3))
             anchors += np.where((contact & previous_contact)[:, None], shift, 0.0)
         else:
-            pivots, rel_p, rel_v, _, com_rel, com_v_rel = leg_kinematics(
+            pivots, rel_p, rel_v, R_feet, com_rel, com_v_rel = leg_kinematics(
                 plant, ctx, self._feet, self._fixed_points)
         t = context.get_time()
         since = xd.value(self._since).copy()
+        correction = xd.value(self._correction) if self._stones is not None else None
         for i in Side:
             if contact[i] and not previous_contact[i]:
                 anchors[i] = previous_pelvis + rel_p[i]   # touchdown: the foot is here now
@@ -313,6 +410,17 @@ class StateEstimator(LeafSystem):
             for i in Side:
                 if contact[i] and age[i] < 0 and weight[i] == 0:
                     anchors[i] = pelvis_p + rel_p[i]      # settling: it goes where the pelvis says
+            if self._stones is not None:
+                # The tick a foot finishes settling (it is flat and still by now): the known
+                # stone under it corrects the whole estimate, all anchors and the pelvis alike
+                # (the error is the estimate's drift, common to both feet).
+                for i in Side:
+                    if contact[i] and abs(age[i]) < 0.5 * self._dt:
+                        d = self._on_stones(pelvis_p, rel_p, pivots, R_feet, contact, i)
+                        if d.any():
+                            anchors[contact, :2] += d
+                            pelvis_p = pelvis_p + np.array([d[0], d[1], 0.0])
+                            correction = correction + d
         else:  # flight: coast on the last velocity
             pelvis_v_raw = previous_pelvis_v
             pelvis_p = previous_pelvis + pelvis_v_raw * self._dt
@@ -331,3 +439,5 @@ class StateEstimator(LeafSystem):
         discrete_state.set_value(self._pivots, pivots.reshape(6))
         discrete_state.set_value(self._contact, contact.astype(float))
         discrete_state.set_value(self._since, since)
+        if self._stones is not None:
+            discrete_state.set_value(self._correction, correction)

@@ -75,7 +75,8 @@ def build_scenario_diagram(scenario: Scenario, meshcat: Meshcat | None = None,
                         scenario.initial.pelvis_xy, scenario.initial.yaw)
 
     ctrl_plant = controller_plant(scenario.robot.model)
-    estimator = builder.AddSystem(build_estimator(ctrl_plant, period, x0, scenario.estimator))
+    estimator = builder.AddSystem(build_estimator(ctrl_plant, period, x0, scenario.estimator,
+                                                     terrain=scenario.terrain))
     for name in SENSOR_OUTPUTS:
         builder.Connect(station.diagram.GetOutputPort(name), estimator.GetInputPort(name))
     commands = controls(builder) if controls is not None else {}

@@ -206,3 +206,74 @@ def test_a_lifted_stance_foot_is_no_anchor_with_heights_carried_over():
         pelvis[tolerance] = est.GetOutputPort("estimated_state").Eval(ctx)[4:7]
     assert pelvis[0.005] == pytest.approx(x0[4:7], abs=1e-9)
     assert np.linalg.norm(pelvis[0.0] - x0[4:7]) > 0.005
+
+
+def test_foothold_correction_is_the_smallest_shift_onto_every_hold():
+    """Each foot's reference point must lie in its hold; the shift is the least that does it
+    for all at once, none when they already do, and the first foot's alone when they cannot
+    all be met."""
+    from shapely.geometry import box
+
+    from m2v2.estimation.state_estimator import foothold_correction
+    hold = box(0.0, 0.0, 0.1, 0.1)
+    assert foothold_correction([np.array([0.05, 0.05])], [hold]) == pytest.approx([0.0, 0.0])
+    assert foothold_correction([np.array([0.13, 0.05])], [hold]) == pytest.approx([-0.03, 0.0])
+    # The second foot on its hold's front edge: the first may go back only by moving both.
+    other = box(0.3, -0.3, 0.5, -0.1)
+    d = foothold_correction([np.array([0.13, 0.12]), np.array([0.49, -0.2])], [hold, other])
+    assert d == pytest.approx([-0.03, -0.02])
+    # The other foot would have to leave its hold: the first foot's correction alone.
+    tight = box(0.49, -0.3, 0.5, -0.1)
+    d = foothold_correction([np.array([0.13, 0.05]), np.array([0.40, -0.2])], [hold, tight])
+    assert d == pytest.approx([-0.03, 0.0])
+    assert foothold_correction([], []) == pytest.approx([0.0, 0.0])
+
+
+def _lift_and_land_left(est, x0, steps: int = 45):
+    """Both feet down, the left lifted for one tick and landed again (1 ms ticks); returns
+    the context after `steps` more ticks (the left foot settles 30 ms after landing)."""
+    ctx = est.CreateDefaultContext()
+    est.GetInputPort("pelvis_orientation").FixValue(ctx, x0[:4])
+    est.GetInputPort("pelvis_angular_velocity").FixValue(ctx, np.zeros(3))
+    est.GetInputPort("joint_state").FixValue(ctx, np.concatenate([Posture().joint_positions(), np.zeros(NUM_JOINTS)]))
+    for k in range(steps):
+        ctx.SetTime(0.001 * k)
+        est.GetInputPort("feet_in_contact").FixValue(ctx, np.array([0.0 if k == 1 else 1.0, 1.0]))
+        ctx.SetDiscreteState(est.EvalUniquePeriodicDiscreteUpdate(ctx))
+    return ctx
+
+
+def test_a_settled_foot_off_its_known_stone_moves_the_estimate_back_onto_it():
+    """The robot standing; the left foot's stone ends 3 cm short of where the estimate puts
+    the left sole's front (a drift of 3 cm), the right foot's stone is large. Once the
+    re-landed left foot has settled, the whole estimate moves back by 3 cm less the 5 mm
+    slack, and terrain_correction says so. Without stones (flat ground) or with the
+    correction off: no terrain_correction port and no shift."""
+    from m2v2.terrain import SteppingStones, Stone, sole_about_reference, stone_tops
+    plant = controller_plant()
+    instance = plant.GetModelInstanceByName("m2v2")
+    x0 = standing_state(plant, instance, Posture())
+    ctx0 = plant.CreateDefaultContext()
+    plant.SetPositionsAndVelocities(ctx0, x0)
+    refs = [plant.EvalBodyPoseInWorld(ctx0, plant.GetBodyByName(FOOT_BODIES[s])).multiply(
+        contact_reference_point_in_foot()) for s in Side]
+    front = sole_about_reference(0.0)[:, 0].max()
+    left, right = refs[Side.LEFT], refs[Side.RIGHT]
+    # Left stone 0.30 m long: its front edge 3 cm behind the estimated sole's front.
+    stones = SteppingStones(stones=[Stone([left[0] + front - 0.03 - 0.15, left[1]], [0.30, 0.24]),
+                                    Stone([right[0], right[1]], [0.60, 0.24])])
+    params = StateEstimatorParams(velocity_cutoff=0.0)
+    est = StateEstimator(plant, instance, 0.001, x0, params, stone_tops=stone_tops(stones))
+    ctx = _lift_and_land_left(est, x0)
+    shift = est.GetOutputPort("estimated_state").Eval(ctx)[4:7] - x0[4:7]
+    assert shift == pytest.approx([-0.025, 0.0, 0.0], abs=1e-6)
+    assert est.GetOutputPort("terrain_correction").Eval(ctx) == pytest.approx([-0.025, 0.0], abs=1e-6)
+    # Before the left foot has settled (30 ms after landing at 2 ms): no shift yet.
+    early = _lift_and_land_left(est, x0, steps=30)
+    assert est.GetOutputPort("estimated_state").Eval(early)[4:7] == pytest.approx(x0[4:7], abs=1e-9)
+    for off in (StateEstimator(plant, instance, 0.001, x0, params),
+                StateEstimator(plant, instance, 0.001, x0, StateEstimatorParams(velocity_cutoff=0.0,
+                               anchor_on_stones=False), stone_tops=stone_tops(stones))):
+        assert not off.HasOutputPort("terrain_correction")
+        ctx = _lift_and_land_left(off, x0)
+        assert off.GetOutputPort("estimated_state").Eval(ctx)[4:7] == pytest.approx(x0[4:7], abs=1e-9)
