@@ -137,3 +137,55 @@ def test_the_stance_controller_sees_an_overhanging_sole_cut_to_its_stone(feet):
     assert seen.vertices(Side.LEFT) and max(x for x, _ in seen.vertices(Side.LEFT)) == pytest.approx(edge)
     # A swing foot is not cut; nothing overhangs: the feet themselves (the fast path).
     assert feet_on_stones(feet, [False, True], stones) is feet
+
+
+def test_a_step_on_the_stones_never_goes_behind_the_stance_foot():
+    """ahead_of_stance drops the pieces wholly behind the stance foot along the walking
+    direction; step_pieces keeps the min_step_width pieces unless the next stone (the narrow
+    piece nearest the nominal step) has none of them."""
+    from m2v2.control.walking.footstep_calculator import ahead_of_stance, step_pieces
+    behind, beside, ahead = box(-0.3, -0.3, -0.05, -0.1), box(-0.1, -0.3, 0.1, -0.1), box(0.3, -0.3, 0.4, -0.15)
+    assert ahead_of_stance([behind, beside, ahead], np.array([0.0, 0.1]), 0.0) == [beside, ahead]
+    # Walking along -x, "behind" is the other way.
+    assert ahead_of_stance([behind, beside, ahead], np.array([0.0, 0.1]), np.pi) == [behind, beside]
+    narrow_next = box(0.3, -0.14, 0.4, -0.11)
+    assert step_pieces(np.array([0.35, -0.2]), [ahead], [ahead.union(narrow_next).envelope]) == ([ahead], False)
+    far = box(0.9, -0.3, 1.0, -0.15)
+    assert step_pieces(np.array([0.35, -0.2]), [far], [narrow_next, far]) == ([narrow_next, far], True)
+
+
+def _course_103_like(lx, ly, next_offset):
+    """Course 103 at 10.8 s: the left foot on its stone at (lx, ly), the stone the right foot
+    left behind it, the next right stone `next_offset` [m] to the right of the left foot."""
+    return SteppingStones(stones=[Stone([lx - 0.19, ly - 0.2], [0.30, 0.24]), Stone([lx, ly], [0.30, 0.24]),
+                                  Stone([lx + 0.35, ly - next_offset], [0.30, 0.24]),
+                                  Stone([lx + 0.70, ly], [0.30, 0.24])])
+
+
+@pytest.mark.parametrize("next_offset", [0.09, 0.2])
+def test_the_step_goes_to_the_next_stone_when_the_no_cross_over_cut_empties_it(feet, next_offset):
+    """A right swing from the left foot; the next right stone is 9 cm to the right of the
+    left foot, so its foothold (2 cm margin: 4.5-13.5 cm from the left foot) lies all within
+    min_step_width (0.15 m) and the state machine's foothold regions keep only the stone the
+    right foot came from, behind. The step goes to the next stone, at least stone_step_width
+    (0.12 m) from the left foot, ahead of it -- not back. With the next stone 0.2 m to the
+    right (its foothold not cut away) the step keeps min_step_width."""
+    from m2v2.control.footsteps import no_cross_over_region
+    ref = feet.reference[Side.LEFT, :2]
+    stones = StoneRegions(_course_103_like(ref[0], ref[1], next_offset), margin=0.02)
+    A = [no_cross_over_region(ref, 0.0, Side.RIGHT, 0.15, 1.0)]
+    holds = allowable_on_stones(A, stones.footholds_near(ref[0], ref[1], 1.0, 0.0))
+    calc = WalkingFootstepCalculator(0.001, WalkingStepParams(step_time_gain=1.0, step_width=0.2, region_margin=0.03),
+                                     min_step_width=0.15, stones=stones)
+    ctx = stepping_on_the_left(calc, feet)
+    calc.GetInputPort("foothold_regions").FixValue(ctx, AbstractValue.Make(holds))
+    sim = Simulator(calc, ctx)
+    sim.AdvanceTo(0.01)
+    target = calc.GetOutputPort("step_target").Eval(sim.get_context())
+    step_ref = target[:2] + reference_offset(target[2])
+    planned = calc.GetOutputPort("planned_step").Eval(sim.get_context())[:2]
+    next_hold = foothold(Stone([ref[0] + 0.35, ref[1] - next_offset], [0.30, 0.24]).polygon(), 0.0, 0.02)
+    for p in (planned, step_ref):
+        assert next_hold.buffer(1e-9).covers(Point(p))        # on the next stone
+        assert p[0] > ref[0] + 0.2                              # ahead of the stance foot
+        assert ref[1] - p[1] >= (0.15 if next_offset > 0.15 else 0.12) - 1e-9

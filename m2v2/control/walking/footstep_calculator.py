@@ -18,8 +18,15 @@ from shapely.geometry import Point, Polygon
 from shapely.ops import nearest_points
 
 from m2v2 import params as check
-from m2v2.control.footsteps import keep_in_region, reference_offset
-from m2v2.control.stones import MAX_SWITCH, keep_on_stones, region_on_stones
+from m2v2.control.footsteps import keep_in_region, no_cross_over_region, reference_offset
+from m2v2.control.stones import (
+    MAX_SWITCH,
+    MIN_AREA,
+    StoneRegions,
+    allowable_on_stones,
+    keep_on_stones,
+    region_on_stones,
+)
 from m2v2.model import Side
 
 
@@ -64,7 +71,14 @@ class WalkingStepParams:
     touchdown transient (the ICP estimate 8 cm off for 20 ms) and its noise emptied the
     nearly empty end-of-swing region for 1-15 ms at a time in undisturbed walking, and
     answering those as pushes felled the walk; after a push the region stays empty or the
-    step moved for 100-300 ms (BUILD_NOTES.md, "Walking on flat ground")."""
+    step moved for 100-300 ms (BUILD_NOTES.md, "Walking on flat ground");
+    stone_step_width [m]: on stepping stones, when the no-cross-over cut (min_step_width)
+    leaves nothing of the next stone's foothold, the step may come this close to the stance
+    foot (reference point to reference point, across the walking direction) on that stone
+    instead: the sole is 0.11 m wide, so 0.12 m leaves 1 cm between the soles. Without it the
+    step went to the nearest foothold left, the stone the swing foot had come from, behind
+    the stance foot (course 103: a fall, BUILD_NOTES.md "Stepping stones"). At or above
+    min_step_width: off."""
 
     step_time_gain: float = 0.85
     max_step_length: float = 0.40
@@ -80,6 +94,7 @@ class WalkingStepParams:
     max_recovery_step: float = 0.55
     max_travel_after_recovery: float = 0.0
     disturbance_time: float = 0.03
+    stone_step_width: float = 0.12
 
     def validate(self, where: str = "footstep") -> None:
         """Raises ValueError naming the bad field by its YAML path."""
@@ -97,6 +112,7 @@ class WalkingStepParams:
         check.positive(where, "max_recovery_step", self.max_recovery_step)
         check.nonnegative(where, "max_travel_after_recovery", self.max_travel_after_recovery)
         check.nonnegative(where, "disturbance_time", self.disturbance_time)
+        check.nonnegative(where, "stone_step_width", self.stone_step_width)
 
 
 def walking_step(stance_reference: np.ndarray, stance_yaw: float, swing_side: Side, speed: float,
@@ -135,10 +151,35 @@ def guide_point(step_reference: np.ndarray, step_yaw: float, swing_side: Side, s
 #: was planned for [m/s], the current (adjusted) step's ankle target (x, y) [m], and whether
 #: the capture region has moved it in this swing (1: the recovery swing's speed), and since
 #: when [s] the region has been empty and the step moved beyond moved_threshold without a
-#: break (NaN: not now).
+#: break (NaN: not now), and on stepping stones whether the step is placed on the footholds
+#: cut at stone_step_width instead of min_step_width (1: the next stone had nothing left).
 WalkingStepState = namedview("WalkingStepState", ["init_x", "init_y", "yaw", "speed", "x", "y", "moved",
-                                                  "empty_since", "moved_since"])
-_NO_STEP = (math.nan, math.nan, 0.0, 0.0, math.nan, math.nan, 0.0, math.nan, math.nan)
+                                                  "empty_since", "moved_since", "narrow"])
+_NO_STEP = (math.nan, math.nan, 0.0, 0.0, math.nan, math.nan, 0.0, math.nan, math.nan, 0.0)
+
+
+def ahead_of_stance(pieces: list[Polygon], stance_reference: np.ndarray, heading: float) -> list[Polygon]:
+    """The foothold pieces not wholly behind the stance foot's reference point (2,) [m] along
+    the walking direction `heading` [rad]: a step never goes back past the stance foot (the
+    stone the swing foot has just left is such a piece)."""
+    c, s = math.cos(heading), math.sin(heading)
+    here = c * float(stance_reference[0]) + s * float(stance_reference[1])
+    return [q for q in pieces if max(c * x + s * y for x, y in q.exterior.coords) >= here]
+
+
+def step_pieces(nominal: np.ndarray, wide: list[Polygon], narrow: list[Polygon]) -> tuple[list[Polygon], bool]:
+    """The foothold pieces a step on the stones is placed on, and whether they are the narrow
+    ones: `wide` (the footholds cut at min_step_width), unless the piece of `narrow` (the
+    same footholds cut at the smaller stone_step_width, a superset) nearest the `nominal`
+    step (2,) [m] -- the next stone -- keeps nothing of `wide`: the min_step_width cut
+    emptied that stone, and the step goes to its narrow piece rather than to another stone."""
+    if not narrow:
+        return wide, False
+    p = Point(float(nominal[0]), float(nominal[1]))
+    nearest = min(narrow, key=p.distance)
+    if any(w.intersection(nearest).area > MIN_AREA for w in wide):
+        return wide, False
+    return narrow, True
 
 
 def held_for(since: float, condition: bool, t: float, duration: float) -> tuple[float, bool]:
@@ -207,6 +248,11 @@ class WalkingFootstepCalculator(LeafSystem):
       step is kept in the capture region cut to the footholds (m2v2.control.stones);
       optional `after_recovery` (1, the state machine's: > 0.5 when the step about to be
       planned follows a recovery step; then walking_step plans it from the swing foot too).
+    `stones` (m2v2.control.stones.StoneRegions, with `foothold_regions`; None on flat ground):
+      on stones no step goes to a foothold wholly behind the stance foot (ahead_of_stance),
+      and a next stone emptied by the no-cross-over cut is stepped on at stone_step_width
+      (step_pieces), from the stones' footholds at the commanded heading within
+      `allowable_size` [m] of the stance foot (the state machine's).
     Outputs: `step_target` (3: swing ankle x, y [m], yaw [rad]; NaN when no step is planned),
       `guide_point` (2, Eq. 3 [m]; NaN when none), `planned_step` (3: the initial step's
       contact reference point x, y [m] and yaw [rad], before any adjustment),
@@ -217,10 +263,13 @@ class WalkingFootstepCalculator(LeafSystem):
     """
 
     def __init__(self, period: float, params: WalkingStepParams = WalkingStepParams(),
-                 min_step_width: float = 0.15, omega0: float | None = None):
+                 min_step_width: float = 0.15, omega0: float | None = None,
+                 stones: StoneRegions | None = None, allowable_size: float = 1.0):
         super().__init__()
         params.validate()
         self._params = params
+        self._stones = stones
+        self._size = allowable_size
         self._min_width = min_step_width
         self._omega0 = omega0
         self._feet = self.DeclareAbstractInputPort("feet", AbstractValue.Make(None))
@@ -294,7 +343,10 @@ class WalkingFootstepCalculator(LeafSystem):
             ref, x.yaw = walking_step(feet.reference[stance, :2], stance_yaw, stance.other, speed,
                                       heading, p, feet.reference[stance.other, :2] if after else None)
             if self._allowable.HasValue(context):
-                ref = keep_on_stones(ref, self._allowable.Eval(context), p.region_margin)
+                holds, narrow = step_pieces(ref, self._holds_ahead(context, feet, stance),
+                                            self._narrow_holds(context, feet, stance))
+                x.narrow = float(narrow)
+                ref = keep_on_stones(ref, holds, p.region_margin)
             x.init_x, x.init_y, x.speed = ref[0], ref[1], max(speed, 0.0)
         if self._allowable.HasValue(context):
             self._update_on_stones(context, x, discrete_state)
@@ -344,6 +396,23 @@ class WalkingFootstepCalculator(LeafSystem):
         x.x, x.y = ref - reference_offset(x.yaw)
         discrete_state.set_value(self._xd, x[:])
 
+    def _holds_ahead(self, context, feet, stance: Side) -> list[Polygon]:
+        """The state machine's foothold regions (cut at min_step_width) not behind the stance foot."""
+        return ahead_of_stance(self._allowable.Eval(context), feet.reference[stance, :2],
+                               float(self._command.Eval(context)[1]))
+
+    def _narrow_holds(self, context, feet, stance: Side) -> list[Polygon]:
+        """The footholds cut at stone_step_width, not behind the stance foot ([] without stones
+        or when that is no narrower than min_step_width)."""
+        w = self._params.stone_step_width
+        if self._stones is None or w >= self._min_width:
+            return []
+        heading = float(self._command.Eval(context)[1])
+        ref = feet.reference[stance, :2]
+        A = [no_cross_over_region(ref, heading, stance.other, w, self._size)]
+        holds = self._stones.footholds_near(float(ref[0]), float(ref[1]), self._size, heading)
+        return ahead_of_stance(allowable_on_stones(A, holds), ref, heading)
+
     def _update_on_stones(self, context, x: WalkingStepState, discrete_state):
         # Fig. 20 on stepping stones: the step is kept in the capture region cut to the
         # footholds, on the piece nearest the initial step (which is already on a foothold).
@@ -362,7 +431,10 @@ class WalkingFootstepCalculator(LeafSystem):
             if math.hypot(*(here - feet.reference[stance.other, :2])) < p.commit_distance:
                 discrete_state.set_value(self._xd, x[:])   # committed: the swing lands there
                 return
-        holds = self._allowable.Eval(context)
+        # The pieces chosen at swing start: never behind the stance foot; the narrow ones if
+        # the next stone had nothing left at min_step_width.
+        holds = (self._narrow_holds(context, feet, stance) if x.narrow > 0.5
+                 else self._holds_ahead(context, feet, stance))
         pieces = region_on_stones(self._region.Eval(context), holds)
         init = np.array([x.init_x, x.init_y])
         ref = keep_on_stones(init, pieces, p.region_margin, MAX_SWITCH) if pieces else None
