@@ -16,7 +16,11 @@ robot:
     discrete_contact_approximation: lagged
   foot_contact: points
 estimator:
-  state: {rolling_contact: 0.0002, feet_on_ground: true}
+  # new_foot_slip: the landing foot slides 5-6 mm as its heel comes down under load; the
+  # estimate takes that slide from the older foot instead of drifting 4 mm a step behind
+  # stones it knows in the world frame. (The footprint is also kept on its known stone:
+  # anchor_on_stones, on by default wherever there are stones.)
+  state: {rolling_contact: 0.0002, feet_on_ground: true, new_foot_slip: 0.002}
 terrain: !SteppingStones
   floor_depth: 0.5
   generator:

@@ -92,6 +92,15 @@ class StateEstimatorParams:
     stones"). stone_slack: the true sole may overhang its stone a little (up to 3 % of its
     area, about 6 mm of its length, in the measured runs), and the estimated yaw is a few
     mrad off; within that no correction is made.
+
+    new_foot_slip [m] (0, the default: off): in double support, once the two contact feet's
+    standing points are further apart (horizontally) than their anchors by more than this,
+    one foot has slid, and it is taken to be the newer one: its anchor moves by the
+    difference, so the pelvis follows the older foot. On the stepping stones the landing foot,
+    hardly loaded in loading, rose onto its toes and slid 5-6 mm forward as its heel came down
+    under load (course 101, 8.96-9.01 s), and leg kinematics, assuming still feet, read this
+    as the estimate falling behind: 4 mm a step, the drift that the late falls on the stones
+    came from (BUILD_NOTES.md, "Stepping stones", third pass). `stepping_stones.yaml` sets it.
     """
 
     velocity_cutoff: float = 25.0
@@ -103,6 +112,7 @@ class StateEstimatorParams:
     max_anchor_roll: float = 0.0
     anchor_on_stones: bool = True
     stone_slack: float = 0.005
+    new_foot_slip: float = 0.0
 
     def validate(self, where: str = "estimator.state") -> None:
         """Raises ValueError naming the bad field by its YAML path."""
@@ -113,6 +123,7 @@ class StateEstimatorParams:
         check.nonnegative(where, "lift_tolerance", self.lift_tolerance)
         check.nonnegative(where, "max_anchor_roll", self.max_anchor_roll)
         check.nonnegative(where, "stone_slack", self.stone_slack)
+        check.nonnegative(where, "new_foot_slip", self.new_foot_slip)
 
 
 #: The sole's corners (4, 3) in the foot frame [m].
@@ -182,6 +193,26 @@ def foothold_correction(points: list[np.ndarray], holds: list[Polygon]) -> np.nd
     if feasible.is_empty or feasible.covers(origin):
         return np.zeros(2)
     return np.array(nearest_points(feasible, origin)[0].coords[0])
+
+
+def absorb_new_foot_slip(anchors: np.ndarray, rel_p: np.ndarray, since: np.ndarray, contact: np.ndarray,
+                         tolerance: float) -> np.ndarray:
+    """The anchors (2, 3) [m, world] with the newer contact foot's (the later `since` [s])
+    moved horizontally by the residual (rel_p[new] - rel_p[old]) - (anchors[new] - anchors[old])
+    (rel_p (2, 3) [m]: the feet's standing points relative to the pelvis) when that exceeds
+    `tolerance` [m]: two still feet keep their distance, so a change of it is a slide, and the
+    foot that has just landed is the one hardly loaded. Unchanged unless both feet are in
+    contact and tolerance > 0."""
+    if tolerance <= 0 or not (contact[0] and contact[1]):
+        return anchors
+    new = 0 if since[0] > since[1] else 1
+    old = 1 - new
+    r = (rel_p[new, :2] - rel_p[old, :2]) - (anchors[new, :2] - anchors[old, :2])
+    if math.hypot(float(r[0]), float(r[1])) <= tolerance:
+        return anchors
+    out = anchors.copy()
+    out[new, :2] += r
+    return out
 
 
 def hold_of(point: np.ndarray, yaw: float, tops: list[Polygon], slack: float) -> Polygon | None:
@@ -289,6 +320,7 @@ class StateEstimator(LeafSystem):
         self._on_ground = params.feet_on_ground
         self._lift_tolerance = params.lift_tolerance
         self._max_roll = params.max_anchor_roll if params.rolling_contact > 0 else 0.0
+        self._slip = params.new_foot_slip
         self._nq, self._nv = plant.num_positions(), plant.num_velocities()
 
         self._orientation_in = self.DeclareVectorInputPort("pelvis_orientation", 4)
@@ -393,6 +425,7 @@ class StateEstimator(LeafSystem):
                 since[i] = t
         if self._on_ground:
             anchors[:, 2] = 0.0
+        anchors = absorb_new_foot_slip(anchors, rel_p, since, contact, self._slip)
         if contact.any():
             # Each contact foot's weight: 0 while it settles, then ramping to 1.
             age = t - since - self._settle

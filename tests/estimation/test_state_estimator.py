@@ -277,3 +277,20 @@ def test_a_settled_foot_off_its_known_stone_moves_the_estimate_back_onto_it():
         assert not off.HasOutputPort("terrain_correction")
         ctx = _lift_and_land_left(off, x0)
         assert off.GetOutputPort("estimated_state").Eval(ctx)[4:7] == pytest.approx(x0[4:7], abs=1e-9)
+
+
+def test_a_newer_foot_that_slides_in_double_support_takes_the_slide():
+    """Both feet down, the left landed later. Their standing points 4 mm further apart in x
+    than their anchors: the left anchor moves by those 4 mm, the right stays. Within the
+    tolerance, with one foot up, or with the tolerance 0 (off): unchanged."""
+    from m2v2.estimation.state_estimator import absorb_new_foot_slip
+    anchors = np.array([[0.35, 0.1, 0.0], [0.0, -0.1, 0.0]])
+    rel_p = np.array([[0.204, 0.1, -0.9], [-0.15, -0.1, -0.9]])    # 0.354 apart, anchors 0.35
+    since, both = np.array([2.0, 1.0]), np.array([True, True])
+    out = absorb_new_foot_slip(anchors, rel_p, since, both, 0.001)
+    assert out[0] == pytest.approx([0.354, 0.1, 0.0]) and out[1] == pytest.approx(anchors[1])
+    # The right foot the newer: it takes the slide the other way.
+    out = absorb_new_foot_slip(anchors, rel_p, np.array([1.0, 2.0]), both, 0.001)
+    assert out[1] == pytest.approx([-0.004, -0.1, 0.0]) and out[0] == pytest.approx(anchors[0])
+    for tol, contact in ((0.005, both), (0.001, np.array([True, False])), (0.0, both)):
+        assert absorb_new_foot_slip(anchors, rel_p, since, contact, tol) == pytest.approx(anchors)
