@@ -294,3 +294,29 @@ def test_a_newer_foot_that_slides_in_double_support_takes_the_slide():
     assert out[1] == pytest.approx([-0.004, -0.1, 0.0]) and out[0] == pytest.approx(anchors[0])
     for tol, contact in ((0.005, both), (0.001, np.array([True, False])), (0.0, both)):
         assert absorb_new_foot_slip(anchors, rel_p, since, contact, tol) == pytest.approx(anchors)
+
+
+def test_a_landed_foot_that_slides_moves_its_anchor_not_the_pelvis():
+    """Through the ports: the left foot lifted and landed again and settled in; then the
+    left hip flexes so that the left foot's standing point moves about 1 cm forward
+    relative to the pelvis, while the right leg is unchanged. Still feet would mean
+    the pelvis moved: averaged over both feet it moves half-way. With new_foot_slip the
+    left foot (the newer) has slid, and the pelvis stays where the right foot puts it."""
+    plant = controller_plant()
+    instance = plant.GetModelInstanceByName("m2v2")
+    x0 = standing_state(plant, instance, Posture())
+    joints = np.concatenate([Posture().joint_positions(), np.zeros(NUM_JOINTS)])
+    slid = joints.copy()
+    slid[JOINT_NAMES.index("l_hip_pitch")] -= 0.011    # the left foot about 1 cm forward
+    pelvis = {}
+    for tolerance in (0.0, 0.002):
+        est = StateEstimator(plant, instance, 0.001, x0, StateEstimatorParams(velocity_cutoff=0.0,
+                                                                               new_foot_slip=tolerance))
+        ctx = _lift_and_land_left(est, x0, steps=100)
+        before = est.GetOutputPort("estimated_state").Eval(ctx)[4:7].copy()
+        est.GetInputPort("joint_state").FixValue(ctx, slid)
+        ctx.SetTime(0.1)
+        ctx.SetDiscreteState(est.EvalUniquePeriodicDiscreteUpdate(ctx))
+        pelvis[tolerance] = est.GetOutputPort("estimated_state").Eval(ctx)[4:7] - before
+    assert abs(pelvis[0.0][0]) > 0.003                       # half of the left foot's 1 cm
+    assert pelvis[0.002][:2] == pytest.approx(np.zeros(2), abs=2e-4)
