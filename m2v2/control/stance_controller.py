@@ -21,7 +21,17 @@ from pydrake.systems.framework import LeafSystem, ValueProducer
 from m2v2 import params as check
 from m2v2.control import planar
 from m2v2.control.planar import Point2, Vertices
-from m2v2.model import FOOT_BODIES, GRAVITY, LEG_JOINTS, NUM_JOINTS, PELVIS, Side, joint_velocity_indices
+from m2v2.model import (
+    FOOT_BODIES,
+    GRAVITY,
+    LEG_JOINTS,
+    NUM_JOINTS,
+    PELVIS,
+    SOLE_HALF_WIDTH,
+    SOLE_X,
+    Side,
+    joint_velocity_indices,
+)
 
 
 # ---------------------------------------------------------------- 4.5.1 upper-body height
@@ -305,6 +315,27 @@ def flat_foot_torque(R_foot: np.ndarray, w_foot, kp: float, kd: float) -> np.nda
     return np.array([kp * k * zy - kd * wx, -kp * k * zx - kd * wy, 0.0])
 
 
+def sole_yaw_arm(u: float, v: float, length: float = SOLE_X[1] - SOLE_X[0],
+                 width: float = 2.0 * SOLE_HALF_WIDTH) -> float:
+    """The yaw friction arm [m] of a rectangular sole on its four corner contacts with the CoP
+    at (u, v) [m] from the sole's centre along its length and width (the foot frame's x, y):
+    sum_i w_i |c_i - CoP| over the corners c_i, with the normal force shared bilinearly
+    (w_i >= 0, sum 1, centroid at the CoP). The sole can hold a yaw torque of about
+    mu f_z times this about the CoP before it slides. At the centre it is the half diagonal
+    (0.123 m on M2V2's 0.22 x 0.11 m sole); it falls to 0 at a corner, where one contact carries
+    the whole load and holds no yaw at all. A CoP outside the sole is taken at the nearest
+    point of the sole."""
+    a, b = 0.5 * length, 0.5 * width
+    s = min(max((u + a) / length, 0.0), 1.0)      # 0 at the heel, 1 at the toe
+    r = min(max((v + b) / width, 0.0), 1.0)       # 0 at the right edge, 1 at the left
+    x, y = -a + s * length, -b + r * width
+    arm = 0.0
+    for cx, wx in ((-a, 1.0 - s), (a, s)):
+        for cy, wy in ((-b, 1.0 - r), (b, r)):
+            arm += wx * wy * math.hypot(cx - x, cy - y)
+    return arm
+
+
 @dataclass
 class StanceParams:
     """Stance sub-controller gains (Sec. 4.5). Our values; the paper gives none.
@@ -328,6 +359,13 @@ class StanceParams:
     single_support_yaw_arm [m]: on one foot the yaw torque is limited to this times f_z, about
     what the sole's friction can hold (mu ~0.9 over a ~3 cm mean radius): asking more only
     spins the stance foot, which also ruins the leg-kinematics estimate.
+    single_support_yaw_friction [-]: when above 0, on one foot the yaw torque is further
+    limited to this times sole_yaw_arm at the desired CoP times f_z: what the sole holds where
+    the CoP actually is. A fixed arm holds at the sole's middle but not near a corner, where
+    Eq. 2 puts the CoP when the desired ICP runs ahead at swing start: there the stance foot
+    spun about the heel corner under the fixed limit (BUILD_NOTES.md, "Walking on flat
+    ground"). Below the ground's friction (0.9) because the measured CoP sits about 1 cm
+    further into the corner than the desired one and the swing leg adds its own yaw. 0: off.
     flat_foot_fraction [-], flat_foot_kp [N m/rad], flat_foot_kd [N m s/rad]: in double
     support, a stance leg whose support fraction is below flat_foot_fraction also gets ankle
     torques that turn its sole flat (flat_foot_torque), scaled by 1 - fraction /
@@ -348,6 +386,7 @@ class StanceParams:
     orientation_kd: list[float] = field(default_factory=lambda: [40.0, 40.0, 15.0])
     leg_gravity_compensation: bool = True
     single_support_yaw_arm: float = 0.025
+    single_support_yaw_friction: float = 0.0
     outside_fallback: str = "line_vertex"
     double_support_edge_exit: bool = False
     flat_foot_fraction: float = 0.0
@@ -365,6 +404,7 @@ class StanceParams:
         check.vector(where, "orientation_kp", self.orientation_kp, 3, lo=0.0)
         check.vector(where, "orientation_kd", self.orientation_kd, 3, lo=0.0)
         check.nonnegative(where, "single_support_yaw_arm", self.single_support_yaw_arm)
+        check.nonnegative(where, "single_support_yaw_friction", self.single_support_yaw_friction)
         check.choice(where, "outside_fallback", self.outside_fallback, OUTSIDE_FALLBACKS)
         check.number(where, "flat_foot_fraction", self.flat_foot_fraction, lo=0.0, hi=1.0)
         check.nonnegative(where, "flat_foot_kp", self.flat_foot_kp)
@@ -519,6 +559,15 @@ class StanceController(LeafSystem):
             ref = feet.reference[legs[0], :2]
             result.cop = icp_control_outside(icp, ref, icp if np.isnan(guide).any() else guide,
                                              p.k_guide, shrunk, p.outside_fallback)
+
+        if single and p.single_support_yaw_friction > 0.0:
+            # The yaw the sole can hold at this CoP (sole_yaw_arm, in the sole's own frame).
+            R, ref3 = feet.rotation[legs[0]], feet.reference[legs[0]]
+            dx, dy = float(result.cop[0]) - float(ref3[0]), float(result.cop[1]) - float(ref3[1])
+            u = float(R[0, 0]) * dx + float(R[1, 0]) * dy
+            v = float(R[0, 1]) * dx + float(R[1, 1]) * dy
+            limit = p.single_support_yaw_friction * sole_yaw_arm(u, v) * max(result.fz, 0.0)
+            result.body_torque[2] = min(max(result.body_torque[2], -limit), limit)
 
         # 4.5.4
         if single:

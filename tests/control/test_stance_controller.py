@@ -5,6 +5,8 @@ import math
 
 import numpy as np
 import pytest
+from hypothesis import given
+from hypothesis import strategies as st
 from pydrake.geometry import AddContactMaterial, HalfSpace, ProximityProperties
 from pydrake.math import RigidTransform, RollPitchYaw, RotationMatrix
 from pydrake.multibody.plant import AddMultibodyPlant, CoulombFriction, MultibodyPlantConfig
@@ -21,6 +23,7 @@ from m2v2.control.stance_controller import (
     icp_control_outside,
     leg_wrench,
     orientation_torque,
+    sole_yaw_arm,
     virtual_toe_points,
     vtp_jacobian,
 )
@@ -276,3 +279,27 @@ def test_float_forms_equal_the_drake_and_numpy_versions():
         expected = np.concatenate([tau, fxy, [fz]])
         assert leg_wrench_at(fz, tau, Ra, p_vtp, p_body) == pytest.approx(expected, rel=1e-10, abs=1e-9)
         assert leg_wrench(fz, tau, J) == pytest.approx(expected, rel=1e-10, abs=1e-9)
+
+
+# ---------------------------------------------------------------- the sole's yaw friction
+def test_sole_yaw_arm_by_hand():
+    """0.22 x 0.11 m sole: at the centre each corner carries a quarter at the half diagonal;
+    at the middle of the heel edge the two heel corners carry half each at 0.055 m; at a
+    corner that corner carries everything at zero arm."""
+    assert sole_yaw_arm(0.0, 0.0) == pytest.approx(math.hypot(0.11, 0.055))
+    assert sole_yaw_arm(-0.11, 0.0) == pytest.approx(0.055)
+    assert sole_yaw_arm(-0.11, -0.055) == pytest.approx(0.0, abs=1e-12)
+    assert sole_yaw_arm(-0.5, 0.0) == pytest.approx(0.055)          # outside: the nearest sole point
+    # 1.5 cm in from the heel's inner corner both ways (the shrunk polygon's corner).
+    u, v = 0.015 / 0.22, 0.015 / 0.11
+    by_hand = ((1 - u) * (1 - v) * math.hypot(0.015, 0.015) + u * (1 - v) * math.hypot(0.205, 0.015)
+               + (1 - u) * v * math.hypot(0.015, 0.095) + u * v * math.hypot(0.205, 0.095))
+    assert sole_yaw_arm(-0.095, -0.04) == pytest.approx(by_hand)
+
+
+@given(st.floats(-0.11, 0.11), st.floats(-0.055, 0.055))
+def test_sole_yaw_arm_is_symmetric_and_largest_at_the_centre(u, v):
+    arm = sole_yaw_arm(u, v)
+    assert 0.0 <= arm <= sole_yaw_arm(0.0, 0.0) + 1e-12
+    for mirrored in (sole_yaw_arm(-u, v), sole_yaw_arm(u, -v), sole_yaw_arm(-u, -v)):
+        assert mirrored == pytest.approx(arm, abs=1e-12)

@@ -48,7 +48,10 @@ def _walking_stance() -> StanceParams:
     # reaches the fallback.
     # In double support an ICP near the hull's edge keeps the CoP on Eq. 2's line (loading
     # after a sideways recovery step: the ICP behind the front foot's heel).
-    return StanceParams(outside_fallback="nearest_to_icp", double_support_edge_exit=True)
+    # On one foot the yaw torque is held to what the sole can hold at the CoP (it spun about
+    # the heel corner at swing start on two noise seeds of walk.yaml with the fixed arm alone).
+    return StanceParams(outside_fallback="nearest_to_icp", double_support_edge_exit=True,
+                        single_support_yaw_friction=0.35)
 
 
 @dataclass

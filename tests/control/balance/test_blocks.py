@@ -11,7 +11,7 @@ from m2v2.control.balance.footstep_calculator import FootstepCalculator, Footste
 from m2v2.control.balance.state_machine import BalanceTaskParams, StateMachine
 from m2v2.control.footsteps import no_cross_over_region
 from m2v2.control.gait import ControllerState, SwingMode
-from m2v2.control.stance_controller import StanceController, StanceParams
+from m2v2.control.stance_controller import StanceController, StanceParams, sole_yaw_arm
 from m2v2.control.support_geometry import SupportGeometry, controller_plant, feet_state
 from m2v2.control.swing_controller import SwingController
 from m2v2.model import Posture, Side, standing_state
@@ -131,6 +131,35 @@ def test_stance_controller_single_support_leaves_the_swing_leg_alone(plant, x0):
     edge = feet.polygons[0].bounds[2] - StanceParams().polygon_shrink
     assert cop[0] == pytest.approx(edge) and cop[1] == pytest.approx(centre[1])
 
+
+
+def test_stance_yaw_torque_is_held_to_what_the_sole_holds_at_the_cop(plant, x0):
+    """One foot, a yaw error of 0.3 rad (the PD asks 45 N m, over the fixed arm's 0.025 f_z):
+    with the CoP at the sole's middle the fixed arm binds; with the desired ICP far ahead the
+    CoP goes to the shrunk heel corner, where single_support_yaw_friction times the sole's
+    yaw arm there is the tighter limit."""
+    params = StanceParams(single_support_yaw_friction=0.35)
+    stance = StanceController(plant, params)
+    feet = _feet(plant, x0)
+    centre = np.array(feet.polygons[0].centroid.coords[0])
+
+    def yaw_torque_and_cop(desired_icp):
+        ctx = _stance_context(stance, plant, x0, [1, 0], centre, desired_icp)
+        stance.GetInputPort("desired_pelvis_rpy").FixValue(ctx, [0.0, 0.0, 0.3])
+        fz = stance.GetOutputPort("fz").Eval(ctx)[0]
+        return stance.GetOutputPort("body_torque").Eval(ctx)[2], stance.GetOutputPort("desired_cop").Eval(ctx), fz
+
+    tau, cop, fz = yaw_torque_and_cop(centre)
+    assert cop == pytest.approx(centre)
+    assert tau == pytest.approx(params.single_support_yaw_arm * fz)
+    tau, cop, fz = yaw_torque_and_cop(centre + [0.38, -0.16])     # ahead and to the right
+    corner = np.array([feet.polygons[0].bounds[0], feet.polygons[0].bounds[3]]) + [1, -1] * np.array(
+        params.polygon_shrink)
+    assert np.linalg.norm(cop - corner) < 0.01                      # Eq. 2 on the heel's outer corner
+    u, v = cop - centre
+    expected = 0.35 * sole_yaw_arm(float(u), float(v)) * fz
+    assert expected < params.single_support_yaw_arm * fz
+    assert tau == pytest.approx(expected)
 
 def test_state_machine_steps_when_the_icp_leaves_the_foot_and_stops_at_touchdown(plant, x0):
     """One-leg balance on the left: ICP out of the foot -> a step (mid swing, swing_mode STEP,
