@@ -40,6 +40,16 @@ def test_walks_from_a_stop_and_lands_where_it_aims(plant_and_omega0, state):
     assert m.icp_error_rms < 0.02      # the estimate, logged beside the truth either way
 
 
+
+@pytest.mark.parametrize("seed", [101, 102])
+def test_walks_on_other_noise_seeds(seed):
+    """walk.yaml with other sensor-noise seeds, its first 5 steps: with a yaw torque that
+    ignored where the CoP was, the stance foot spun about its heel corner at swing start and
+    these two fell at 4.59 and 5.05 s (BUILD_NOTES.md, "Walking on flat ground")."""
+    result = run_scenario(load_scenario(DIAGRAMS / "walk.yaml", data=["duration: 6.0", f"seed: {seed}"]))
+    assert result.stood, result.summary()
+    assert result.steps_taken >= 4
+
 def test_a_commanded_stop_ends_in_double_support():
     stop = ("controller: !WalkingController {commands: {keyframes: [{time: 0, speed: 0}, {time: 1.0, speed: 0}, "
             "{time: 1.01, speed: 0.35}, {time: 4.0, speed: 0.35}, {time: 4.01, speed: 0}]}}")
