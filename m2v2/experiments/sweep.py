@@ -32,7 +32,11 @@ Variables: `push.impulse` [N s], `push.direction_deg` [deg] (in the ground plane
 (+x), 90 to the robot's left (+y)), `push.start` [s], `push.duration` [s], `push.phase`
 (start = phase_clock.start + phase * phase_clock.period, e.g. within one-leg balance or a
 gait cycle), `push.envelope_fraction` (impulse = fraction * the spec's `envelope` at that
-direction, linear in angle, periodic); and any scenario field by its YAML path, e.g.
+direction, linear in angle, periodic; with the envelope's optional `phase: [...]` axis its
+`impulse` is one row per direction, one column per phase, and the case's push.phase picks
+the column, linear between the measured phases and held beyond them -- a walking envelope
+is measured at a few phases of a swing and differs between them several-fold); and any
+scenario field by its YAML path, e.g.
 `robot.ground.friction`, `robot.actuators.bandwidth`, `robot.sensors.imu.gyro_bias`,
 `robot.model_error.mass_error`, `robot.model_error.seed`, `seed` (sensor noise),
 `controller.balance.balance_side`. A variable's push knobs edit the base scenario's first
@@ -96,6 +100,22 @@ def interpolate_envelope(direction_deg: Sequence[float], impulse: Sequence[float
     return float(np.interp(np.mod(angle_deg, 360.0), np.r_[a[-1] - 360.0, a, a[0] + 360.0], np.r_[j[-1], j, j[0]]))
 
 
+def envelope_at(envelope: dict, angle_deg: float, phase: float | None = None) -> float:
+    """The spec's envelope [N s] at `angle_deg` and, for an envelope with a `phase` axis (its
+    impulse a row per direction, a column per phase), at `phase`: periodic-linear in angle at
+    each measured phase, then linear in phase between them, held constant beyond the first
+    and last (np.interp's ends: no figure outside what was measured is made up)."""
+    if "phase" not in envelope:
+        return interpolate_envelope(envelope["direction_deg"], envelope["impulse"], angle_deg)
+    if phase is None:
+        raise ValueError("an envelope with a phase axis needs the case's push.phase")
+    rows = np.asarray(envelope["impulse"], dtype=float)
+    at_angle = [interpolate_envelope(envelope["direction_deg"], rows[:, k], angle_deg) for k in range(rows.shape[1])]
+    phases = np.asarray(envelope["phase"], dtype=float)
+    order = np.argsort(phases)
+    return float(np.interp(phase, phases[order], np.asarray(at_angle)[order]))
+
+
 def push_override(base_push, knobs: dict, spec: SweepSpec) -> tuple[str, float]:
     """The `pushes:` override text for the base scenario's first push edited by the push
     knobs, and the push's end time [s]."""
@@ -111,8 +131,8 @@ def push_override(base_push, knobs: dict, spec: SweepSpec) -> tuple[str, float]:
     if "phase" in knobs:
         start = spec.phase_clock["start"] + float(knobs["phase"]) * spec.phase_clock["period"]
     if "envelope_fraction" in knobs:
-        env = spec.envelope
-        impulse = float(knobs["envelope_fraction"]) * interpolate_envelope(env["direction_deg"], env["impulse"], angle)
+        phase = float(knobs["phase"]) if "phase" in knobs else None
+        impulse = float(knobs["envelope_fraction"]) * envelope_at(spec.envelope, angle, phase)
     impulse = float(knobs.get("impulse", impulse))
     a = math.radians(angle)
     text = (f"pushes: [{{start: {start!r}, duration: {duration!r}, impulse: {impulse!r}, "
@@ -145,7 +165,9 @@ class SweepSpec:
     Exactly one of grid ({variable: [values]}), random ({cases, seed, draws}) and cases
     ([{variable: value}]) is given. settle [s]: run each case until its push's end plus this
     (None: the base scenario's duration). phase_clock: {start [s], period [s]} for push.phase;
-    envelope: {direction_deg: [...], impulse: [...] N s} for push.envelope_fraction.
+    envelope: {direction_deg: [...], impulse: [...] N s} for push.envelope_fraction, or with
+    phase: [...] and impulse [[one per phase] per direction] for an envelope that depends on
+    push.phase.
     timeout [s]: each case's wall-clock budget (None: none); a case past it is `timed_out`.
     """
 
@@ -192,10 +214,21 @@ class SweepSpec:
             check.nonnegative(p("phase_clock"), "start", self.phase_clock["start"])
             check.positive(p("phase_clock"), "period", self.phase_clock["period"])
         if self.envelope is not None:
-            _mapping(self.envelope, p("envelope"), ("direction_deg", "impulse"))
-            n = len(self.envelope["direction_deg"]) if isinstance(self.envelope["direction_deg"], list) else 0
-            check.vector(p("envelope"), "direction_deg", self.envelope["direction_deg"], max(n, 1))
-            check.vector(p("envelope"), "impulse", self.envelope["impulse"], max(n, 1), lo=0.0)
+            env, e = self.envelope, p("envelope")
+            phased = isinstance(env, dict) and "phase" in env
+            _mapping(env, e, ("direction_deg", "impulse", "phase") if phased else ("direction_deg", "impulse"))
+            n = len(env["direction_deg"]) if isinstance(env["direction_deg"], list) else 0
+            check.vector(e, "direction_deg", env["direction_deg"], max(n, 1))
+            if not phased:
+                check.vector(e, "impulse", env["impulse"], max(n, 1), lo=0.0)
+            else:
+                m = len(env["phase"]) if isinstance(env["phase"], list) else 0
+                check.vector(e, "phase", env["phase"], max(m, 1))
+                if not isinstance(env["impulse"], list) or len(env["impulse"]) != n:
+                    raise ValueError(f"{e}.impulse: expected {n} rows (one per direction) of {m} numbers "
+                                     f"(one per phase)")
+                for i, row in enumerate(env["impulse"]):
+                    check.vector(e, f"impulse[{i}]", row, m, lo=0.0)
         if self.grid is not None:
             if not isinstance(self.grid, dict) or not self.grid:
                 raise ValueError(f"{p('grid')}: expected a mapping of variable: [values]")
@@ -235,6 +268,9 @@ class SweepSpec:
             if knob == "envelope_fraction" and self.envelope is None:
                 raise ValueError(f"{where}: push.envelope_fraction needs the spec's envelope: "
                                  f"{{direction_deg, impulse}}")
+            if (knob == "envelope_fraction" and isinstance(self.envelope, dict) and "phase" in self.envelope
+                    and "push.phase" not in self.variables()):
+                raise ValueError(f"{where}: an envelope with a phase axis needs push.phase among the variables")
         elif name.split(".")[0] == "pushes":
             raise ValueError(f"{where}: vary pushes with the push.<knob> variables ({', '.join(_PUSH_KNOBS)})")
 

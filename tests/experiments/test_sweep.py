@@ -190,3 +190,67 @@ def test_a_bad_timeout_is_one_line(tiny, tmp_path, capsys):
     tiny.write_text(tiny.read_text() + "timeout: 0\n")
     with pytest.raises(SpecError, match="timeout"):
         load_spec(tiny)
+
+
+def test_an_envelope_with_a_phase_axis_is_linear_in_angle_then_in_phase_and_held_beyond():
+    from m2v2.experiments.sweep import envelope_at
+    env = {"direction_deg": [0, 90, 180, -90], "phase": [0.2, 0.45, 0.7],
+           "impulse": [[5, 5, 5], [4, 17, 11], [10, 10, 10], [5, 4, 7]]}
+    assert envelope_at(env, 90, 0.45) == pytest.approx(17)
+    assert envelope_at(env, 45, 0.45) == pytest.approx(11)           # halfway between 5 and 17
+    assert envelope_at(env, 90, 0.575) == pytest.approx(14)          # halfway between 17 and 11
+    assert envelope_at(env, 90, 0.0) == envelope_at(env, 90, 0.2) == pytest.approx(4)   # held
+    assert envelope_at(env, -135, 1.0) == pytest.approx(8.5)         # (7 + 10) / 2, held at 0.7
+    assert envelope_at({"direction_deg": [0, -90], "impulse": [26, 30]}, -45) == pytest.approx(28)
+    with pytest.raises(ValueError, match="push.phase"):
+        envelope_at(env, 0)
+
+
+@pytest.mark.parametrize("envelope, message", [
+    ("{direction_deg: [0, 90], phase: [0.2, 0.5], impulse: [1, 2]}", r"envelope.impulse\[0\]: expected 2 numbers"),
+    ("{direction_deg: [0, 90], phase: [0.2], impulse: [[1]]}", "envelope.impulse: expected 2 rows"),
+])
+def test_a_bad_phased_envelope_names_its_field(tmp_path, envelope, message):
+    spec = tmp_path / "bad.yaml"
+    spec.write_text(f"base: {DIAGRAMS / 'walk.yaml'}\nphase_clock: {{start: 4, period: 0.7}}\n"
+                    f"envelope: {envelope}\nrandom: {{cases: 2, seed: 0, draws: "
+                    f"{{push.phase: {{uniform: [0, 1]}}, push.envelope_fraction: {{uniform: [0, 0.9]}}}}}}")
+    with pytest.raises(SpecError, match=message):
+        load_spec(spec)
+    spec.write_text(f"base: {DIAGRAMS / 'walk.yaml'}\nenvelope: {{direction_deg: [0], phase: [0.2], impulse: [[1]]}}\n"
+                    "grid: {push.envelope_fraction: [0.5]}")
+    with pytest.raises(SpecError, match="phase axis needs push.phase"):
+        load_spec(spec)
+
+
+def test_the_walking_monte_carlo_spec_pushes_in_the_left_swing_within_its_envelope():
+    """sweeps/monte_carlo_walk.yaml makes cases of walk.yaml (its estimator in the loop), each
+    one 0.05 s push inside the clocked left swing at up to 90 % of the envelope there, the run
+    3 s past it, and a random robot, friction and noise seed; no simulation."""
+    import yaml
+
+    from m2v2.experiments.scenario import load_scenario
+    from m2v2.experiments.sweep import envelope_at
+
+    from conftest import ROOT
+    data = yaml.safe_load((ROOT / "sweeps" / "monte_carlo_walk.yaml").read_text())
+    data["random"]["cases"] = 8
+    spec = spec_from_dict(data, ROOT / "sweeps", "monte_carlo_walk.yaml")
+    walk = load_scenario(DIAGRAMS / "walk.yaml")
+    clock = spec.phase_clock
+    seeds = set()
+    for case in make_cases(spec):
+        s = load_scenario(data=case.scenario)
+        (p,) = s.pushes
+        v = case.values
+        assert p.duration == 0.05 and clock["start"] <= p.start <= clock["start"] + clock["period"]
+        angle = np.degrees(np.arctan2(p.direction[1], p.direction[0]))
+        assert angle == pytest.approx(v["push.direction_deg"])
+        assert 0 <= p.impulse <= 0.9 * envelope_at(spec.envelope, angle, v["push.phase"]) + 1e-9
+        assert s.duration == pytest.approx(p.start + 0.05 + 3.0)
+        assert s.estimator == walk.estimator and not s.estimator.use_ground_truth_state
+        assert type(s.controller).__name__ == "WalkingController"
+        assert s.robot.model_error.mass_error == 0.1 and s.robot.model_error.inertia_error == 0.1
+        assert 0.6 <= s.robot.ground.friction <= 1.0
+        seeds.add((s.seed, s.robot.model_error.seed))
+    assert len(seeds) == 8
