@@ -254,3 +254,33 @@ def test_the_walking_monte_carlo_spec_pushes_in_the_left_swing_within_its_envelo
         assert 0.6 <= s.robot.ground.friction <= 1.0
         seeds.add((s.seed, s.robot.model_error.seed))
     assert len(seeds) == 8
+
+
+def test_the_all_round_balancing_spec_is_the_balancing_one_over_the_whole_circle():
+    """sweeps/monte_carlo_balance_all_round.yaml: case i is monte_carlo_balance.yaml's case i
+    (fraction, start, seeds, friction) but for its direction, drawn over 360 deg, and its
+    impulse is up to 90 % of the all-round envelope there; no simulation."""
+    import yaml
+
+    from m2v2.experiments.scenario import load_scenario
+
+    from conftest import ROOT
+    specs = []
+    for name in ("monte_carlo_balance_all_round", "monte_carlo_balance"):
+        data = yaml.safe_load((ROOT / "sweeps" / f"{name}.yaml").read_text())
+        data["random"]["cases"] = 12
+        specs.append(spec_from_dict(data, ROOT / "sweeps", f"{name}.yaml"))
+    everywhere, measured_span = specs
+    assert len(everywhere.envelope["direction_deg"]) == 12
+    angles = []
+    for case, old in zip(make_cases(everywhere), make_cases(measured_span), strict=True):
+        s = load_scenario(data=case.scenario)
+        p = s.pushes[0]
+        angle = float(np.degrees(np.arctan2(p.direction[1], p.direction[0])))
+        env = interpolate_envelope(everywhere.envelope["direction_deg"], everywhere.envelope["impulse"], angle)
+        assert p.impulse == pytest.approx(case.values["push.envelope_fraction"] * env)
+        assert p.impulse <= 0.9 * env + 1e-9
+        assert {k: v for k, v in case.values.items() if k != "push.direction_deg"} == \
+            {k: v for k, v in old.values.items() if k != "push.direction_deg"}
+        angles.append(angle)
+    assert min(angles) < -90 and max(angles) > 0      # beyond the old span on both sides
