@@ -315,6 +315,13 @@ def flat_foot_torque(R_foot: np.ndarray, w_foot, kp: float, kd: float) -> np.nda
     return np.array([kp * k * zy - kd * wx, -kp * k * zx - kd * wy, 0.0])
 
 
+#: The effective friction coefficient for sole_yaw_arm (StanceParams.single_support_yaw_friction
+#: of both tasks): below the ground's 0.9 because the measured CoP sits about 1 cm further into
+#: a corner than the desired one (arm 4.5 -> 2.7 cm) and the swing leg adds its own yaw; the
+#: stance foot spun at the friction limit itself (walk.yaml, noise seed 101; BUILD_NOTES.md).
+SOLE_YAW_FRICTION = 0.35
+
+
 def sole_yaw_arm(u: float, v: float, length: float = SOLE_X[1] - SOLE_X[0],
                  width: float = 2.0 * SOLE_HALF_WIDTH) -> float:
     """The yaw friction arm [m] of a rectangular sole on its four corner contacts with the CoP
@@ -364,8 +371,7 @@ class StanceParams:
     the CoP actually is. A fixed arm holds at the sole's middle but not near a corner, where
     Eq. 2 puts the CoP when the desired ICP runs ahead at swing start: there the stance foot
     spun about the heel corner under the fixed limit (BUILD_NOTES.md, "Walking on flat
-    ground"). Below the ground's friction (0.9) because the measured CoP sits about 1 cm
-    further into the corner than the desired one and the swing leg adds its own yaw. 0: off.
+    ground"). Both tasks set SOLE_YAW_FRICTION; 0 (the default, the ZMP baseline's): off.
     flat_foot_fraction [-], flat_foot_kp [N m/rad], flat_foot_kd [N m s/rad]: in double
     support, a stance leg whose support fraction is below flat_foot_fraction also gets ankle
     torques that turn its sole flat (flat_foot_torque), scaled by 1 - fraction /

@@ -18,7 +18,7 @@ from m2v2.control.balance.footstep_calculator import FootstepCalculator, Footste
 from m2v2.control.balance.state_machine import BalanceTaskParams, StateMachine
 from m2v2.control.balance.step_choice import StepCapturability
 from m2v2.control.capture_point_controller import add_capture_point_blocks, finish, with_model_z0
-from m2v2.control.stance_controller import StanceParams
+from m2v2.control.stance_controller import SOLE_YAW_FRICTION, StanceParams
 from m2v2.control.swing_controller import SwingParams
 from m2v2.model import Posture
 
@@ -29,19 +29,19 @@ def _balancing_stance() -> StanceParams:
     # outer edge, the shrunk polygon's point nearest to the tentative CoP was its front outer
     # corner 11 cm ahead of the ICP, and the ICP ran back and out past that edge
     # (BUILD_NOTES.md, "Sweeps and robustness"). Walking keeps it too.
-    # On one foot the yaw torque is held to what the sole holds with the CoP at the shrunk
-    # polygon's corner, 1.5 cm from two edges, where the balancing CoP sits after a push
-    # (Eq. 4's vertex): with the stance default (2.5 cm x f_z, a central CoP's) the swing
-    # leg's reaction asked 11 N m there and the stance foot spun 0.16 rad on its toe corner
-    # in 0.1 s, taking the estimate with it (20 N s forward in the transfer, BUILD_NOTES.md).
-    return StanceParams(double_support_edge_exit=True, single_support_yaw_arm=0.012)
+    # On one foot the yaw torque is held to what the sole holds where the CoP is: with a fixed
+    # 2.5 cm x f_z (a central CoP's) the swing leg's reaction asked 11 N m with the CoP on the
+    # shrunk toe corner (Eq. 4's vertex, after a push) and the stance foot spun 0.16 rad in
+    # 0.1 s, taking the estimate with it (20 N s forward in the transfer); a fixed 1.2 cm
+    # fixed that but cost the forward envelope (25 N s fell; BUILD_NOTES.md).
+    return StanceParams(double_support_edge_exit=True, single_support_yaw_friction=SOLE_YAW_FRICTION)
 
 
 @dataclass
 class BalanceController:
     """The balancing task's controller type (YAML tag `!BalanceController`, Sec. 5.1): the
     parameters of every block; each defaults to its block's, but the stance's
-    double_support_edge_exit (on) and single_support_yaw_arm (_balancing_stance)."""
+    double_support_edge_exit (on) and single_support_yaw_friction (_balancing_stance)."""
 
     stance: StanceParams = field(default_factory=_balancing_stance)
     balance: BalanceTaskParams = field(default_factory=BalanceTaskParams)

@@ -13,7 +13,7 @@ from pydrake.systems.primitives import PassThrough, TrajectorySource
 
 from m2v2.capturability.capture_region import CaptureRegionParams, omega0_of
 from m2v2.control.capture_point_controller import add_capture_point_blocks, finish, with_model_z0
-from m2v2.control.stance_controller import StanceParams
+from m2v2.control.stance_controller import SOLE_YAW_FRICTION, StanceParams
 from m2v2.control.stones import StoneRegions, StoneSupport
 from m2v2.control.swing_controller import SwingParams
 from m2v2.control.walking.commands import WalkSchedule
@@ -51,7 +51,7 @@ def _walking_stance() -> StanceParams:
     # On one foot the yaw torque is held to what the sole can hold at the CoP (it spun about
     # the heel corner at swing start on two noise seeds of walk.yaml with the fixed arm alone).
     return StanceParams(outside_fallback="nearest_to_icp", double_support_edge_exit=True,
-                        single_support_yaw_friction=0.35)
+                        single_support_yaw_friction=SOLE_YAW_FRICTION)
 
 
 @dataclass
