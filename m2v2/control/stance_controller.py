@@ -343,6 +343,22 @@ def sole_yaw_arm(u: float, v: float, length: float = SOLE_X[1] - SOLE_X[0],
     return arm
 
 
+def single_support_yaw_limit(fz: float, fixed_arm: float, friction: float, cop, sole_reference,
+                             R_foot: np.ndarray) -> float:
+    """The largest yaw torque [N m] asked of one stance foot: fixed_arm [m] x f_z [N], and,
+    when friction > 0, also friction x sole_yaw_arm at the CoP (2,) [m, world] x f_z, the CoP
+    taken into the sole's frame from its reference point (3,) [m, world] and world-from-foot
+    rotation R_foot (StanceParams.single_support_yaw_arm / _friction)."""
+    fz = max(float(fz), 0.0)
+    limit = fixed_arm * fz
+    if friction > 0.0:
+        dx, dy = float(cop[0]) - float(sole_reference[0]), float(cop[1]) - float(sole_reference[1])
+        u = float(R_foot[0, 0]) * dx + float(R_foot[1, 0]) * dy
+        v = float(R_foot[0, 1]) * dx + float(R_foot[1, 1]) * dy
+        limit = min(limit, friction * sole_yaw_arm(u, v) * fz)
+    return limit
+
+
 @dataclass
 class StanceParams:
     """Stance sub-controller gains (Sec. 4.5). Our values; the paper gives none.
@@ -546,9 +562,6 @@ class StanceController(LeafSystem):
         result.body_torque = orientation_torque(X_WB.rotation().matrix(), R_des, V_WB.rotational(),
                                                 self._kp_rpy, self._kd_rpy,
                                                 w_comp[:3] if single else np.zeros(3))
-        if single:
-            limit = p.single_support_yaw_arm * max(result.fz, 0.0)
-            result.body_torque[2] = min(max(result.body_torque[2], -limit), limit)
 
         # 4.5.3: desired CoP, on vertex lists (planar.py) rather than shapely: the same
         # polygons, a tenth of the cost.
@@ -566,13 +579,10 @@ class StanceController(LeafSystem):
             result.cop = icp_control_outside(icp, ref, icp if np.isnan(guide).any() else guide,
                                              p.k_guide, shrunk, p.outside_fallback)
 
-        if single and p.single_support_yaw_friction > 0.0:
-            # The yaw the sole can hold at this CoP (sole_yaw_arm, in the sole's own frame).
-            R, ref3 = feet.rotation[legs[0]], feet.reference[legs[0]]
-            dx, dy = float(result.cop[0]) - float(ref3[0]), float(result.cop[1]) - float(ref3[1])
-            u = float(R[0, 0]) * dx + float(R[1, 0]) * dy
-            v = float(R[0, 1]) * dx + float(R[1, 1]) * dy
-            limit = p.single_support_yaw_friction * sole_yaw_arm(u, v) * max(result.fz, 0.0)
+        if single:
+            # On one foot the yaw torque is held to what the sole holds at this CoP.
+            limit = single_support_yaw_limit(result.fz, p.single_support_yaw_arm, p.single_support_yaw_friction,
+                                             result.cop, feet.reference[legs[0]], feet.rotation[legs[0]])
             result.body_torque[2] = min(max(result.body_torque[2], -limit), limit)
 
         # 4.5.4

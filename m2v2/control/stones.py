@@ -27,7 +27,7 @@ from shapely.geometry.base import BaseGeometry
 
 from m2v2.capturability.capture_region import foot_support_polygon
 from m2v2.capturability.geometry import polygons_of
-from m2v2.control.footsteps import keep_in_region
+from m2v2.control.footsteps import keep_in_region, no_cross_over_region
 from m2v2.terrain import RegionsNear, footholds, stone_tops
 
 #: Foothold regions are recomputed for the foot's yaw in steps of this [rad] (a foot 0.22 m
@@ -81,6 +81,17 @@ def allowable_on_stones(A: list[Polygon], holds: list[Polygon]) -> list[Polygon]
         for a in A:
             out.extend(p for p in polygons_of(h.intersection(a)) if p.area > MIN_AREA)
     return out
+
+
+def footholds_for_step(stones: "StoneRegions", stance_reference, heading: float, swing_side,
+                       min_width: float, size: float) -> list[Polygon]:
+    """Where the swing_side's step from a stance foot at `stance_reference` (2,) [m] may put
+    its reference point: the footholds of the stones within `size` [m] for a sole at
+    `heading` [rad], cut to the no-cross-over region of `min_width` [m] laid out along that
+    heading (footsteps.no_cross_over_region)."""
+    x, y = float(stance_reference[0]), float(stance_reference[1])
+    A = [no_cross_over_region(stance_reference, heading, swing_side, min_width, size)]
+    return allowable_on_stones(A, stones.footholds_near(x, y, size, heading))
 
 
 def sole_on_stones(sole: Polygon, tops: list[Polygon]) -> Polygon:

@@ -23,6 +23,7 @@ from m2v2.control.stance_controller import (
     icp_control_outside,
     leg_wrench,
     orientation_torque,
+    single_support_yaw_limit,
     sole_yaw_arm,
     virtual_toe_points,
     vtp_jacobian,
@@ -303,3 +304,15 @@ def test_sole_yaw_arm_is_symmetric_and_largest_at_the_centre(u, v):
     assert 0.0 <= arm <= sole_yaw_arm(0.0, 0.0) + 1e-12
     for mirrored in (sole_yaw_arm(-u, v), sole_yaw_arm(u, -v), sole_yaw_arm(-u, -v)):
         assert mirrored == pytest.approx(arm, abs=1e-12)
+
+
+def test_single_support_yaw_limit_takes_the_tighter_of_the_fixed_and_the_soles_arm():
+    """A foot yawed 90 deg with its reference point at (1, 2): a CoP at the reference point
+    is the sole's centre (the fixed arm binds); one 0.11 m along the foot's x (world +y) and
+    0.055 m along its y (world -x) is the sole's toe-left corner, which holds no yaw."""
+    R = np.array([[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]])
+    ref = np.array([1.0, 2.0, 0.0])
+    assert single_support_yaw_limit(400.0, 0.025, 0.35, ref[:2], ref, R) == pytest.approx(10.0)
+    assert single_support_yaw_limit(400.0, 0.025, 0.35, [0.945, 2.11], ref, R) == pytest.approx(0.0, abs=1e-9)
+    assert single_support_yaw_limit(400.0, 0.025, 0.0, [0.945, 2.11], ref, R) == pytest.approx(10.0)
+    assert single_support_yaw_limit(-5.0, 0.025, 0.35, ref[:2], ref, R) == 0.0

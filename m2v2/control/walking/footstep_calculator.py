@@ -18,12 +18,12 @@ from shapely.geometry import Point, Polygon
 from shapely.ops import nearest_points
 
 from m2v2 import params as check
-from m2v2.control.footsteps import keep_in_region, no_cross_over_region, reference_offset
+from m2v2.control.footsteps import keep_in_region, reference_offset
 from m2v2.control.stones import (
     MAX_SWITCH,
     MIN_AREA,
     StoneRegions,
-    allowable_on_stones,
+    footholds_for_step,
     keep_on_stones,
     region_on_stones,
 )
@@ -409,9 +409,8 @@ class WalkingFootstepCalculator(LeafSystem):
             return []
         heading = float(self._command.Eval(context)[1])
         ref = feet.reference[stance, :2]
-        A = [no_cross_over_region(ref, heading, stance.other, w, self._size)]
-        holds = self._stones.footholds_near(float(ref[0]), float(ref[1]), self._size, heading)
-        return ahead_of_stance(allowable_on_stones(A, holds), ref, heading)
+        return ahead_of_stance(footholds_for_step(self._stones, ref, heading, stance.other, w, self._size),
+                               ref, heading)
 
     def _update_on_stones(self, context, x: WalkingStepState, discrete_state):
         # Fig. 20 on stepping stones: the step is kept in the capture region cut to the

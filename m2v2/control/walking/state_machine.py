@@ -34,7 +34,7 @@ from m2v2 import params as check
 from m2v2.capturability.geometry import unbounded_ground
 from m2v2.control.footsteps import allowable_cop_regions, no_cross_over_region, reference_offset
 from m2v2.control.gait import ControllerState, SwingMode, single_support_state, terminal_state, transfer_state
-from m2v2.control.stones import StoneRegions, allowable_on_stones, support_on_stones
+from m2v2.control.stones import StoneRegions, allowable_on_stones, footholds_for_step, support_on_stones
 from m2v2.control.support_geometry import FeetState, support_polygon
 from m2v2.control.walking.footstep_calculator import wrap_angle
 from m2v2.model import Side
@@ -553,6 +553,9 @@ class WalkingStateMachine(LeafSystem):
             x, y = feet.reference[:, :2].mean(axis=0)
             A = unbounded_ground((float(x), float(y)), self._size)
         else:
+            if footholds:
+                return footholds_for_step(self._stones, feet.reference[stance, :2], heading, stance.other,
+                                          self._params.min_step_width, self._size)
             x, y = feet.reference[stance, :2]
             A = [no_cross_over_region(feet.reference[stance, :2], heading, stance.other,
                                       self._params.min_step_width, self._size)]
