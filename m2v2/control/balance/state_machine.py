@@ -39,6 +39,12 @@ class BalanceTaskParams:
     step, t_s,min - t for the capture region; touchdown_height [m]: the swing sole's estimated
     height below which it has landed (the robot's own sensing, never the simulator's
     contacts), touchdown_timeout [s]: terminal swing ends at the latest after this long;
+    touchdown_min_time [s]: a step's swing sole below touchdown_height at least this long
+    after the step began has landed in mid swing too (inf: only in terminal swing). A
+    sideways step that met the ground short of its target in mid swing used to be lifted
+    again and swung on while the ICP ran out, and the robot fell (Monte Carlo cases 145 and
+    14, BUILD_NOTES.md, "Sweeps and robustness"); at lift-off the sole is below the height,
+    hence the time;
     min_step_width [m]: the swing foot's reference point keeps at least this far to its own
     side of the stance foot's (no cross-over steps, room between the feet); the allowable
     CoP region of Sec. 4.2 leaves out the strip up to min_step_width minus the footstep
@@ -70,6 +76,7 @@ class BalanceTaskParams:
     min_swing_time: float = 0.4
     touchdown_height: float = 0.008
     touchdown_timeout: float = 0.4
+    touchdown_min_time: float = 0.2
     min_step_width: float = 0.15
     transfer_timeout: float = 2.5
     double_support_step_delay: float = 0.2
@@ -82,7 +89,7 @@ class BalanceTaskParams:
         check.choice(where, "balance_side", self.balance_side, ("left", "right", "none"))
         for name in ("balance_start", "transfer_tolerance", "transfer_min_time",
                      "transfer_settle_time", "min_swing_time", "touchdown_height",
-                     "touchdown_timeout", "min_step_width", "transfer_timeout",
+                     "touchdown_timeout", "touchdown_min_time", "min_step_width", "transfer_timeout",
                      "double_support_step_delay", "double_support_step_margin", "second_step_delay",
                      "transfer_lift_height"):
             check.nonnegative(where, name, getattr(self, name))
@@ -240,17 +247,24 @@ def balance_transition(state: ControllerState, time_in_state: float, t: float, i
             if not covers(side):
                 m.step_start = t      # pushed: the ICP left the foot, step now
             return state, m
+        if swing_sole_height <= params.touchdown_height and t - m.step_start >= params.touchdown_min_time:
+            return _landed(side, m, short_step)    # met the ground early, in mid swing
         if trajectory_done:
             return terminal_state(side), m
         return state, m
     # terminal stance / terminal swing: wait for the foot to land
     if swing_sole_height <= params.touchdown_height or time_in_state >= params.touchdown_timeout:
-        m.step_start = math.nan
-        m.steps_taken += 1
-        # Only a first step is ever short; the second stands on the foot it put down.
-        m.second_step_stance = side.other if short_step and m.steps_taken == 1 else None
-        return ControllerState.STOP_IN_DOUBLE_SUPPORT, m
+        return _landed(side, m, short_step)
     return state, m
+
+
+def _landed(side: Side, m: BalanceMemory, short_step: bool) -> tuple[ControllerState, BalanceMemory]:
+    """The step from stance `side` has landed: stop in double support, the step counted."""
+    m.step_start = math.nan
+    m.steps_taken += 1
+    # Only a first step is ever short; the second stands on the foot it put down.
+    m.second_step_stance = side.other if short_step and m.steps_taken == 1 else None
+    return ControllerState.STOP_IN_DOUBLE_SUPPORT, m
 
 
 def _derived_outputs(state: ControllerState, memory: BalanceMemory) -> dict[str, np.ndarray]:

@@ -377,3 +377,28 @@ def test_the_state_machine_measures_the_unloading_foot_from_the_support_foot(pla
         sim = Simulator(machine, _machine_context(machine, feet, target))
         sim.AdvanceTo(0.05)
         assert ControllerState(int(machine.GetOutputPort("controller_state").Eval(sim.get_context())[0])) == expected
+
+
+def test_a_step_that_meets_the_ground_in_mid_swing_has_landed(plant, x0):
+    """A step whose swing sole comes down below touchdown_height in mid swing, at least
+    touchdown_min_time after the step began, has landed (a sideways step touching down short
+    of its target); at lift-off, before that time, the sole on the ground is no landing."""
+    from m2v2.control.balance.state_machine import BalanceMemory, balance_transition
+    feet = _feet(plant, x0)
+    params = BalanceTaskParams(balance_side="left", touchdown_height=0.008, touchdown_min_time=0.2)
+    state = ControllerState.LEFT_MID_STANCE_RIGHT_MID_SWING
+    out = np.array([0.4, 0.1])                           # the ICP out of the stance foot
+    stepping = BalanceMemory(step_start=1.0)
+    assert balance_transition(state, 1.0, 1.1, out, feet.polygons, stepping, params,
+                              swing_sole_height=0.002)[0] == state           # just lifting
+    assert balance_transition(state, 1.0, 1.3, out, feet.polygons, stepping, params,
+                              swing_sole_height=0.02)[0] == state            # still up
+    nxt, m = balance_transition(state, 1.0, 1.3, out, feet.polygons, stepping, params, swing_sole_height=0.005)
+    assert nxt == ControllerState.STOP_IN_DOUBLE_SUPPORT and m.steps_taken == 1 and np.isnan(m.step_start)
+    # Off (inf): only terminal swing lands, as before.
+    never = BalanceTaskParams(balance_side="left", touchdown_min_time=float("inf"))
+    assert balance_transition(state, 1.0, 1.3, out, feet.polygons, stepping, never,
+                              swing_sole_height=0.005)[0] == state
+    # One-leg balance with the swing leg held (no step under way): never a landing.
+    assert balance_transition(state, 1.0, 1.3, feet.reference[0, :2], feet.polygons, BalanceMemory(), params,
+                              swing_sole_height=0.005)[0] == state
