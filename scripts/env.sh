@@ -11,7 +11,7 @@ if [ -z "${VIRTUAL_ENV:-}" ]; then
 else
   PY=python
 fi
-if ! "$PY" -c "import m2v2, pydrake, shapely, pytest, hypothesis, nbclient, ruff" 2>/dev/null \
+if ! "$PY" -c "import m2v2, pydrake, shapely, pytest, hypothesis, xdist, nbclient, ruff" 2>/dev/null \
    || [ pyproject.toml -nt .venv/.m2v2-installed ]; then
   "$PY" -m pip install --quiet --upgrade pip
   "$PY" -m pip install --quiet -e ".[test]"

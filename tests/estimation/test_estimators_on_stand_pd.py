@@ -14,6 +14,11 @@ def stand_discrete():
     return run_scenario(load_scenario(DIAGRAMS / "stand_pd.yaml"))
 
 
+# The tests of the one 10 s run share a worker when the suite runs in parallel (test.sh).
+SHARES_THE_RUN = pytest.mark.xdist_group("stand_pd_discrete")
+
+
+@SHARES_THE_RUN
 def test_stands_ten_seconds_on_the_discrete_plant(stand_discrete):
     assert stand_discrete.sim_time == pytest.approx(10.0)
     assert stand_discrete.stood
@@ -28,6 +33,7 @@ def _assert_estimator_within(logs, t_start, com_xy_max=0.01):
     assert e.com_velocity_rms < 0.05
 
 
+@SHARES_THE_RUN
 def test_estimator_errors_while_standing(stand_discrete):
     _assert_estimator_within(stand_discrete.logs, 0.01)
 
