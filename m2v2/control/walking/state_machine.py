@@ -74,6 +74,12 @@ class WalkingTaskParams:
     undisturbed loading lasts 0.1-0.33 s; at once, the estimate's touchdown transient on the
     continuous plant, the ICP estimate 8 cm behind for 20 ms with the ICP at the hull's edge,
     lifted the rear foot with the ICP at the front foot's heel in undisturbed walking);
+    pushed_wait_between [s]: when above 0, that rule waits (up to max_loading_time) while the
+    ICP is between the feet along the walking direction, behind the front sole's heel and
+    ahead of the rear sole's toes: there the rear foot's toe still drives the ICP toward the
+    front foot, whereas lifted at once after a recovery step landed 18 cm ahead of the ICP,
+    the front foot alone drove it back and tipped; once it has waited so, the ICP must then be
+    out and past that heel line this long without a break (0, the default: the rule as before);
     recovery_lift_fraction [-]: in the loading after a recovery step, pre-swing begins once
     the ICP is over the front foot's sole no more than this fraction of the sole's length
     behind its middle (0.5: anywhere on the sole); recovery_hold: the swing that follows
@@ -115,6 +121,7 @@ class WalkingTaskParams:
     recovery_swing_fraction: float = 0.25
     recovery_lead_distance: float = 0.0
     pushed_time: float = 0.03
+    pushed_wait_between: float = 0.0
     min_step_width: float = 0.15
     stone_margin: float = 0.02
     body_yaw_lead: float = 0.5
@@ -126,7 +133,7 @@ class WalkingTaskParams:
         for name in ("start_speed", "min_stop_time", "pre_swing_time", "min_swing_time",
                      "touchdown_height", "touchdown_min_time", "touchdown_timeout", "icp_inside_offset",
                      "toe_off_depth", "min_step_width", "max_loading_time", "pushed_time", "stone_margin",
-                     "swing_icp_ramp"):
+                     "swing_icp_ramp", "pushed_wait_between"):
             check.nonnegative(where, name, getattr(self, name))
         check.number(where, "icp_toe_offset", self.icp_toe_offset)
         check.number(where, "loading_fraction", self.loading_fraction, lo=0.0, hi=1.0)
@@ -175,7 +182,8 @@ class WalkingMemory:
     a recovery step (the capture region moved it; kept through the swing that follows, until
     the next touchdown), whether the swing foot is held up (lifted, not yet stepping)
     after a recovery step, and since when the ICP has been out of the support polygon
-    toward the rear foot in this loading (NaN: it is not)."""
+    toward the rear foot in this loading (NaN: it is not), and whether in this loading it has
+    been out there between the feet (pushed_wait_between)."""
 
     pre_swing_since: float = math.nan
     swing_since: float = math.nan
@@ -184,6 +192,7 @@ class WalkingMemory:
     recovery: bool = False
     holding: bool = False
     outside_since: float = math.nan
+    waited: bool = False
 
 
 def legs_in_stance(state: ControllerState, memory: WalkingMemory) -> np.ndarray:
@@ -216,7 +225,7 @@ def walking_transition(state: ControllerState, time_in_state: float, t: float, i
     (next state, updated memory)."""
     p = params
     m = WalkingMemory(memory.pre_swing_since, memory.swing_since, memory.closing, memory.steps_taken,
-                      memory.recovery, memory.holding, memory.outside_since)
+                      memory.recovery, memory.holding, memory.outside_since, memory.waited)
     if state == ControllerState.STOP_IN_DOUBLE_SUPPORT:
         if speed > p.start_speed and time_in_state >= p.min_stop_time:
             return transfer_state(Side.from_name(p.first_stance)), m
@@ -262,14 +271,24 @@ def walking_transition(state: ControllerState, time_in_state: float, t: float, i
                 # foot does not help: it was put down beside the front one, 7 cm away.)
                 out = _toward_rear_side(feet, side, icp) and not support_polygon(
                     feet.polygons, np.ones(2, dtype=bool)).covers(Point(float(icp[0]), float(icp[1])))
+                if out and p.pushed_wait_between > 0.0 and _between_feet(feet, side, icp):
+                    # Between the rear foot's toe and the front foot's heel the rear foot's toe
+                    # still carries the ICP toward the front foot; lifted, the CoP would be on
+                    # the front sole, ahead of the ICP, and drive it back, away from the only
+                    # foot left (BUILD_NOTES.md, "Push recovery while walking", second pass).
+                    out, m.waited = False, True
                 if not out:
                     m.outside_since = math.nan
                 elif math.isnan(m.outside_since):
                     m.outside_since = t
-                if time_in_state >= p.max_loading_time or (out and t - m.outside_since >= p.pushed_time - 1e-9):
+                # Once it has waited between the feet, out past the heel must last
+                # pushed_wait_between: the estimate's touchdown transient threw the ICP 9 cm
+                # forward for 5 ms, past the heel line.
+                wait = p.pushed_wait_between if m.waited else p.pushed_time
+                if time_in_state >= p.max_loading_time or (out and t - m.outside_since >= wait - 1e-9):
                     m.pre_swing_since = t
             if not math.isnan(m.pre_swing_since):
-                m.outside_since = math.nan
+                m.outside_since, m.waited = math.nan, False
             return state, m
         if t - m.pre_swing_since >= p.pre_swing_time:
             m.pre_swing_since, m.swing_since = math.nan, t
@@ -318,6 +337,14 @@ def _toward_rear_side(feet: FeetState, front: Side, point: np.ndarray) -> bool:
     return lateral * front.other.sign > 0
 
 
+def _between_feet(feet: FeetState, front: Side, point: np.ndarray) -> bool:
+    # Whether `point` is behind the front sole's heel and ahead of the rear sole's toes, each
+    # along its own foot.
+    rear = front.other
+    return (foot_frame_x(feet, front, point) < -0.5 * _foot_length_ahead(feet, front)
+            and foot_frame_x(feet, rear, point) > 0.5 * _foot_length_ahead(feet, rear))
+
+
 def _within_width(feet: FeetState, side: Side, point: np.ndarray) -> bool:
     # Laterally inside the front foot's sole (its half width about the reference point).
     R = feet.rotation[side]
@@ -331,6 +358,7 @@ def _touchdown(stance: Side, m: WalkingMemory, step_moved: bool = False) -> tupl
     m.steps_taken += 1
     m.swing_since = math.nan
     m.recovery = step_moved
+    m.outside_since, m.waited = math.nan, False
     return _loading_state(stance.other), m
 
 
@@ -392,7 +420,7 @@ def desired_icp_for_walking(state: ControllerState, feet: FeetState, memory: Wal
 #: [s], and the WalkingMemory.
 WalkingMachineState = namedview("WalkingMachineState",
                                 ["state", "entered", "pre_swing_since", "swing_since", "closing", "steps_taken",
-                                 "recovery", "holding", "outside_since"])
+                                 "recovery", "holding", "outside_since", "waited"])
 
 
 class WalkingStateMachine(LeafSystem):
@@ -498,7 +526,7 @@ class WalkingStateMachine(LeafSystem):
     def _memory(self, context) -> WalkingMemory:
         x = self._x(context)
         return WalkingMemory(x.pre_swing_since, x.swing_since, bool(x.closing), int(x.steps_taken),
-                             bool(x.recovery), bool(x.holding), x.outside_since)
+                             bool(x.recovery), bool(x.holding), x.outside_since, bool(x.waited))
 
     def _time_to_step(self, context) -> float:
         x = self._x(context)
@@ -596,5 +624,6 @@ class WalkingStateMachine(LeafSystem):
                                     self._done.Eval(context)[0] > 0.5, moved)
         out = WalkingMachineState(np.array([float(nxt), t if nxt != state else x.entered, m.pre_swing_since,
                                             m.swing_since, float(m.closing), float(m.steps_taken),
-                                            float(m.recovery), float(m.holding), m.outside_since]))
+                                            float(m.recovery), float(m.holding), m.outside_since,
+                                            float(m.waited)]))
         discrete_state.set_value(self._xd, out[:])

@@ -365,6 +365,52 @@ def test_loading_steps_on_when_a_push_carries_the_icp_out_toward_the_rear_foot(f
     assert math.isnan(m.pre_swing_since)
 
 
+def _left_foot_ahead(feet, ahead):
+    """`feet` with the left foot moved `ahead` [m] forward (the left foot in front)."""
+    from shapely import affinity
+
+    from m2v2.control.support_geometry import FeetState
+    ref = feet.reference.copy()
+    ref[Side.LEFT, 0] += ahead
+    corners = feet.corners.copy()
+    corners[Side.LEFT, :, 0] += ahead
+    polygons = [affinity.translate(feet.polygons[Side.LEFT], ahead, 0.0), feet.polygons[Side.RIGHT]]
+    return FeetState(polygons, ref, feet.reference_velocity.copy(), feet.rotation.copy(), corners)
+
+
+def test_loading_waits_while_the_icp_is_between_the_feet_on_the_rear_foots_side(feet):
+    """Left foot 0.5 m in front, loading, the ICP outside both feet toward the right (rear)
+    foot, behind the left heel and ahead of the right toes: with pushed_time 0 the rule lifts
+    the right foot at once; with pushed_wait_between it waits there, and once the ICP is past
+    the heel line it lifts only after pushed_wait_between without a break (a 5 ms excursion
+    does not); max_loading_time still ends the wait."""
+    S = ControllerState
+    ahead = _left_foot_ahead(feet, 0.5)
+    left, right = ahead.reference[Side.LEFT, :2], ahead.reference[Side.RIGHT, :2]
+    between = np.array([left[0] - 0.17, right[1] + 0.01])
+    assert not shapely.MultiPoint([*ahead.polygons[0].exterior.coords, *ahead.polygons[1].exterior.coords]
+                                  ).convex_hull.covers(Point(*between))
+    loading = S.LEFT_LOADING_RIGHT_PRE_SWING
+    _, m = _t(loading, ahead, WalkingMemory(), between, t=2.0, time_in_state=0.01,
+              params=WalkingTaskParams(pushed_time=0.0))
+    assert m.pre_swing_since == 2.0
+    P = WalkingTaskParams(pushed_time=0.0, pushed_wait_between=0.03)
+    _, m = _t(loading, ahead, WalkingMemory(), between, t=2.0, time_in_state=0.01, params=P)
+    assert math.isnan(m.pre_swing_since) and m.waited and math.isnan(m.outside_since)
+    past_heel = between + [0.08, 0.0]
+    _, m = _t(loading, ahead, m, past_heel, t=2.01, time_in_state=0.02, params=P)
+    assert math.isnan(m.pre_swing_since) and m.outside_since == 2.01
+    _, m = _t(loading, ahead, m, between, t=2.015, time_in_state=0.025, params=P)
+    assert math.isnan(m.pre_swing_since) and math.isnan(m.outside_since)
+    _, m = _t(loading, ahead, m, past_heel, t=2.02, time_in_state=0.03, params=P)
+    _, m = _t(loading, ahead, m, past_heel, t=2.04, time_in_state=0.05, params=P)
+    assert math.isnan(m.pre_swing_since)
+    _, m = _t(loading, ahead, m, past_heel, t=2.05, time_in_state=0.06, params=P)
+    assert m.pre_swing_since == 2.05 and not m.waited
+    _, m = _t(loading, ahead, WalkingMemory(), between, t=2.0, time_in_state=P.max_loading_time, params=P)
+    assert m.pre_swing_since == 2.0
+
+
 def test_after_a_recovery_step_loading_needs_the_icp_over_the_front_foot_only(feet):
     """A touchdown of a moved step is remembered; in that loading the ICP over the front
     foot's sole behind its middle (past its rear quarter) lifts the other foot, where after an
