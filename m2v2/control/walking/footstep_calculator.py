@@ -58,6 +58,12 @@ class WalkingStepParams:
     at the new foot's centre was already past its shrunk edge once the CoP was there);
     max_recovery_step [m]: while nothing is capturable in one step, the step goes toward the
     ICP, at most this far from the stance foot's reference point;
+    recovery_intercept: a recovery step's ICP prediction is for the soonest landing on the
+    step it aims at (intercept_time: where the swing foot, at the recovery acceleration, meets
+    the ICP's prediction), not for the capture region's time to step, which is the soonest
+    landing on the step as it was: moving the step forward lengthened that time, which moved
+    the prediction and the step further forward, and a step moved 20 cm landed 18 cm ahead of
+    the ICP (False, the default: the region's time);
     max_travel_after_recovery [m]: the step after a recovery step (the `after_recovery`
     input) is planned from where the swing foot is: shortened so that the swing foot travels
     no more than this along the walking direction (an undisturbed swing travels two step
@@ -92,6 +98,7 @@ class WalkingStepParams:
     commit_distance: float = 0.10
     recovery_overshoot: float = 0.04
     max_recovery_step: float = 0.55
+    recovery_intercept: bool = False
     max_travel_after_recovery: float = 0.0
     disturbance_time: float = 0.03
     stone_step_width: float = 0.12
@@ -110,6 +117,8 @@ class WalkingStepParams:
         check.nonnegative(where, "commit_distance", self.commit_distance)
         check.nonnegative(where, "recovery_overshoot", self.recovery_overshoot)
         check.positive(where, "max_recovery_step", self.max_recovery_step)
+        if not isinstance(self.recovery_intercept, bool):
+            raise ValueError(f"{where}.recovery_intercept: expected true or false, got {self.recovery_intercept!r}")
         check.nonnegative(where, "max_travel_after_recovery", self.max_travel_after_recovery)
         check.nonnegative(where, "disturbance_time", self.disturbance_time)
         check.nonnegative(where, "stone_step_width", self.stone_step_width)
@@ -225,6 +234,42 @@ def predicted_icp(icp: np.ndarray, stance_sole: Polygon, omega0: float, time_to_
     return cop + d * math.exp(omega0 * max(time_to_step, 0.0)) + ahead
 
 
+def landing_time(swing_reference: np.ndarray, swing_velocity: np.ndarray, step_reference: np.ndarray,
+                 acceleration: float) -> float:
+    """The soonest [s] the swing foot (contact reference point (2,) [m], its velocity (2,)
+    [m/s]) can come to rest on `step_reference` (2,) [m] at `acceleration` [m/s^2]: the
+    bang-bang time along the line to it from the velocity along it, (-v + 2 sqrt(v^2 / 2 +
+    a d)) / a, plus |v across| / a to take out the velocity across."""
+    gx, gy = float(step_reference[0] - swing_reference[0]), float(step_reference[1] - swing_reference[1])
+    d = math.hypot(gx, gy)
+    vx, vy = float(swing_velocity[0]), float(swing_velocity[1])
+    if d < 1e-9:
+        return math.hypot(vx, vy) / acceleration
+    along = (vx * gx + vy * gy) / d
+    across = abs(vx * gy - vy * gx) / d
+    return (-along + 2.0 * math.sqrt(0.5 * along * along + acceleration * d)) / acceleration + across / acceleration
+
+
+#: intercept_time's search: its step [s] and the latest landing it considers [s].
+INTERCEPT_STEP = 0.01
+INTERCEPT_HORIZON = 1.0
+
+
+def intercept_time(place, swing_reference: np.ndarray, swing_velocity: np.ndarray, acceleration: float,
+                   horizon: float = INTERCEPT_HORIZON, step: float = INTERCEPT_STEP) -> float | None:
+    """The soonest landing time T [s] at which the swing foot (contact reference point (2,)
+    [m], velocity (2,) [m/s]) at `acceleration` [m/s^2] can come to rest on `place(T)` (the
+    step's contact reference point (2,) [m] aimed at the ICP predicted for a landing T from
+    now): the first T on a `step` grid up to `horizon` with landing_time(...) <= T, or None
+    if there is none (the ICP runs away faster than the foot can follow)."""
+    n = int(round(horizon / step))
+    for i in range(n + 1):
+        T = i * step
+        if landing_time(swing_reference, swing_velocity, place(T), acceleration) <= T:
+            return T
+    return None
+
+
 def step_was_moved(initial_reference: np.ndarray, adjusted_reference: np.ndarray, threshold: float) -> bool:
     """Whether the capture region moved the step (contact reference points (2,) [m]) by more
     than `threshold` [m] from the one planned at swing start."""
@@ -253,6 +298,8 @@ class WalkingFootstepCalculator(LeafSystem):
       and a next stone emptied by the no-cross-over cut is stepped on at stone_step_width
       (step_pieces), from the stones' footholds at the commanded heading within
       `allowable_size` [m] of the stance foot (the state machine's).
+    `swing_acceleration` [m/s^2]: the recovery swing's acceleration limit (the walking
+      controller's recovery_acceleration), for recovery_intercept; inf: not known (off).
     Outputs: `step_target` (3: swing ankle x, y [m], yaw [rad]; NaN when no step is planned),
       `guide_point` (2, Eq. 3 [m]; NaN when none), `planned_step` (3: the initial step's
       contact reference point x, y [m] and yaw [rad], before any adjustment),
@@ -264,10 +311,12 @@ class WalkingFootstepCalculator(LeafSystem):
 
     def __init__(self, period: float, params: WalkingStepParams = WalkingStepParams(),
                  min_step_width: float = 0.15, omega0: float | None = None,
-                 stones: StoneRegions | None = None, allowable_size: float = 1.0):
+                 stones: StoneRegions | None = None, allowable_size: float = 1.0,
+                 swing_acceleration: float = math.inf):
         super().__init__()
         params.validate()
         self._params = params
+        self._swing_acceleration = swing_acceleration
         self._stones = stones
         self._size = allowable_size
         self._min_width = min_step_width
@@ -315,16 +364,33 @@ class WalkingFootstepCalculator(LeafSystem):
         return guide_point(reference, x.yaw, Side(side).other, x.speed, self._params.guide_kxx,
                            self._params.guide_kxy)
 
-    def _recovery_goal(self, context, feet, stance: Side) -> np.ndarray:
+    def _recovery_goal(self, context, feet, stance: Side, place=None) -> np.ndarray:
         """Where a recovery step aims (2,) [m]: the ICP predicted for its landing (and the
         overshoot) when the time to step and omega0 are known, else the ICP itself. The same
         goal with and without a capture region: aiming at the present ICP while the region was
-        empty and at the predicted one while it was not threw the target between them."""
+        empty and at the predicted one while it was not threw the target between them. With
+        recovery_intercept, the landing is the soonest at which the swing foot can be on
+        `place(goal)` (where the step is put for a goal: kept in the region or toward_icp's
+        reach), when there is one; else the capture region's time to step."""
         icp = self._icp.Eval(context)
         if self._omega0 is None or not self._time_to_step.HasValue(context):
             return np.asarray(icp, dtype=float)
-        return predicted_icp(icp, feet.polygons[stance], self._omega0,
-                             float(self._time_to_step.Eval(context)[0]), self._params.recovery_overshoot)
+        T = float(self._time_to_step.Eval(context)[0])
+        sole, w, overshoot = feet.polygons[stance], self._omega0, self._params.recovery_overshoot
+        if self._params.recovery_intercept and math.isfinite(self._swing_acceleration):
+            # The CoP (the sole's point nearest to the ICP) does not depend on the landing time.
+            p = np.asarray(icp, dtype=float)[:2]
+            cop = np.array(nearest_points(sole, Point(p))[0].coords[0])
+            d = p - cop
+            n = math.hypot(float(d[0]), float(d[1]))
+            beyond = d * (overshoot / n) if n > 1e-9 else np.zeros(2)
+            goal = lambda T: cop + d * math.exp(w * T) + beyond   # noqa: E731  (predicted_icp)
+            swing = stance.other
+            found = intercept_time(lambda T: (place or (lambda g: g))(goal(T)), feet.reference[swing, :2],
+                                   feet.reference_velocity[swing, :2], self._swing_acceleration)
+            if found is not None:
+                return goal(found)
+        return predicted_icp(icp, sole, w, T, overshoot)
 
     def _update(self, context, discrete_state):
         p = self._params
@@ -366,8 +432,10 @@ class WalkingFootstepCalculator(LeafSystem):
         if empty_held and self._icp.HasValue(context):
             feet = self._feet.Eval(context)
             R = feet.rotation[stance]
-            ref = toward_icp(self._recovery_goal(context, feet, stance), feet.reference[stance, :2],
-                             math.atan2(R[1, 0], R[0, 0]), stance.other, self._min_width, p.max_recovery_step)
+            yaw = math.atan2(R[1, 0], R[0, 0])
+            reach = lambda g: toward_icp(g, feet.reference[stance, :2], yaw, stance.other,  # noqa: E731
+                                         self._min_width, p.max_recovery_step)
+            ref = reach(self._recovery_goal(context, feet, stance, reach))
             x.moved = 1.0
             x.x, x.y = ref - reference_offset(x.yaw)
             discrete_state.set_value(self._xd, x[:])
@@ -392,7 +460,8 @@ class WalkingFootstepCalculator(LeafSystem):
             # front, and the pushed step landed 16 cm ahead of the ICP, which was then
             # behind the new foot's heel, outside the support polygon (BUILD_NOTES.md).
             feet = self._feet.Eval(context)
-            ref = keep_in_region(self._recovery_goal(context, feet, stance), region, p.region_margin)
+            kept = lambda g: keep_in_region(g, region, p.region_margin)   # noqa: E731
+            ref = kept(self._recovery_goal(context, feet, stance, kept))
         x.x, x.y = ref - reference_offset(x.yaw)
         discrete_state.set_value(self._xd, x[:])
 

@@ -36,7 +36,7 @@ from m2v2.control.footsteps import allowable_cop_regions, no_cross_over_region, 
 from m2v2.control.gait import ControllerState, SwingMode, single_support_state, terminal_state, transfer_state
 from m2v2.control.stones import StoneRegions, allowable_on_stones, footholds_for_step, support_on_stones
 from m2v2.control.support_geometry import FeetState, support_polygon
-from m2v2.control.walking.footstep_calculator import wrap_angle
+from m2v2.control.walking.footstep_calculator import landing_time, wrap_angle
 from m2v2.model import Side
 
 
@@ -373,14 +373,7 @@ def soonest_landing(swing_reference: np.ndarray, swing_velocity: np.ndarray, ste
     computed for 0.4 s held a pushed step where it was until the ICP had run past it
     (BUILD_NOTES.md, "Push recovery while walking")."""
     ref = np.asarray(step_target[:2], dtype=float) + reference_offset(float(step_target[2]))
-    gx, gy = float(ref[0] - swing_reference[0]), float(ref[1] - swing_reference[1])
-    d = math.hypot(gx, gy)
-    vx, vy = float(swing_velocity[0]), float(swing_velocity[1])
-    if d < 1e-9:
-        return math.hypot(vx, vy) / acceleration
-    along = (vx * gx + vy * gy) / d
-    across = abs(vx * gy - vy * gx) / d
-    return (-along + 2.0 * math.sqrt(0.5 * along * along + acceleration * d)) / acceleration + across / acceleration
+    return landing_time(swing_reference, swing_velocity, ref, acceleration)
 
 
 def desired_icp_for_walking(state: ControllerState, feet: FeetState, memory: WalkingMemory,

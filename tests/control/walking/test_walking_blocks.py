@@ -523,6 +523,51 @@ def test_an_empty_region_sends_the_step_toward_the_icp_only_once_it_stays_empty(
     assert out("step_target")[:2] + [0.04, 0.0] == pytest.approx(want, abs=1e-6)
 
 
+def test_intercept_time_is_the_soonest_landing_on_where_the_icp_will_be():
+    """A fixed goal 0.5 m from a foot at rest, at 12 m/s^2: the bang-bang time 2 sqrt(0.5 / 12)
+    = 0.408 s, the next step of the 10 ms grid. A goal running away as 0.2 e^(2 T): met at the
+    first grid time the foot can reach it; one that runs away faster than the foot: None."""
+    from m2v2.control.walking.footstep_calculator import INTERCEPT_STEP, intercept_time, landing_time
+    rest = np.zeros(2)
+    fixed = intercept_time(lambda T: np.array([0.5, 0.0]), rest, rest, 12.0)
+    assert fixed == pytest.approx(0.41)
+    goal = lambda T: np.array([0.2 * math.exp(2.0 * T), 0.0])   # noqa: E731
+    T = intercept_time(goal, rest, rest, 12.0)
+    assert T == pytest.approx(0.37, abs=0.03)
+    assert landing_time(rest, rest, goal(T), 12.0) <= T
+    assert landing_time(rest, rest, goal(T - INTERCEPT_STEP), 12.0) > T - INTERCEPT_STEP
+    assert intercept_time(lambda T: np.array([0.2 * math.exp(8.0 * T), 0.0]), rest, rest, 12.0) is None
+
+
+def test_with_recovery_intercept_a_step_toward_the_icp_is_timed_by_the_swing_not_the_region(feet):
+    """The region empty, the ICP ahead of the stance (left) foot and to the right: the step
+    goes toward the ICP predicted for the capture region's time to step (0.6 s here), unless
+    recovery_intercept: then for the soonest landing of the right foot, from rest, at the
+    recovery acceleration, on where that step goes (0.26 s: 0.34 s sooner, 0.15 m shorter)."""
+    from m2v2.control.walking.footstep_calculator import intercept_time
+    icp_offset, T_region, a = np.array([0.15, -0.12]), 0.6, 12.0
+    left, right = feet.reference[Side.LEFT, :2], feet.reference[Side.RIGHT, :2]
+    targets = {}
+    for intercept in (False, True):
+        params = WalkingStepParams(step_time_gain=1.0, step_width=0.2, recovery_overshoot=0.0,
+                                   disturbance_time=0.0, max_recovery_step=1.0, recovery_intercept=intercept)
+        calc = WalkingFootstepCalculator(0.001, params, 0.15, omega0=3.0, swing_acceleration=a)
+        ctx = stepping_on_the_left(calc, feet)
+        calc.GetInputPort("icp").FixValue(ctx, left + icp_offset)
+        calc.GetInputPort("time_to_step").FixValue(ctx, [T_region])
+        calc.GetInputPort("capture_region").FixValue(ctx, AbstractValue.Make(shapely.Polygon()))
+        sim = Simulator(calc, ctx)
+        sim.AdvanceTo(0.01)
+        targets[intercept] = calc.GetOutputPort("step_target").Eval(sim.get_context())[:2] + [0.04, 0.0]
+    reach = lambda g: toward_icp(g, left, 0.0, Side.RIGHT, 0.15, 1.0)   # noqa: E731
+    goal = lambda T: predicted_icp(left + icp_offset, feet.polygons[Side.LEFT], 3.0, T)   # noqa: E731
+    assert targets[False] == pytest.approx(reach(goal(T_region)), abs=1e-6)
+    T = intercept_time(lambda T: reach(goal(T)), right, np.zeros(2), a)
+    assert T == pytest.approx(0.26, abs=0.03)
+    assert targets[True] == pytest.approx(reach(goal(T)), abs=1e-6)
+    assert targets[False][0] - targets[True][0] > 0.1
+
+
 def test_desired_icp_ramps_from_the_toes_to_the_guide_point_at_swing_start(feet):
     state = ControllerState.LEFT_MID_STANCE_RIGHT_MID_SWING
     memory = WalkingMemory(swing_since=1.0)
