@@ -7,8 +7,8 @@
 # a right touchdown (in loading), so the left step that takes each push is a recovery step
 # from double support. On the true state (`--set 'estimator: {use_ground_truth_state: true}'`)
 # it recovers all three pushes, each with one faster, moved left step, and walks on (19 steps
-# in 17 s); with the estimator in the loop it recovers the first push's step and falls at
-# 5.12 s (BUILD_NOTES.md, "Push recovery while walking").
+# in 17 s); with the estimator in the loop it recovers the first push and falls at 8.78 s, at
+# the second (BUILD_NOTES.md, "Push recovery while walking", second pass of 2026-12-20).
 name: walk_push
 description: >
   Walk at 0.35 m/s from 1 s; 15 N s pushes to the left at the hips at 3.75, 8.73 and 13.71 s,
@@ -38,7 +38,9 @@ estimator:
 # yet (BUILD_NOTES.md, "Push recovery while walking").
 controller: !WalkingController
   footstep: {step_time_gain: 1.0, disturbance_time: 0.0}   # 0.35 m steps at 0.35 m/s: the paper's gait
-  walking: {pushed_time: 0.0}
+  # pushed_wait_between: after a step that landed ahead of the ICP, the rear foot stays down
+  # while the ICP is between the feet (lifted at once, the estimator run fell at 8.05 s).
+  walking: {pushed_time: 0.0, pushed_wait_between: 0.03}
   commands:
     keyframes:
       - {time: 0.0, speed: 0.0, heading: 0.0}
