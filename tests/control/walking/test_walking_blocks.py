@@ -365,6 +365,52 @@ def test_loading_steps_on_when_a_push_carries_the_icp_out_toward_the_rear_foot(f
     assert math.isnan(m.pre_swing_since)
 
 
+def _left_foot_ahead(feet, ahead):
+    """`feet` with the left foot moved `ahead` [m] forward (the left foot in front)."""
+    from shapely import affinity
+
+    from m2v2.control.support_geometry import FeetState
+    ref = feet.reference.copy()
+    ref[Side.LEFT, 0] += ahead
+    corners = feet.corners.copy()
+    corners[Side.LEFT, :, 0] += ahead
+    polygons = [affinity.translate(feet.polygons[Side.LEFT], ahead, 0.0), feet.polygons[Side.RIGHT]]
+    return FeetState(polygons, ref, feet.reference_velocity.copy(), feet.rotation.copy(), corners)
+
+
+def test_loading_waits_while_the_icp_is_between_the_feet_on_the_rear_foots_side(feet):
+    """Left foot 0.5 m in front, loading, the ICP outside both feet toward the right (rear)
+    foot, behind the left heel and ahead of the right toes: with pushed_time 0 the rule lifts
+    the right foot at once; with pushed_wait_between it waits there, and once the ICP is past
+    the heel line it lifts only after pushed_wait_between without a break (a 5 ms excursion
+    does not); max_loading_time still ends the wait."""
+    S = ControllerState
+    ahead = _left_foot_ahead(feet, 0.5)
+    left, right = ahead.reference[Side.LEFT, :2], ahead.reference[Side.RIGHT, :2]
+    between = np.array([left[0] - 0.17, right[1] + 0.01])
+    assert not shapely.MultiPoint([*ahead.polygons[0].exterior.coords, *ahead.polygons[1].exterior.coords]
+                                  ).convex_hull.covers(Point(*between))
+    loading = S.LEFT_LOADING_RIGHT_PRE_SWING
+    _, m = _t(loading, ahead, WalkingMemory(), between, t=2.0, time_in_state=0.01,
+              params=WalkingTaskParams(pushed_time=0.0))
+    assert m.pre_swing_since == 2.0
+    P = WalkingTaskParams(pushed_time=0.0, pushed_wait_between=0.03)
+    _, m = _t(loading, ahead, WalkingMemory(), between, t=2.0, time_in_state=0.01, params=P)
+    assert math.isnan(m.pre_swing_since) and m.waited and math.isnan(m.outside_since)
+    past_heel = between + [0.08, 0.0]
+    _, m = _t(loading, ahead, m, past_heel, t=2.01, time_in_state=0.02, params=P)
+    assert math.isnan(m.pre_swing_since) and m.outside_since == 2.01
+    _, m = _t(loading, ahead, m, between, t=2.015, time_in_state=0.025, params=P)
+    assert math.isnan(m.pre_swing_since) and math.isnan(m.outside_since)
+    _, m = _t(loading, ahead, m, past_heel, t=2.02, time_in_state=0.03, params=P)
+    _, m = _t(loading, ahead, m, past_heel, t=2.04, time_in_state=0.05, params=P)
+    assert math.isnan(m.pre_swing_since)
+    _, m = _t(loading, ahead, m, past_heel, t=2.05, time_in_state=0.06, params=P)
+    assert m.pre_swing_since == 2.05 and not m.waited
+    _, m = _t(loading, ahead, WalkingMemory(), between, t=2.0, time_in_state=P.max_loading_time, params=P)
+    assert m.pre_swing_since == 2.0
+
+
 def test_after_a_recovery_step_loading_needs_the_icp_over_the_front_foot_only(feet):
     """A touchdown of a moved step is remembered; in that loading the ICP over the front
     foot's sole behind its middle (past its rear quarter) lifts the other foot, where after an
@@ -475,6 +521,51 @@ def test_an_empty_region_sends_the_step_toward_the_icp_only_once_it_stays_empty(
     assert out("step_moved")[0] == 1.0
     want = toward_icp(icp, left, 0.0, Side.RIGHT, 0.15, params.max_recovery_step)
     assert out("step_target")[:2] + [0.04, 0.0] == pytest.approx(want, abs=1e-6)
+
+
+def test_intercept_time_is_the_soonest_landing_on_where_the_icp_will_be():
+    """A fixed goal 0.5 m from a foot at rest, at 12 m/s^2: the bang-bang time 2 sqrt(0.5 / 12)
+    = 0.408 s, the next step of the 10 ms grid. A goal running away as 0.2 e^(2 T): met at the
+    first grid time the foot can reach it; one that runs away faster than the foot: None."""
+    from m2v2.control.walking.footstep_calculator import INTERCEPT_STEP, intercept_time, landing_time
+    rest = np.zeros(2)
+    fixed = intercept_time(lambda T: np.array([0.5, 0.0]), rest, rest, 12.0)
+    assert fixed == pytest.approx(0.41)
+    goal = lambda T: np.array([0.2 * math.exp(2.0 * T), 0.0])   # noqa: E731
+    T = intercept_time(goal, rest, rest, 12.0)
+    assert T == pytest.approx(0.37, abs=0.03)
+    assert landing_time(rest, rest, goal(T), 12.0) <= T
+    assert landing_time(rest, rest, goal(T - INTERCEPT_STEP), 12.0) > T - INTERCEPT_STEP
+    assert intercept_time(lambda T: np.array([0.2 * math.exp(8.0 * T), 0.0]), rest, rest, 12.0) is None
+
+
+def test_with_recovery_intercept_a_step_toward_the_icp_is_timed_by_the_swing_not_the_region(feet):
+    """The region empty, the ICP ahead of the stance (left) foot and to the right: the step
+    goes toward the ICP predicted for the capture region's time to step (0.6 s here), unless
+    recovery_intercept: then for the soonest landing of the right foot, from rest, at the
+    recovery acceleration, on where that step goes (0.26 s: 0.34 s sooner, 0.15 m shorter)."""
+    from m2v2.control.walking.footstep_calculator import intercept_time
+    icp_offset, T_region, a = np.array([0.15, -0.12]), 0.6, 12.0
+    left, right = feet.reference[Side.LEFT, :2], feet.reference[Side.RIGHT, :2]
+    targets = {}
+    for intercept in (False, True):
+        params = WalkingStepParams(step_time_gain=1.0, step_width=0.2, recovery_overshoot=0.0,
+                                   disturbance_time=0.0, max_recovery_step=1.0, recovery_intercept=intercept)
+        calc = WalkingFootstepCalculator(0.001, params, 0.15, omega0=3.0, swing_acceleration=a)
+        ctx = stepping_on_the_left(calc, feet)
+        calc.GetInputPort("icp").FixValue(ctx, left + icp_offset)
+        calc.GetInputPort("time_to_step").FixValue(ctx, [T_region])
+        calc.GetInputPort("capture_region").FixValue(ctx, AbstractValue.Make(shapely.Polygon()))
+        sim = Simulator(calc, ctx)
+        sim.AdvanceTo(0.01)
+        targets[intercept] = calc.GetOutputPort("step_target").Eval(sim.get_context())[:2] + [0.04, 0.0]
+    reach = lambda g: toward_icp(g, left, 0.0, Side.RIGHT, 0.15, 1.0)   # noqa: E731
+    goal = lambda T: predicted_icp(left + icp_offset, feet.polygons[Side.LEFT], 3.0, T)   # noqa: E731
+    assert targets[False] == pytest.approx(reach(goal(T_region)), abs=1e-6)
+    T = intercept_time(lambda T: reach(goal(T)), right, np.zeros(2), a)
+    assert T == pytest.approx(0.26, abs=0.03)
+    assert targets[True] == pytest.approx(reach(goal(T)), abs=1e-6)
+    assert targets[False][0] - targets[True][0] > 0.1
 
 
 def test_desired_icp_ramps_from_the_toes_to_the_guide_point_at_swing_start(feet):
