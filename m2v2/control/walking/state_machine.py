@@ -409,6 +409,27 @@ def desired_icp_for_walking(state: ControllerState, feet: FeetState, memory: Wal
     return toe_point(feet, side, params.icp_toe_offset, params.icp_inside_offset)
 
 
+def walking_derived_outputs(state: ControllerState, memory: WalkingMemory) -> dict[str, np.ndarray]:
+    """The walking state machine's outputs that follow from its state and memory alone
+    (WalkingStateMachine's state output ports), each as the port's vector: controller_state,
+    legs_in_stance, support_side, swing_mode, stepping, steps_taken, toe_off, after_recovery."""
+    side = state.support_side
+    return {"controller_state": np.array([float(state)]),
+            "legs_in_stance": np.asarray(legs_in_stance(state, memory), dtype=float),
+            "support_side": np.array([-1.0 if side is None else float(side)]),
+            "swing_mode": np.array([float(swing_mode(state, memory))]),
+            "stepping": np.array([float(state.single_support)]),
+            "steps_taken": np.array([float(memory.steps_taken)]),
+            "toe_off": np.array([float(is_terminal(state))]),
+            "after_recovery": np.array([float(memory.recovery)])}
+
+
+def _derived_key(state: ControllerState, memory: WalkingMemory) -> tuple:
+    # Everything walking_derived_outputs reads: the update rewrites those outputs only when
+    # this changes (a handful of times a step, not every tick).
+    return state, math.isnan(memory.pre_swing_since), memory.holding, memory.steps_taken, memory.recovery
+
+
 #: The walking state machine's discrete state: the controller state, when it was entered
 #: [s], and the WalkingMemory.
 WalkingMachineState = namedview("WalkingMachineState",
@@ -465,8 +486,14 @@ class WalkingStateMachine(LeafSystem):
         x0.state = float(ControllerState.STOP_IN_DOUBLE_SUPPORT)
         x0.pre_swing_since = x0.swing_since = x0.outside_since = math.nan
         self._xd = self.DeclareDiscreteState(x0[:])
+        # The outputs that are functions of the state alone, kept in discrete state of their
+        # own and written by the update when they change: state output ports, so no Python
+        # runs when they are read (each is read every tick by several blocks, and logged).
+        # Declared after the WalkingMachineState, which stays group 0.
+        derived = walking_derived_outputs(ControllerState.STOP_IN_DOUBLE_SUPPORT, WalkingMemory())
+        self._derived = {name: self.DeclareDiscreteState(value) for name, value in derived.items()}
         self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._update)
-        # The state decoded once per change (named view and enum), not in each of the dozen
+        # The state decoded once per change (named view and enum), not in each of the
         # outputs that read it every tick.
         self._decoded = self.DeclareCacheEntry(
             "decoded_state", ValueProducer(allocate=lambda: AbstractValue.Make(None), calc=self._decode),
@@ -476,18 +503,15 @@ class WalkingStateMachine(LeafSystem):
         feet_and_state = {self.xd_ticket(), self._feet.ticket()}
         vec = lambda name, n, f, pre=state_only: self.DeclareVectorOutputPort(  # noqa: E731
             name, n, lambda c, o: o.SetFromVector(np.atleast_1d(f(c))), prerequisites_of_calc=pre)
-        vec("controller_state", 1, lambda c: self._x(c).state)
+        # Port order as before: controller_state, time_in_state, legs_in_stance, ...
+        self.DeclareStateOutputPort("controller_state", self._derived["controller_state"])
         vec("time_in_state", 1, lambda c: c.get_time() - self._x(c).entered, timed)
-        vec("legs_in_stance", 2, lambda c: legs_in_stance(self._state(c), self._memory(c)))
-        vec("support_side", 1, lambda c: -1.0 if self._state(c).support_side is None
-            else float(self._state(c).support_side))
-        vec("swing_mode", 1, lambda c: float(swing_mode(self._state(c), self._memory(c))))
-        vec("stepping", 1, lambda c: float(self._state(c).single_support))
-        vec("steps_taken", 1, lambda c: self._x(c).steps_taken)
+        for name in ("legs_in_stance", "support_side", "swing_mode", "stepping", "steps_taken"):
+            self.DeclareStateOutputPort(name, self._derived[name])
         vec("time_to_step", 1, self._time_to_step,
             {self.xd_ticket(), self.time_ticket(), self._feet.ticket(), self._target.ticket()})
-        vec("toe_off", 1, lambda c: float(is_terminal(self._state(c))))
-        vec("after_recovery", 1, lambda c: self._x(c).recovery)
+        for name in ("toe_off", "after_recovery"):
+            self.DeclareStateOutputPort(name, self._derived[name])
         vec("desired_icp", 2, lambda c: desired_icp_for_walking(
             self._state(c), self._feet.Eval(c), self._memory(c), self._guide.Eval(c), self._params,
             self._target.Eval(c), c.get_time()),
@@ -620,3 +644,6 @@ class WalkingStateMachine(LeafSystem):
                                             float(m.recovery), float(m.holding), m.outside_since,
                                             float(m.waited)]))
         discrete_state.set_value(self._xd, out[:])
+        if _derived_key(nxt, m) != _derived_key(state, self._memory(context)):
+            for name, value in walking_derived_outputs(nxt, m).items():
+                discrete_state.set_value(self._derived[name], value)
