@@ -531,8 +531,15 @@ class WalkingStateMachine(LeafSystem):
                                        prerequisites_of_calc={*feet_and_state, self._command.ticket()})
 
     def _decode(self, context, value):
+        # Everything the outputs read of the state, once per update: the named view, the
+        # enum, the WalkingMemory (read-only: walking_transition copies it) and the legs in
+        # stance.
         x = WalkingMachineState(context.get_discrete_state(self._xd).value().copy())
-        value.set_value((x, ControllerState(int(round(x.state)))))
+        state = ControllerState(int(round(x.state)))
+        memory = WalkingMemory(x.pre_swing_since, x.swing_since, bool(x.closing), int(x.steps_taken),
+                               bool(x.recovery), bool(x.holding), x.outside_since, bool(x.waited))
+        legs = legs_in_stance(state, memory)
+        value.set_value((x, state, memory, legs, bool(legs.sum() == 1)))
 
     def _x(self, context) -> WalkingMachineState:
         return self._decoded.Eval(context)[0]
@@ -541,9 +548,7 @@ class WalkingStateMachine(LeafSystem):
         return self._decoded.Eval(context)[1]
 
     def _memory(self, context) -> WalkingMemory:
-        x = self._x(context)
-        return WalkingMemory(x.pre_swing_since, x.swing_since, bool(x.closing), int(x.steps_taken),
-                             bool(x.recovery), bool(x.holding), x.outside_since, bool(x.waited))
+        return self._decoded.Eval(context)[2]
 
     def _time_to_step(self, context) -> float:
         x = self._x(context)
@@ -564,12 +569,11 @@ class WalkingStateMachine(LeafSystem):
                                          target, self._swing_acceleration))
 
     def _support(self, context) -> tuple[ControllerState, Side | None, bool]:
-        state = self._state(context)
-        single = bool(legs_in_stance(state, self._memory(context)).sum() == 1)
+        _, state, _, _, single = self._decoded.Eval(context)
         return state, state.support_side, single
 
     def _support_polygon(self, context) -> Polygon:
-        legs = legs_in_stance(self._state(context), self._memory(context)) > 0.5
+        legs = self._decoded.Eval(context)[3] > 0.5
         polygons = self._feet.Eval(context).polygons
         if self._stones is None:
             return support_polygon(polygons, legs)
@@ -628,8 +632,8 @@ class WalkingStateMachine(LeafSystem):
         return np.array([roll, 0.0, yaw])
 
     def _update(self, context, discrete_state):
-        x = self._x(context)
-        state, t = self._state(context), context.get_time()
+        x, state, memory, _, _ = self._decoded.Eval(context)
+        t = context.get_time()
         feet = self._feet.Eval(context)
         swing_height = math.inf
         if state.single_support:
@@ -637,13 +641,13 @@ class WalkingStateMachine(LeafSystem):
         speed, _ = self._command.Eval(context)
         moved = self._moved.HasValue(context) and self._moved.Eval(context)[0] > 0.5
         nxt, m = walking_transition(state, t - x.entered, t, self._icp.Eval(context), feet,
-                                    self._memory(context), self._params, float(speed), swing_height,
+                                    memory, self._params, float(speed), swing_height,
                                     self._done.Eval(context)[0] > 0.5, moved)
         out = WalkingMachineState(np.array([float(nxt), t if nxt != state else x.entered, m.pre_swing_since,
                                             m.swing_since, float(m.closing), float(m.steps_taken),
                                             float(m.recovery), float(m.holding), m.outside_since,
                                             float(m.waited)]))
         discrete_state.set_value(self._xd, out[:])
-        if _derived_key(nxt, m) != _derived_key(state, self._memory(context)):
+        if _derived_key(nxt, m) != _derived_key(state, memory):
             for name, value in walking_derived_outputs(nxt, m).items():
                 discrete_state.set_value(self._derived[name], value)
