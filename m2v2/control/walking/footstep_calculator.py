@@ -333,20 +333,27 @@ class WalkingFootstepCalculator(LeafSystem):
         self._allowable = self.DeclareAbstractInputPort("foothold_regions", AbstractValue.Make([Polygon()]))
         self._after_recovery = self.DeclareVectorInputPort("after_recovery", 1)
         self._xd = self.DeclareDiscreteState(np.array(_NO_STEP))
+        # The outputs that follow from WalkingStepState alone, in discrete state groups of
+        # their own written by the update: state output ports, no Python when read (the swing
+        # controller, the state machine and the logger read them every tick).
+        derived = self._derived_outputs(WalkingStepState(np.array(_NO_STEP)))
+        self._derived = {name: self.DeclareDiscreteState(value) for name, value in derived.items()}
         self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._update)
-        state_only = {self.xd_ticket()}
-        self.DeclareVectorOutputPort("step_target", 3, lambda c, o: o.SetFromVector(
-            self._target(self._step(c))), prerequisites_of_calc=state_only)
+        self.DeclareStateOutputPort("step_target", self._derived["step_target"])
+        # The guide point also reads the support side, which the state machine's update
+        # changes in the same tick: computed when read.
         self.DeclareVectorOutputPort("guide_point", 2, lambda c, o: o.SetFromVector(
             self._guide(c)), prerequisites_of_calc={self.xd_ticket(), self._side.ticket()})
-        self.DeclareVectorOutputPort("planned_step", 3, lambda c, o: o.SetFromVector(
-            np.array([self._step(c).init_x, self._step(c).init_y, self._step(c).yaw])),
-            prerequisites_of_calc=state_only)
-        self.DeclareVectorOutputPort("step_moved", 1, lambda c, o: o.SetAtIndex(
-            0, float(self._step(c).moved > 0.5)), prerequisites_of_calc=state_only)
-        self.DeclareVectorOutputPort("swing_speed_scale", 1, lambda c, o: o.SetAtIndex(
-            0, params.recovery_speed_scale if self._step(c).moved > 0.5 else 1.0),
-            prerequisites_of_calc=state_only)
+        for name in ("planned_step", "step_moved", "swing_speed_scale"):
+            self.DeclareStateOutputPort(name, self._derived[name])
+
+    def _derived_outputs(self, x: WalkingStepState) -> dict[str, np.ndarray]:
+        """step_target, planned_step, step_moved and swing_speed_scale of the step state `x`."""
+        moved = x.moved > 0.5
+        return {"step_target": self._target(x),
+                "planned_step": np.array([x.init_x, x.init_y, x.yaw]),
+                "step_moved": np.array([float(moved)]),
+                "swing_speed_scale": np.array([self._params.recovery_speed_scale if moved else 1.0])}
 
     def _step(self, context) -> WalkingStepState:
         return WalkingStepState(context.get_discrete_state(self._xd).value())
@@ -393,6 +400,12 @@ class WalkingFootstepCalculator(LeafSystem):
         return predicted_icp(icp, sole, w, T, overshoot)
 
     def _update(self, context, discrete_state):
+        self._update_step(context, discrete_state)
+        # Written every tick (four small copies); the step state changes most ticks of a swing.
+        for name, value in self._derived_outputs(WalkingStepState(discrete_state.value(self._xd))).items():
+            discrete_state.set_value(self._derived[name], value)
+
+    def _update_step(self, context, discrete_state):
         p = self._params
         side = int(round(self._side.Eval(context)[0]))
         if side < 0 or self._stepping.Eval(context)[0] <= 0.5:
