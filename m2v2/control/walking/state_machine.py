@@ -326,8 +326,17 @@ def _far_enough(feet: FeetState, side: Side, icp: np.ndarray, fraction: float) -
 def _foot_length_ahead(feet: FeetState, side: Side) -> float:
     # The sole's length along the foot: the forward half begins at its middle, i.e. at the
     # contact reference point (the sole centroid).
-    xs = [foot_frame_x(feet, side, np.array(c)) for c in feet.polygons[side].exterior.coords[:-1]]
+    xs = [foot_frame_x(feet, side, c) for c in _sole_corners(feet, side)]
     return max(xs) - min(xs)
+
+
+def _sole_corners(feet: FeetState, side: Side):
+    # The sole's corners as (2,) arrays: from feet.corners when there (the polygon's own
+    # vertices, maybe reversed: the same set, without building the shapely polygon or
+    # reading its ring), else from the polygon.
+    if feet.corners is not None:
+        return feet.corners[side]
+    return [np.array(c) for c in feet.polygons[side].exterior.coords[:-1]]
 
 
 def _toward_rear_side(feet: FeetState, front: Side, point: np.ndarray) -> bool:
@@ -349,8 +358,7 @@ def _within_width(feet: FeetState, side: Side, point: np.ndarray) -> bool:
     # Laterally inside the front foot's sole (its half width about the reference point).
     R = feet.rotation[side]
     lateral = float(np.dot(np.asarray(point) - feet.reference[side, :2], R[:2, 1]))
-    ys = [float(np.dot(np.array(c) - feet.reference[side, :2], R[:2, 1]))
-          for c in feet.polygons[side].exterior.coords[:-1]]
+    ys = [float(np.dot(c - feet.reference[side, :2], R[:2, 1])) for c in _sole_corners(feet, side)]
     return min(ys) <= lateral <= max(ys)
 
 
