@@ -581,3 +581,60 @@ def test_desired_icp_ramps_from_the_toes_to_the_guide_point_at_swing_start(feet)
     # Without the ramp (the default, the paper's) the desired ICP jumps to the guide point at
     # lift-off.
     assert at(1.0, WalkingTaskParams()) == pytest.approx(guide)
+
+
+def test_state_machine_state_ports_follow_the_state_through_a_step(feet):
+    # The state-only outputs are discrete state the update writes when they change; at every
+    # tick through a whole step (stop, transfer, loading, pre-swing, mid and terminal swing,
+    # a moved step's touchdown, the loading after it) they must equal what the state and
+    # memory say, as the outputs computed when read did.
+    machine = WalkingStateMachine(0.001, WalkingTaskParams(min_stop_time=0.05))
+    ctx = machine.CreateDefaultContext()
+    left_ref = feet.reference[Side.LEFT, :2]
+    fix = lambda name, value: machine.GetInputPort(name).FixValue(ctx, value)  # noqa: E731
+    fix("feet", AbstractValue.Make(feet))
+    fix("icp", feet.reference[:, :2].mean(axis=0))
+    fix("trajectory_done", [0.0])
+    fix("walking_command", [0.3, 0.0])
+    fix("guide_point", [math.nan, math.nan])
+    fix("step_target", [math.nan, math.nan, math.nan])
+    fix("step_moved", [0.0])
+    sim = Simulator(machine, ctx)
+    seen = set()
+
+    def check():
+        c = sim.get_context()
+        x = c.get_discrete_state(0).value()
+        state = ControllerState(int(round(x[0])))
+        memory = WalkingMemory(x[2], x[3], bool(x[4]), int(x[5]), bool(x[6]), bool(x[7]), x[8], bool(x[9]))
+        side = state.support_side
+        expected = {"controller_state": [float(state)], "legs_in_stance": legs_in_stance(state, memory),
+                    "support_side": [-1.0 if side is None else float(side)],
+                    "swing_mode": [float(swing_mode(state, memory))],
+                    "stepping": [float(state.single_support)], "steps_taken": [float(memory.steps_taken)],
+                    "toe_off": [float(state in (ControllerState.LEFT_TERMINAL_STANCE_RIGHT_TERMINAL_SWING,
+                                                ControllerState.RIGHT_TERMINAL_STANCE_LEFT_TERMINAL_SWING))],
+                    "after_recovery": [float(memory.recovery)]}
+        for name, value in expected.items():
+            assert list(machine.GetOutputPort(name).Eval(c)) == list(value), (name, state, c.get_time())
+        seen.add((state, swing_mode(state, memory), memory.steps_taken, memory.recovery))
+
+    def run(until):
+        while sim.get_context().get_time() < until - 1e-9:
+            sim.AdvanceTo(sim.get_context().get_time() + 0.001)
+            check()
+
+    check()
+    run(0.1)                                    # stop -> transfer -> left loading
+    fix("icp", left_ref + [0.03, 0.0])          # the ICP in the front half: pre-swing, then mid swing
+    run(0.3)
+    fix("trajectory_done", [1.0])               # terminal swing, then touchdown (the feet are
+    fix("step_moved", [1.0])                    # down) of a step the capture region moved
+    run(0.75)
+    states = {s for s, *_ in seen}
+    assert {ControllerState.STOP_IN_DOUBLE_SUPPORT, ControllerState.TRANSFER_TO_LEFT,
+            ControllerState.LEFT_LOADING_RIGHT_PRE_SWING, ControllerState.LEFT_MID_STANCE_RIGHT_MID_SWING,
+            ControllerState.LEFT_TERMINAL_STANCE_RIGHT_TERMINAL_SWING,
+            ControllerState.RIGHT_LOADING_LEFT_PRE_SWING} <= states
+    assert (ControllerState.LEFT_LOADING_RIGHT_PRE_SWING, SwingMode.PRE_SWING, 0, False) in seen
+    assert any(steps == 1 and recovery for _, _, steps, recovery in seen)
