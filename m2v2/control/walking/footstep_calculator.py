@@ -306,7 +306,8 @@ class WalkingFootstepCalculator(LeafSystem):
       `step_moved` (1: 1 once the capture region has moved the step in this swing),
       `swing_speed_scale` (1: recovery_speed_scale once the step has been moved in this
       swing, else 1; for the swing controller's `speed_scale`).
-    State: WalkingStepState.
+    State: WalkingStepState (group 0), and one group for each of step_target, planned_step,
+    step_moved and swing_speed_scale (state output ports, written by the update).
     """
 
     def __init__(self, period: float, params: WalkingStepParams = WalkingStepParams(),

@@ -447,7 +447,8 @@ WalkingMachineState = namedview("WalkingMachineState",
 
 class WalkingStateMachine(LeafSystem):
     """Controller state s (Sec. 4.1) for the walking task, kept in discrete state
-    (WalkingMachineState).
+    (WalkingMachineState, group 0; then one group per state-only output, walking_derived_outputs,
+    written by the update: those outputs are state output ports).
 
     Inputs: `feet` (abstract FeetState), `icp` (2) [m], `trajectory_done` (1, the swing
       controller's), `walking_command` (2: speed [m/s], heading [rad]), `guide_point` (2) and
