@@ -326,8 +326,17 @@ def _far_enough(feet: FeetState, side: Side, icp: np.ndarray, fraction: float) -
 def _foot_length_ahead(feet: FeetState, side: Side) -> float:
     # The sole's length along the foot: the forward half begins at its middle, i.e. at the
     # contact reference point (the sole centroid).
-    xs = [foot_frame_x(feet, side, np.array(c)) for c in feet.polygons[side].exterior.coords[:-1]]
+    xs = [foot_frame_x(feet, side, c) for c in _sole_corners(feet, side)]
     return max(xs) - min(xs)
+
+
+def _sole_corners(feet: FeetState, side: Side):
+    # The sole's corners as (2,) arrays: from feet.corners when there (the polygon's own
+    # vertices, maybe reversed: the same set, without building the shapely polygon or
+    # reading its ring), else from the polygon.
+    if feet.corners is not None:
+        return feet.corners[side]
+    return [np.array(c) for c in feet.polygons[side].exterior.coords[:-1]]
 
 
 def _toward_rear_side(feet: FeetState, front: Side, point: np.ndarray) -> bool:
@@ -349,8 +358,7 @@ def _within_width(feet: FeetState, side: Side, point: np.ndarray) -> bool:
     # Laterally inside the front foot's sole (its half width about the reference point).
     R = feet.rotation[side]
     lateral = float(np.dot(np.asarray(point) - feet.reference[side, :2], R[:2, 1]))
-    ys = [float(np.dot(np.array(c) - feet.reference[side, :2], R[:2, 1]))
-          for c in feet.polygons[side].exterior.coords[:-1]]
+    ys = [float(np.dot(c - feet.reference[side, :2], R[:2, 1])) for c in _sole_corners(feet, side)]
     return min(ys) <= lateral <= max(ys)
 
 
@@ -409,6 +417,27 @@ def desired_icp_for_walking(state: ControllerState, feet: FeetState, memory: Wal
     return toe_point(feet, side, params.icp_toe_offset, params.icp_inside_offset)
 
 
+def walking_derived_outputs(state: ControllerState, memory: WalkingMemory) -> dict[str, np.ndarray]:
+    """The walking state machine's outputs that follow from its state and memory alone
+    (WalkingStateMachine's state output ports), each as the port's vector: controller_state,
+    legs_in_stance, support_side, swing_mode, stepping, steps_taken, toe_off, after_recovery."""
+    side = state.support_side
+    return {"controller_state": np.array([float(state)]),
+            "legs_in_stance": np.asarray(legs_in_stance(state, memory), dtype=float),
+            "support_side": np.array([-1.0 if side is None else float(side)]),
+            "swing_mode": np.array([float(swing_mode(state, memory))]),
+            "stepping": np.array([float(state.single_support)]),
+            "steps_taken": np.array([float(memory.steps_taken)]),
+            "toe_off": np.array([float(is_terminal(state))]),
+            "after_recovery": np.array([float(memory.recovery)])}
+
+
+def _derived_key(state: ControllerState, memory: WalkingMemory) -> tuple:
+    # Everything walking_derived_outputs reads: the update rewrites those outputs only when
+    # this changes (a handful of times a step, not every tick).
+    return state, math.isnan(memory.pre_swing_since), memory.holding, memory.steps_taken, memory.recovery
+
+
 #: The walking state machine's discrete state: the controller state, when it was entered
 #: [s], and the WalkingMemory.
 WalkingMachineState = namedview("WalkingMachineState",
@@ -418,7 +447,8 @@ WalkingMachineState = namedview("WalkingMachineState",
 
 class WalkingStateMachine(LeafSystem):
     """Controller state s (Sec. 4.1) for the walking task, kept in discrete state
-    (WalkingMachineState).
+    (WalkingMachineState, group 0; then one group per state-only output, walking_derived_outputs,
+    written by the update: those outputs are state output ports).
 
     Inputs: `feet` (abstract FeetState), `icp` (2) [m], `trajectory_done` (1, the swing
       controller's), `walking_command` (2: speed [m/s], heading [rad]), `guide_point` (2) and
@@ -465,8 +495,14 @@ class WalkingStateMachine(LeafSystem):
         x0.state = float(ControllerState.STOP_IN_DOUBLE_SUPPORT)
         x0.pre_swing_since = x0.swing_since = x0.outside_since = math.nan
         self._xd = self.DeclareDiscreteState(x0[:])
+        # The outputs that are functions of the state alone, kept in discrete state of their
+        # own and written by the update when they change: state output ports, so no Python
+        # runs when they are read (each is read every tick by several blocks, and logged).
+        # Declared after the WalkingMachineState, which stays group 0.
+        derived = walking_derived_outputs(ControllerState.STOP_IN_DOUBLE_SUPPORT, WalkingMemory())
+        self._derived = {name: self.DeclareDiscreteState(value) for name, value in derived.items()}
         self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._update)
-        # The state decoded once per change (named view and enum), not in each of the dozen
+        # The state decoded once per change (named view and enum), not in each of the
         # outputs that read it every tick.
         self._decoded = self.DeclareCacheEntry(
             "decoded_state", ValueProducer(allocate=lambda: AbstractValue.Make(None), calc=self._decode),
@@ -476,18 +512,15 @@ class WalkingStateMachine(LeafSystem):
         feet_and_state = {self.xd_ticket(), self._feet.ticket()}
         vec = lambda name, n, f, pre=state_only: self.DeclareVectorOutputPort(  # noqa: E731
             name, n, lambda c, o: o.SetFromVector(np.atleast_1d(f(c))), prerequisites_of_calc=pre)
-        vec("controller_state", 1, lambda c: self._x(c).state)
+        # Port order as before: controller_state, time_in_state, legs_in_stance, ...
+        self.DeclareStateOutputPort("controller_state", self._derived["controller_state"])
         vec("time_in_state", 1, lambda c: c.get_time() - self._x(c).entered, timed)
-        vec("legs_in_stance", 2, lambda c: legs_in_stance(self._state(c), self._memory(c)))
-        vec("support_side", 1, lambda c: -1.0 if self._state(c).support_side is None
-            else float(self._state(c).support_side))
-        vec("swing_mode", 1, lambda c: float(swing_mode(self._state(c), self._memory(c))))
-        vec("stepping", 1, lambda c: float(self._state(c).single_support))
-        vec("steps_taken", 1, lambda c: self._x(c).steps_taken)
+        for name in ("legs_in_stance", "support_side", "swing_mode", "stepping", "steps_taken"):
+            self.DeclareStateOutputPort(name, self._derived[name])
         vec("time_to_step", 1, self._time_to_step,
             {self.xd_ticket(), self.time_ticket(), self._feet.ticket(), self._target.ticket()})
-        vec("toe_off", 1, lambda c: float(is_terminal(self._state(c))))
-        vec("after_recovery", 1, lambda c: self._x(c).recovery)
+        for name in ("toe_off", "after_recovery"):
+            self.DeclareStateOutputPort(name, self._derived[name])
         vec("desired_icp", 2, lambda c: desired_icp_for_walking(
             self._state(c), self._feet.Eval(c), self._memory(c), self._guide.Eval(c), self._params,
             self._target.Eval(c), c.get_time()),
@@ -507,8 +540,15 @@ class WalkingStateMachine(LeafSystem):
                                        prerequisites_of_calc={*feet_and_state, self._command.ticket()})
 
     def _decode(self, context, value):
+        # Everything the outputs read of the state, once per update: the named view, the
+        # enum, the WalkingMemory (read-only: walking_transition copies it) and the legs in
+        # stance.
         x = WalkingMachineState(context.get_discrete_state(self._xd).value().copy())
-        value.set_value((x, ControllerState(int(round(x.state)))))
+        state = ControllerState(int(round(x.state)))
+        memory = WalkingMemory(x.pre_swing_since, x.swing_since, bool(x.closing), int(x.steps_taken),
+                               bool(x.recovery), bool(x.holding), x.outside_since, bool(x.waited))
+        legs = legs_in_stance(state, memory)
+        value.set_value((x, state, memory, legs, bool(legs.sum() == 1)))
 
     def _x(self, context) -> WalkingMachineState:
         return self._decoded.Eval(context)[0]
@@ -517,9 +557,7 @@ class WalkingStateMachine(LeafSystem):
         return self._decoded.Eval(context)[1]
 
     def _memory(self, context) -> WalkingMemory:
-        x = self._x(context)
-        return WalkingMemory(x.pre_swing_since, x.swing_since, bool(x.closing), int(x.steps_taken),
-                             bool(x.recovery), bool(x.holding), x.outside_since, bool(x.waited))
+        return self._decoded.Eval(context)[2]
 
     def _time_to_step(self, context) -> float:
         x = self._x(context)
@@ -540,12 +578,11 @@ class WalkingStateMachine(LeafSystem):
                                          target, self._swing_acceleration))
 
     def _support(self, context) -> tuple[ControllerState, Side | None, bool]:
-        state = self._state(context)
-        single = bool(legs_in_stance(state, self._memory(context)).sum() == 1)
+        _, state, _, _, single = self._decoded.Eval(context)
         return state, state.support_side, single
 
     def _support_polygon(self, context) -> Polygon:
-        legs = legs_in_stance(self._state(context), self._memory(context)) > 0.5
+        legs = self._decoded.Eval(context)[3] > 0.5
         polygons = self._feet.Eval(context).polygons
         if self._stones is None:
             return support_polygon(polygons, legs)
@@ -604,8 +641,8 @@ class WalkingStateMachine(LeafSystem):
         return np.array([roll, 0.0, yaw])
 
     def _update(self, context, discrete_state):
-        x = self._x(context)
-        state, t = self._state(context), context.get_time()
+        x, state, memory, _, _ = self._decoded.Eval(context)
+        t = context.get_time()
         feet = self._feet.Eval(context)
         swing_height = math.inf
         if state.single_support:
@@ -613,10 +650,13 @@ class WalkingStateMachine(LeafSystem):
         speed, _ = self._command.Eval(context)
         moved = self._moved.HasValue(context) and self._moved.Eval(context)[0] > 0.5
         nxt, m = walking_transition(state, t - x.entered, t, self._icp.Eval(context), feet,
-                                    self._memory(context), self._params, float(speed), swing_height,
+                                    memory, self._params, float(speed), swing_height,
                                     self._done.Eval(context)[0] > 0.5, moved)
         out = WalkingMachineState(np.array([float(nxt), t if nxt != state else x.entered, m.pre_swing_since,
                                             m.swing_since, float(m.closing), float(m.steps_taken),
                                             float(m.recovery), float(m.holding), m.outside_since,
                                             float(m.waited)]))
         discrete_state.set_value(self._xd, out[:])
+        if _derived_key(nxt, m) != _derived_key(state, memory):
+            for name, value in walking_derived_outputs(nxt, m).items():
+                discrete_state.set_value(self._derived[name], value)
