@@ -42,7 +42,10 @@ def build_estimator(plant: MultibodyPlant, period: float, initial_state: np.ndar
     `initial_state` ([q; v]): the known start, which defines the world frame. `terrain`
     (m2v2.terrain's FlatGround or SteppingStones; None: flat): on stepping stones the state
     estimator is given the stone tops (StateEstimatorParams.anchor_on_stones), and the
-    Diagram has one more output, `terrain_correction` (2) [m].
+    Diagram has one more output, `terrain_correction` (2) [m]; with the state estimator's
+    heading loop on (StateEstimatorParams.heading_kp, heading_ki) another, `heading_correction`
+    (2: the yaw correction [rad], the integral of its error [rad s]). The yaw correction is
+    the state estimator's: `pelvis_orientation` here stays the IMU filter's, uncorrected.
     Inputs: `gyro` (3) [rad/s], `accel` (3) [m/s^2] (pelvis frame), `joint_state` (24),
       `feet_in_contact` (2: left, right; > 0.5 in contact, from the controller's state machine).
     Outputs: `estimated_state` ([q; v] of the plant layout), `com` (3) [m], `com_velocity`
@@ -78,8 +81,9 @@ def build_estimator(plant: MultibodyPlant, period: float, initial_state: np.ndar
     b.ExportInput(state.GetInputPort("feet_in_contact"), "feet_in_contact")
     for name in ("estimated_state", "com", "com_velocity", "estimate_valid"):
         b.ExportOutput(state.GetOutputPort(name), name)
-    if state.HasOutputPort("terrain_correction"):
-        b.ExportOutput(state.GetOutputPort("terrain_correction"), "terrain_correction")
+    for name in ("terrain_correction", "heading_correction"):
+        if state.HasOutputPort(name):
+            b.ExportOutput(state.GetOutputPort(name), name)
     diagram = b.Build()
     diagram.set_name("estimator")
     return diagram

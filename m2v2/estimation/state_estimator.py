@@ -101,6 +101,26 @@ class StateEstimatorParams:
     under load (course 101, 8.96-9.01 s), and leg kinematics, assuming still feet, read this
     as the estimate falling behind: 4 mm a step, the drift that the late falls on the stones
     came from (BUILD_NOTES.md, "Stepping stones", third pass). `stepping_stones.yaml` sets it.
+
+    heading_kp [1/s], heading_ki [1/s^2] (both 0, the defaults: off): the IMU filter's yaw
+    is unobservable from gravity and drifts with the gyro's z bias; a foot standing on the
+    ground holds its yaw, so leg kinematics gives a heading reference as it gives a position
+    one. Each contact foot's yaw is anchored as its position is (at touchdown, and following
+    the estimate while it settles); then the estimated yaw is pulled toward the one that puts
+    the feet at their anchored yaws, by the proportional gain heading_kp and an integral
+    heading_ki that learns the gyro's z bias (heading_correction, the complementary filter
+    of ImuEstimatorParams' kp, ki about the vertical). 1 / heading_kp is the time constant of
+    trusting the feet over the gyro. The reference is the stance foot of a single support
+    only, from heading_settle_time [s] after its touchdown; in double support and before it
+    the gyro alone, and the contact feet's yaws are re-anchored wherever the estimate puts
+    them. Walking on the stones, the stance foot held its yaw to 0.3 mrad through every single
+    support, but in double support the landing foot turned by up to 30 mrad as its heel came
+    down, the other by up to 5 mrad at the impact, and the left by 7 mrad as the weight
+    shifted at the walk's start (course 101, read on ground truth); the start's 7 mrad, taken
+    as a reference, put a 6 mrad error in the estimate. The yaw had drifted 7 mrad by 20 s with the gyro's 0.3 mrad/s z bias, every
+    0.35 m step was turned by it, and the feet landed 1.5-4 cm to the side of their stones
+    by 20-24 s (BUILD_NOTES.md, "Stepping stones", fourth pass). `stepping_stones.yaml` sets
+    them.
     """
 
     velocity_cutoff: float = 25.0
@@ -113,6 +133,9 @@ class StateEstimatorParams:
     anchor_on_stones: bool = True
     stone_slack: float = 0.005
     new_foot_slip: float = 0.0
+    heading_kp: float = 0.0
+    heading_ki: float = 0.0
+    heading_settle_time: float = 0.2
 
     def validate(self, where: str = "estimator.state") -> None:
         """Raises ValueError naming the bad field by its YAML path."""
@@ -124,6 +147,9 @@ class StateEstimatorParams:
         check.nonnegative(where, "max_anchor_roll", self.max_anchor_roll)
         check.nonnegative(where, "stone_slack", self.stone_slack)
         check.nonnegative(where, "new_foot_slip", self.new_foot_slip)
+        check.nonnegative(where, "heading_kp", self.heading_kp)
+        check.nonnegative(where, "heading_ki", self.heading_ki)
+        check.nonnegative(where, "heading_settle_time", self.heading_settle_time)
 
 
 #: The sole's corners (4, 3) in the foot frame [m].
@@ -215,6 +241,47 @@ def absorb_new_foot_slip(anchors: np.ndarray, rel_p: np.ndarray, since: np.ndarr
     return out
 
 
+def foot_yaw(R_world_foot: np.ndarray) -> float:
+    """The heading [rad] of a foot of world orientation R_world_foot (3, 3): the yaw of its x
+    axis (pitching onto toe or heel leaves it unchanged)."""
+    return math.atan2(float(R_world_foot[1, 0]), float(R_world_foot[0, 0]))
+
+
+def heading_error(yaws: np.ndarray, anchored: np.ndarray, weight: np.ndarray) -> float:
+    """The yaw [rad] to add to the estimate to put the feet at their anchored yaws: the
+    weighted (weight (2,), summing to 1 or all zero: no reference) mean of anchored - yaws
+    (each (2,) [rad]), wrapped to (-pi, pi]."""
+    e = 0.0
+    for i in range(2):
+        if weight[i] > 0:
+            d = float(anchored[i] - yaws[i])
+            e += float(weight[i]) * math.atan2(math.sin(d), math.cos(d))
+    return e
+
+
+def heading_step(correction: float, integral: float, error: float, dt: float, kp: float,
+                 ki: float) -> tuple[float, float]:
+    """One tick of the yaw correction [rad] added to the IMU filter's yaw, and of the integral
+    of its error [rad s]: d(correction)/dt = kp error + ki integral (kp [1/s], ki [1/s^2]).
+    With a gyro z bias beta [rad/s] the integral settles where ki integral = -beta and the
+    correction then grows as the IMU's yaw drifts, with no error left; kp alone leaves
+    beta / kp."""
+    integral = integral + error * dt
+    return correction + (kp * error + ki * integral) * dt, integral
+
+
+def turn_about_z(quat: np.ndarray, w_world: np.ndarray, angle: float) -> tuple[np.ndarray, np.ndarray]:
+    """World-from-pelvis quaternion quat [w, x, y, z] and angular velocity w_world (3) [rad/s,
+    world] with the world turned by `angle` [rad] about its vertical (the quaternion
+    premultiplied by that turn, the velocity's horizontal part turned with it)."""
+    c, s = math.cos(0.5 * angle), math.sin(0.5 * angle)
+    w, x, y, z = map(float, quat)
+    q = np.array([c * w - s * z, c * x - s * y, c * y + s * x, c * z + s * w])
+    ca, sa = math.cos(angle), math.sin(angle)
+    wx, wy, wz = map(float, w_world)
+    return q, np.array([ca * wx - sa * wy, sa * wx + ca * wy, wz])
+
+
 def hold_of(point: np.ndarray, yaw: float, tops: list[Polygon], slack: float) -> Polygon | None:
     """The region a level foot at `yaw` [rad] whose reference point is near `point` (2,) [m]
     stands in: the foothold (m2v2.terrain.foothold, margin 0) of the stone top nearest the
@@ -293,6 +360,11 @@ class StateEstimator(LeafSystem):
     footprint is kept on its stone (foothold_correction), and one more output,
     `terrain_correction` (2) [m, world x, y], is the sum of the shifts made so far (a state
     output port; not declared when there are no stones, so flat-ground diagrams are unchanged).
+    With params.heading_kp or heading_ki > 0 the IMU's orientation is turned about the
+    vertical by a correction that keeps the contact feet at their anchored yaws (heading_step;
+    the feet's yaws (2) [rad] are one more state group), and one more output,
+    `heading_correction` (2: the correction [rad] and the integral of its error [rad s], so
+    -heading_ki times it is the gyro z bias learnt [rad/s]); off, neither is declared.
     """
 
     def __init__(self, plant: MultibodyPlant, instance: ModelInstanceIndex, period: float,
@@ -358,6 +430,16 @@ class StateEstimator(LeafSystem):
         if self._stones is not None:
             self._correction = self.DeclareDiscreteState(np.zeros(2))
             self.DeclareStateOutputPort("terrain_correction", self._correction)
+        self._heading_kp, self._heading_ki = params.heading_kp, params.heading_ki
+        self._heading_settle = params.heading_settle_time
+        self._heading = self._heading_kp > 0 or self._heading_ki > 0
+        if self._heading:
+            # The feet's anchored yaws (2) [rad] (the initial state's), then the yaw correction
+            # [rad] added to the IMU filter's and the integral of its error [rad s].
+            self._yaw_anchors = self.DeclareDiscreteState(
+                np.array([foot_yaw(plant.EvalBodyPoseInWorld(ctx, f).rotation().matrix()) for f in self._feet]))
+            self._heading_state = self.DeclareDiscreteState(np.zeros(2))
+            self.DeclareStateOutputPort("heading_correction", self._heading_state)
 
     def _on_stones(self, pelvis_p, rel_p, pivots, R_feet, contact, settled) -> np.ndarray:
         """The shift (2,) [m] that puts the flat contact feet's footprints back on their stones,
@@ -391,6 +473,12 @@ class StateEstimator(LeafSystem):
                                                   and np.all(np.isfinite(joints))):
             discrete_state.set_value(self._valid, np.zeros(1))
             return
+        if self._heading:
+            yaw_anchors = xd.value(self._yaw_anchors).copy()
+            yaw_correction, yaw_integral = xd.value(self._heading_state)
+            quat, w_world = turn_about_z(quat, w_world, yaw_correction)
+            # The gyro's z bias learnt (-ki integral) out of the yaw rate, too.
+            w_world = w_world + np.array([0.0, 0.0, self._heading_ki * yaw_integral])
         anchors = xd.value(self._anchors).reshape(2, 3).copy()
         previous_contact = xd.value(self._contact) > 0.5
         previous_pelvis = previous[self._position]
@@ -419,10 +507,14 @@ class StateEstimator(LeafSystem):
         t = context.get_time()
         since = xd.value(self._since).copy()
         correction = xd.value(self._correction) if self._stones is not None else None
+        if self._heading:
+            yaws = np.array([foot_yaw(R) for R in R_feet])
         for i in Side:
             if contact[i] and not previous_contact[i]:
                 anchors[i] = previous_pelvis + rel_p[i]   # touchdown: the foot is here now
                 since[i] = t
+                if self._heading:
+                    yaw_anchors[i] = yaws[i]
         if self._on_ground:
             anchors[:, 2] = 0.0
         anchors = absorb_new_foot_slip(anchors, rel_p, since, contact, self._slip)
@@ -443,6 +535,22 @@ class StateEstimator(LeafSystem):
             for i in Side:
                 if contact[i] and age[i] < 0 and weight[i] == 0:
                     anchors[i] = pelvis_p + rel_p[i]      # settling: it goes where the pelvis says
+                    if self._heading:
+                        yaw_anchors[i] = yaws[i]
+            if self._heading:
+                # The reference is the one stance foot of a single support, from
+                # heading_settle_time after its touchdown: in double support the feet turn
+                # (the landing foot as its heel comes down, the other at the impact and as the
+                # weight shifts). Without it every contact foot's yaw goes where the estimate
+                # puts it.
+                error = 0.0
+                if contact.all() or t - max(since[i] for i in Side if contact[i]) < self._heading_settle:
+                    yaw_anchors[contact] = yaws[contact]
+                else:
+                    error = heading_error(yaws, yaw_anchors, contact.astype(float))
+                # Applied from the next tick (this one's kinematics used the correction so far).
+                yaw_correction, yaw_integral = heading_step(yaw_correction, yaw_integral, error, self._dt,
+                                                            self._heading_kp, self._heading_ki)
             if self._stones is not None:
                 # The tick a foot finishes settling (it is flat and still by now): the known
                 # stone under it corrects the whole estimate, all anchors and the pelvis alike
@@ -474,3 +582,6 @@ class StateEstimator(LeafSystem):
         discrete_state.set_value(self._since, since)
         if self._stones is not None:
             discrete_state.set_value(self._correction, correction)
+        if self._heading:
+            discrete_state.set_value(self._yaw_anchors, yaw_anchors)
+            discrete_state.set_value(self._heading_state, np.array([yaw_correction, yaw_integral]))

@@ -320,3 +320,95 @@ def test_a_landed_foot_that_slides_moves_its_anchor_not_the_pelvis():
         pelvis[tolerance] = est.GetOutputPort("estimated_state").Eval(ctx)[4:7] - before
     assert abs(pelvis[0.0][0]) > 0.003                       # half of the left foot's 1 cm
     assert pelvis[0.002][:2] == pytest.approx(np.zeros(2), abs=2e-4)
+
+
+def test_the_heading_loop_learns_a_constant_gyro_bias_and_leaves_no_yaw_error():
+    """The IMU's yaw drifting at a gyro z bias of 0.3 mrad/s and the feet holding theirs:
+    with the integral the correction cancels the drift (error under 0.01 mrad after 20 s,
+    the bias learnt to 1 %); proportional alone it leaves bias / kp; the error that
+    heading_error reports is the weighted, wrapped mean of the feet's."""
+    from m2v2.estimation.state_estimator import heading_error, heading_step
+    bias, dt = 3e-4, 0.001
+    for kp, ki in ((2.0, 1.0), (2.0, 0.0)):
+        c = integral = 0.0
+        for k in range(20000):
+            yaw = bias * k * dt + c                      # the estimate: the IMU's yaw, corrected
+            c, integral = heading_step(c, integral, heading_error(np.array([yaw, yaw]), np.zeros(2),
+                                                                  np.array([0.5, 0.5])), dt, kp, ki)
+        if ki > 0:
+            assert abs(bias * 20.0 + c) < 1e-5 and -ki * integral == pytest.approx(bias, rel=0.01)
+        else:
+            assert bias * 20.0 + c == pytest.approx(bias / kp, rel=0.01)
+    # Weighted and wrapped: the left foot 0.1 rad off, the right (weight 0) ignored; across pi.
+    assert heading_error(np.array([0.1, 3.0]), np.zeros(2), np.array([1.0, 0.0])) == pytest.approx(-0.1)
+    assert heading_error(np.array([np.pi - 0.01, 0.0]), np.array([-np.pi + 0.01, 0.0]),
+                         np.array([1.0, 0.0])) == pytest.approx(0.02)
+    assert heading_error(np.array([0.1, 0.2]), np.zeros(2), np.zeros(2)) == 0.0
+
+
+def test_turn_about_z_is_a_world_yaw_premultiplied():
+    from pydrake.common.eigen_geometry import Quaternion
+    from pydrake.math import RotationMatrix
+
+    from m2v2.estimation.state_estimator import turn_about_z
+    R = RotationMatrix(RollPitchYaw(0.1, -0.2, 0.3))
+    q = R.ToQuaternion().wxyz()
+    out, w = turn_about_z(q, np.array([1.0, 0.0, 0.5]), 0.4)
+    expected = RotationMatrix.MakeZRotation(0.4).multiply(R)
+    assert RotationMatrix(Quaternion(out)).matrix() == pytest.approx(expected.matrix(), abs=1e-12)
+    assert w == pytest.approx([np.cos(0.4), np.sin(0.4), 0.5])
+
+
+def _yaw_of(x):
+    """The pelvis yaw [rad] of a state x whose first four entries are its quaternion."""
+    w, qx, qy, qz = x[:4]
+    return float(np.arctan2(2 * (w * qz + qx * qy), 1 - 2 * (qy * qy + qz * qz)))
+
+
+def test_a_drifting_imu_yaw_is_held_to_the_single_stance_foot_and_not_in_double_support():
+    """Through the ports, standing on the left foot: the IMU's yaw drifts at 0.3 mrad/s (its
+    angular velocity says so too). With heading_kp, heading_ki the estimated pelvis yaw stays
+    within 0.1 mrad of the foot's after 10 s (off: 3 mrad, the drift), the bias is learnt and
+    the yaw rate is the truth's; the output is declared only when the loop is on. Then the
+    right foot lands and the IMU's yaw jumps 5 mrad: in the double support (0.1 s) and for
+    heading_settle_time after the right foot's touchdown the estimate follows it (the feet
+    are re-anchored); standing on the right foot after that, it is not pulled back."""
+    plant = controller_plant()
+    instance = plant.GetModelInstanceByName("m2v2")
+    x0 = standing_state(plant, instance, Posture())
+    joints = np.concatenate([Posture().joint_positions(), np.zeros(NUM_JOINTS)])
+    dt, bias, n = 0.002, 3e-4, 5000
+
+    def tick(est, ctx, k, contact, jump=0.0):
+        ctx.SetTime(dt * k)
+        est.GetInputPort("feet_in_contact").FixValue(ctx, np.array(contact, dtype=float))
+        est.GetInputPort("pelvis_orientation").FixValue(
+            ctx, RollPitchYaw(0.0, 0.0, bias * dt * k + jump).ToQuaternion().wxyz())
+        ctx.SetDiscreteState(est.EvalUniquePeriodicDiscreteUpdate(ctx))
+        return _yaw_of(est.GetOutputPort("estimated_state").Eval(ctx))
+
+    for on in (False, True):
+        params = StateEstimatorParams(velocity_cutoff=0.0, heading_kp=2.0 if on else 0.0,
+                                      heading_ki=1.0 if on else 0.0)
+        est = StateEstimator(plant, instance, dt, x0, params)
+        assert est.HasOutputPort("heading_correction") == on
+        ctx = est.CreateDefaultContext()
+        est.GetInputPort("pelvis_angular_velocity").FixValue(ctx, np.array([0.0, 0.0, bias]))
+        est.GetInputPort("joint_state").FixValue(ctx, joints)
+        for k in range(n):
+            yaw = tick(est, ctx, k, (1, 0))
+        if not on:
+            assert yaw == pytest.approx(bias * dt * (n - 1), abs=1e-6)
+            continue
+        assert abs(yaw) < 1e-4
+        assert -est.GetOutputPort("heading_correction").Eval(ctx)[1] == pytest.approx(bias, rel=0.05)
+        assert est.GetOutputPort("estimated_state").Eval(ctx)[plant.num_positions() + 2] == pytest.approx(
+            0.0, abs=2e-5)
+        for k in range(n, n + 50):                  # double support, the IMU 5 mrad off
+            yaw = tick(est, ctx, k, (1, 1), jump=0.005)
+        assert yaw == pytest.approx(0.005, abs=3e-4)
+        for k in range(n + 50, n + 300):            # on the right foot: 0.1 s in settle, 0.4 s held
+            yaw = tick(est, ctx, k, (0, 1), jump=0.005)
+            if k == n + 95:
+                assert yaw == pytest.approx(0.005, abs=3e-4)
+        assert yaw == pytest.approx(0.005, abs=3e-4)

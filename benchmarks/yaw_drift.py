@@ -1,0 +1,97 @@
+"""The yaw estimate in a run's logs: the estimated pelvis yaw's error over time, and how much
+the true stance feet turn in each single and double support (the phases from the
+controller's `legs_in_stance`).
+
+    python benchmarks/yaw_drift.py OUT_DIR [--times 1 8 16 20 24] [--phases]
+
+OUT_DIR: a `m2v2 simulate` output folder (logs.npz with `plant_state`, `estimated_state`,
+`legs_in_stance`). Prints the pelvis yaw error (estimate minus truth) [mrad] at the given
+times, then per phase kind (single support: the stance foot; double support: each foot)
+the count, mean and mean absolute true yaw change [mrad] and the largest, and the net true
+yaw change summed over every stance phase (what a stance-foot heading would pass on);
+--phases lists every phase.
+"""
+
+import argparse
+import pathlib
+import sys
+
+import numpy as np
+
+ROOT = pathlib.Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT))
+
+
+def quaternion_yaw(q: np.ndarray) -> np.ndarray:
+    """Yaw [rad] (ZYX) of quaternions q (..., 4) [w, x, y, z]."""
+    w, x, y, z = np.moveaxis(np.asarray(q, dtype=float), -1, 0)
+    return np.arctan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
+
+
+def stance_phases(t: np.ndarray, stance: np.ndarray) -> list[tuple[float, float, tuple[bool, bool]]]:
+    """The runs of constant `stance` (N, 2) (> 0.5: in stance) at times t (N,) [s]: (start,
+    end, (left, right)) for each, flight phases left out."""
+    s = stance > 0.5
+    change = np.flatnonzero(np.any(s[1:] != s[:-1], axis=1)) + 1
+    bounds = [0, *change.tolist(), len(t) - 1]
+    out = []
+    for a, b in zip(bounds[:-1], bounds[1:]):
+        legs = (bool(s[a, 0]), bool(s[a, 1]))
+        if any(legs) and b > a:
+            out.append((float(t[a]), float(t[b]), legs))
+    return out
+
+
+def main(argv=None) -> None:
+    from m2v2.analysis.signal_logs import SignalLogs
+    from m2v2.control.support_geometry import controller_plant
+    from m2v2.model import FOOT_BODIES, Side
+
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("out")
+    parser.add_argument("--times", type=float, nargs="+", default=[1.0, 8.0, 16.0, 20.0, 24.0])
+    parser.add_argument("--phases", action="store_true")
+    args = parser.parse_args(argv)
+    logs = SignalLogs.load(pathlib.Path(args.out) / "logs.npz")
+    plant = controller_plant()
+    ctx = plant.CreateDefaultContext()
+    feet = [plant.GetBodyByName(FOOT_BODIES[s]) for s in Side]
+    t_true, x_true = logs.t("plant_state"), logs["plant_state"]
+    t_est, x_est = logs.t("estimated_state"), logs["estimated_state"]
+    err = quaternion_yaw(x_est[:, :4]) - np.interp(t_est, t_true, quaternion_yaw(x_true[:, :4]))
+    print("t [s]   pelvis yaw error [mrad]")
+    for t in args.times:
+        if t > t_est[-1]:
+            print(f"{t:5.1f}   (the run ended at {t_est[-1]:.2f} s)")
+            continue
+        print(f"{t:5.1f}   {1e3 * err[int(np.searchsorted(t_est, t))]:+7.2f}")
+
+    def foot_yaws(i):
+        plant.SetPositionsAndVelocities(ctx, x_true[i])
+        return [plant.EvalBodyPoseInWorld(ctx, f).rotation().ToRollPitchYaw().yaw_angle() for f in feet]
+
+    def at(t):
+        return int(min(np.searchsorted(t_true, t), len(t_true) - 1))
+
+    kinds = {"single": [], "double": []}
+    net = 0.0
+    for start, end, legs in stance_phases(logs.t("legs_in_stance"), logs["legs_in_stance"]):
+        y0, y1 = foot_yaws(at(start)), foot_yaws(at(end))
+        kind = "double" if all(legs) else "single"
+        for s in Side:
+            if legs[s]:
+                d = float(np.angle(np.exp(1j * (y1[s] - y0[s]))))
+                kinds[kind].append(d)
+                net += d if kind == "single" else 0.5 * d
+                if args.phases:
+                    print(f"  {start:7.3f}-{end:7.3f} s  {kind}  {Side(s).name.lower():5s} {1e3 * d:+7.2f} mrad")
+    for kind, d in kinds.items():
+        d = np.array(d) * 1e3
+        if d.size:
+            print(f"{kind} support: {d.size} foot-phases, true stance-foot yaw change mean {d.mean():+.2f}, "
+                  f"mean |.| {np.abs(d).mean():.2f}, largest |.| {np.abs(d).max():.2f} mrad")
+    print(f"net true stance-foot yaw change over all phases: {1e3 * net:+.2f} mrad")
+
+
+if __name__ == "__main__":
+    main()
