@@ -24,7 +24,7 @@ estimator:
   # a support phase, the gyro's z bias drifted it 7 mrad by 20 s and the steps went sideways
   # off their stones); the integral learns the bias.
   state: {rolling_contact: 0.0002, feet_on_ground: true, new_foot_slip: 0.002,
-          heading_kp: 2.0, heading_ki: 1.0}
+          heading_kp: 10.0, heading_ki: 2.0}
 terrain: !SteppingStones
   floor_depth: 0.5
   generator:

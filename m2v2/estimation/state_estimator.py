@@ -105,22 +105,25 @@ class StateEstimatorParams:
     heading_kp [1/s], heading_ki [1/s^2] (both 0, the defaults: off): the IMU filter's yaw
     is unobservable from gravity and drifts with the gyro's z bias; a foot standing on the
     ground holds its yaw, so leg kinematics gives a heading reference as it gives a position
-    one. Each contact foot's yaw is anchored as its position is (at touchdown, and following
-    the estimate while it settles); then the estimated yaw is pulled toward the one that puts
-    the feet at their anchored yaws, by the proportional gain heading_kp and an integral
-    heading_ki that learns the gyro's z bias (heading_correction, the complementary filter
-    of ImuEstimatorParams' kp, ki about the vertical). 1 / heading_kp is the time constant of
-    trusting the feet over the gyro. The reference is the stance foot of a single support
-    only, from heading_settle_time [s] after its touchdown; in double support and before it
-    the gyro alone, and the contact feet's yaws are re-anchored wherever the estimate puts
-    them. Walking on the stones, the stance foot held its yaw to 0.3 mrad through every single
-    support, but in double support the landing foot turned by up to 30 mrad as its heel came
-    down, the other by up to 5 mrad at the impact, and the left by 7 mrad as the weight
-    shifted at the walk's start (course 101, read on ground truth); the start's 7 mrad, taken
-    as a reference, put a 6 mrad error in the estimate. The yaw had drifted 7 mrad by 20 s with the gyro's 0.3 mrad/s z bias, every
-    0.35 m step was turned by it, and the feet landed 1.5-4 cm to the side of their stones
-    by 20-24 s (BUILD_NOTES.md, "Stepping stones", fourth pass). `stepping_stones.yaml` sets
-    them.
+    one. On the stepping stones the yaw drifted 7 mrad by 20 s with the gyro's 0.3 mrad/s
+    bias, every 0.35 m step was turned by it, and the feet landed 1.5-4 cm to the side of
+    their stones by 20-24 s (BUILD_NOTES.md, "Stepping stones", fourth pass). The reference
+    foot's yaw is anchored where the estimate puts it, then the estimated yaw is pulled
+    toward the one that keeps the foot at its anchored yaw, by the proportional gain
+    heading_kp and an integral heading_ki that learns the gyro's z bias (heading_correction;
+    the complementary filter of ImuEstimatorParams' kp, ki, about the vertical).
+    The reference is the stance foot of a single support only, from heading_settle_time [s]
+    after its touchdown; in double support and before it the gyro alone, and the contact
+    feet's yaws are re-anchored wherever the estimate puts them. Walking on the stones the
+    stance foot held its yaw to 0.3 mrad through every single support, but in double support
+    the landing foot turned by up to 30 mrad as its heel came down, the other by up to 5 mrad
+    at the impact, and the left by 7 mrad as the weight shifted at the walk's start (course
+    101, read on ground truth; that 7 mrad, taken as a reference, put a 6 mrad error in the
+    estimate). heading_turn [rad]: a stance foot whose yaw leg kinematics puts further than
+    this from its anchor has itself turned (the gyro drifts 0.3 mrad/s, the kinematic yaw
+    jitters by well under 1 mrad): it is re-anchored where it is and the gyro alone holds the
+    yaw (a foot spinning on a corner of its sole turned by 0.2-0.6 rad in 0.1 s,
+    BUILD_NOTES.md, "Stepping stones"). `stepping_stones.yaml` sets the gains.
     """
 
     velocity_cutoff: float = 25.0
@@ -136,6 +139,7 @@ class StateEstimatorParams:
     heading_kp: float = 0.0
     heading_ki: float = 0.0
     heading_settle_time: float = 0.2
+    heading_turn: float = 0.003
 
     def validate(self, where: str = "estimator.state") -> None:
         """Raises ValueError naming the bad field by its YAML path."""
@@ -150,6 +154,7 @@ class StateEstimatorParams:
         check.nonnegative(where, "heading_kp", self.heading_kp)
         check.nonnegative(where, "heading_ki", self.heading_ki)
         check.nonnegative(where, "heading_settle_time", self.heading_settle_time)
+        check.positive(where, "heading_turn", self.heading_turn)
 
 
 #: The sole's corners (4, 3) in the foot frame [m].
@@ -432,6 +437,7 @@ class StateEstimator(LeafSystem):
             self.DeclareStateOutputPort("terrain_correction", self._correction)
         self._heading_kp, self._heading_ki = params.heading_kp, params.heading_ki
         self._heading_settle = params.heading_settle_time
+        self._heading_turn = params.heading_turn
         self._heading = self._heading_kp > 0 or self._heading_ki > 0
         if self._heading:
             # The feet's anchored yaws (2) [rad] (the initial state's), then the yaw correction
@@ -543,11 +549,12 @@ class StateEstimator(LeafSystem):
                 # (the landing foot as its heel comes down, the other at the impact and as the
                 # weight shifts). Without it every contact foot's yaw goes where the estimate
                 # puts it.
-                error = 0.0
-                if contact.all() or t - max(since[i] for i in Side if contact[i]) < self._heading_settle:
+                reference = not (contact.all() or t - max(since[i] for i in Side if contact[i]) < self._heading_settle)
+                error = heading_error(yaws, yaw_anchors, contact.astype(float)) if reference else 0.0
+                if not reference or abs(error) > self._heading_turn:
+                    # (More than heading_turn off its anchor, the foot itself has turned.)
                     yaw_anchors[contact] = yaws[contact]
-                else:
-                    error = heading_error(yaws, yaw_anchors, contact.astype(float))
+                    error = 0.0
                 # Applied from the next tick (this one's kinematics used the correction so far).
                 yaw_correction, yaw_integral = heading_step(yaw_correction, yaw_integral, error, self._dt,
                                                             self._heading_kp, self._heading_ki)

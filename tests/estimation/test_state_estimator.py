@@ -369,7 +369,7 @@ def test_a_drifting_imu_yaw_is_held_to_the_single_stance_foot_and_not_in_double_
     """Through the ports, standing on the left foot: the IMU's yaw drifts at 0.3 mrad/s (its
     angular velocity says so too). With heading_kp, heading_ki the estimated pelvis yaw stays
     within 0.1 mrad of the foot's after 10 s (off: 3 mrad, the drift), the bias is learnt and
-    the yaw rate is the truth's; the output is declared only when the loop is on. Then the
+    taken out of the yaw rate; the output is declared only when the loop is on. Then the
     right foot lands and the IMU's yaw jumps 5 mrad: in the double support (0.1 s) and for
     heading_settle_time after the right foot's touchdown the estimate follows it (the feet
     are re-anchored); standing on the right foot after that, it is not pulled back."""
@@ -388,8 +388,8 @@ def test_a_drifting_imu_yaw_is_held_to_the_single_stance_foot_and_not_in_double_
         return _yaw_of(est.GetOutputPort("estimated_state").Eval(ctx))
 
     for on in (False, True):
-        params = StateEstimatorParams(velocity_cutoff=0.0, heading_kp=2.0 if on else 0.0,
-                                      heading_ki=1.0 if on else 0.0)
+        params = StateEstimatorParams(velocity_cutoff=0.0, heading_kp=10.0 if on else 0.0,
+                                      heading_ki=2.0 if on else 0.0)
         est = StateEstimator(plant, instance, dt, x0, params)
         assert est.HasOutputPort("heading_correction") == on
         ctx = est.CreateDefaultContext()
@@ -401,9 +401,10 @@ def test_a_drifting_imu_yaw_is_held_to_the_single_stance_foot_and_not_in_double_
             assert yaw == pytest.approx(bias * dt * (n - 1), abs=1e-6)
             continue
         assert abs(yaw) < 1e-4
-        assert -est.GetOutputPort("heading_correction").Eval(ctx)[1] == pytest.approx(bias, rel=0.05)
-        assert est.GetOutputPort("estimated_state").Eval(ctx)[plant.num_positions() + 2] == pytest.approx(
-            0.0, abs=2e-5)
+        # The bias learnt, -ki times the integral: 86 % of it after two of the loop's slow
+        # time constant kp / ki (5 s).
+        assert -2.0 * est.GetOutputPort("heading_correction").Eval(ctx)[1] == pytest.approx(0.86 * bias, rel=0.03)
+        assert abs(est.GetOutputPort("estimated_state").Eval(ctx)[plant.num_positions() + 2]) < 0.2 * bias
         for k in range(n, n + 50):                  # double support, the IMU 5 mrad off
             yaw = tick(est, ctx, k, (1, 1), jump=0.005)
         assert yaw == pytest.approx(0.005, abs=3e-4)
@@ -412,3 +413,9 @@ def test_a_drifting_imu_yaw_is_held_to_the_single_stance_foot_and_not_in_double_
             if k == n + 95:
                 assert yaw == pytest.approx(0.005, abs=3e-4)
         assert yaw == pytest.approx(0.005, abs=3e-4)
+        # A 2 mrad jump is taken for the gyro's and pulled back; 8 mrad more (past
+        # heading_turn) for the foot's own turn: re-anchored, not pulled back.
+        for jump, held in ((0.007, 0.005), (0.015, 0.013)):
+            for k in range(n + 300, n + 550):
+                yaw = tick(est, ctx, k, (0, 1), jump=jump)
+            assert yaw == pytest.approx(held, abs=3e-4)
