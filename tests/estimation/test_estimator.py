@@ -50,3 +50,13 @@ def test_compensation_is_wired_to_the_state_estimators_velocity():
     assert not diagram.HasAnyDirectFeedthrough()
     imu = diagram.GetSubsystemByName("imu_estimator")
     assert imu.HasInputPort("pelvis_velocity")
+
+
+def test_the_heading_correction_is_exported_only_with_the_heading_loop_on():
+    from m2v2.estimation.state_estimator import StateEstimatorParams
+    off, _ = _estimator(EstimatorParams())
+    assert not off.HasOutputPort("heading_correction")
+    on, context = _estimator(EstimatorParams(state=StateEstimatorParams(heading_kp=10.0, heading_ki=2.0)))
+    assert on.GetOutputPort("heading_correction").Eval(context) == pytest.approx([0.0, 0.0])
+    with pytest.raises(ValueError, match="heading_turn"):
+        StateEstimatorParams(heading_turn=0.0).validate()
