@@ -2,14 +2,14 @@
 the true stance feet turn in each single and double support (the phases from the
 controller's `legs_in_stance`).
 
-    python benchmarks/yaw_drift.py OUT_DIR [--times 1 8 16 20 24] [--phases]
+    python benchmarks/yaw_drift.py OUT_DIR [--times 1 8 16 20 24] [--phases] [--until T]
 
 OUT_DIR: a `m2v2 simulate` output folder (logs.npz with `plant_state`, `estimated_state`,
 `legs_in_stance`). Prints the pelvis yaw error (estimate minus truth) [mrad] at the given
-times, then per phase kind (single support: the stance foot; double support: each foot)
-the count, mean and mean absolute true yaw change [mrad] and the largest, and the net true
-yaw change summed over every stance phase (what a stance-foot heading would pass on);
---phases lists every phase.
+times, then per phase kind (single support: the stance foot; double support: the landing
+foot and the other) the count, mean and mean absolute true yaw change [mrad] and the
+largest. --phases lists every phase; --until T counts only the phases that end by T [s]
+(to leave a fall's out).
 """
 
 import argparse
@@ -51,6 +51,7 @@ def main(argv=None) -> None:
     parser.add_argument("out")
     parser.add_argument("--times", type=float, nargs="+", default=[1.0, 8.0, 16.0, 20.0, 24.0])
     parser.add_argument("--phases", action="store_true")
+    parser.add_argument("--until", type=float, default=float("inf"))
     args = parser.parse_args(argv)
     logs = SignalLogs.load(pathlib.Path(args.out) / "logs.npz")
     plant = controller_plant()
@@ -73,25 +74,27 @@ def main(argv=None) -> None:
     def at(t):
         return int(min(np.searchsorted(t_true, t), len(t_true) - 1))
 
-    kinds = {"single": [], "double": []}
-    net = 0.0
+    kinds = {"single support, the stance foot": [], "double support, the landing foot": [],
+             "double support, the other foot": []}
+    previous = (True, True)
     for start, end, legs in stance_phases(logs.t("legs_in_stance"), logs["legs_in_stance"]):
+        if end > args.until:
+            break
         y0, y1 = foot_yaws(at(start)), foot_yaws(at(end))
-        kind = "double" if all(legs) else "single"
         for s in Side:
             if legs[s]:
+                kind = ("single support, the stance foot" if not all(legs) else
+                        "double support, the other foot" if previous[s] else "double support, the landing foot")
                 d = float(np.angle(np.exp(1j * (y1[s] - y0[s]))))
                 kinds[kind].append(d)
-                net += d if kind == "single" else 0.5 * d
                 if args.phases:
-                    print(f"  {start:7.3f}-{end:7.3f} s  {kind}  {Side(s).name.lower():5s} {1e3 * d:+7.2f} mrad")
+                    print(f"  {start:7.3f}-{end:7.3f} s  {kind:34s} {Side(s).name.lower():5s} {1e3 * d:+7.2f} mrad")
+        previous = legs
     for kind, d in kinds.items():
         d = np.array(d) * 1e3
         if d.size:
-            print(f"{kind} support: {d.size} foot-phases, true stance-foot yaw change mean {d.mean():+.2f}, "
+            print(f"{kind}: {d.size} phases, true yaw change mean {d.mean():+.2f}, "
                   f"mean |.| {np.abs(d).mean():.2f}, largest |.| {np.abs(d).max():.2f} mrad")
-    print(f"net true stance-foot yaw change over all phases: {1e3 * net:+.2f} mrad")
-
 
 if __name__ == "__main__":
     main()
