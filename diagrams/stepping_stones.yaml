@@ -20,9 +20,9 @@ estimator:
   # estimate takes that slide from the older foot instead of drifting 4 mm a step behind
   # stones it knows in the world frame. (The footprint is also kept on its known stone:
   # anchor_on_stones, on by default wherever there are stones.)
-  # heading_kp, heading_ki: the yaw held to the stance feet's (they hold theirs to 0.3 mrad
-  # a support phase, the gyro's z bias drifted it 7 mrad by 20 s and the steps went sideways
-  # off their stones); the integral learns the bias.
+  # heading_kp, heading_ki: the estimated yaw held to the single-support stance foot's (it
+  # holds its yaw to 0.3 mrad a single support; the gyro's z bias drifted the yaw 7-10 mrad
+  # by 20 s and the steps went sideways off their stones); the integral learns the bias.
   state: {rolling_contact: 0.0002, feet_on_ground: true, new_foot_slip: 0.002,
           heading_kp: 10.0, heading_ki: 2.0}
 terrain: !SteppingStones
