@@ -6,10 +6,11 @@ controller's `legs_in_stance`).
 
 OUT_DIR: a `m2v2 simulate` output folder (logs.npz with `plant_state`, `estimated_state`,
 `legs_in_stance`). Prints the pelvis yaw error (estimate minus truth) [mrad] at the given
-times, then per phase kind (single support: the stance foot; double support: the landing
-foot and the other) the count, mean and mean absolute true yaw change [mrad] and the
-largest. --phases lists every phase; --until T counts only the phases that end by T [s]
-(to leave a fall's out).
+times and the stance feet's (what turns the steps: the estimate's rotation about the
+vertical, which a tilt error leaves out of the pelvis's yaw angle), then per phase kind
+(single support: the stance foot; double support: the landing foot and the other) the
+count, mean and mean absolute true yaw change [mrad] and the largest. --phases lists every
+phase; --until T counts only the phases that end by T [s] (to leave a fall's out).
 """
 
 import argparse
@@ -60,16 +61,22 @@ def main(argv=None) -> None:
     t_true, x_true = logs.t("plant_state"), logs["plant_state"]
     t_est, x_est = logs.t("estimated_state"), logs["estimated_state"]
     err = quaternion_yaw(x_est[:, :4]) - np.interp(t_est, t_true, quaternion_yaw(x_true[:, :4]))
-    print("t [s]   pelvis yaw error [mrad]")
+    def foot_yaws(i, x=x_true):
+        plant.SetPositionsAndVelocities(ctx, x[i])
+        return [plant.EvalBodyPoseInWorld(ctx, f).rotation().ToRollPitchYaw().yaw_angle() for f in feet]
+
+    stance = logs["legs_in_stance"]
+    print("t [s]   pelvis yaw error [mrad]   stance feet's yaw error [mrad] (left, right)")
     for t in args.times:
         if t > t_est[-1]:
             print(f"{t:5.1f}   (the run ended at {t_est[-1]:.2f} s)")
             continue
-        print(f"{t:5.1f}   {1e3 * err[int(np.searchsorted(t_est, t))]:+7.2f}")
-
-    def foot_yaws(i):
-        plant.SetPositionsAndVelocities(ctx, x_true[i])
-        return [plant.EvalBodyPoseInWorld(ctx, f).rotation().ToRollPitchYaw().yaw_angle() for f in feet]
+        j = int(np.searchsorted(t_est, t))
+        i = int(min(np.searchsorted(t_true, t), len(t_true) - 1))
+        ye, yt = foot_yaws(j, x_est), foot_yaws(i)
+        on = stance[min(int(np.searchsorted(logs.t("legs_in_stance"), t)), len(stance) - 1)] > 0.5
+        feet_err = "  ".join(f"{1e3 * (ye[s] - yt[s]):+7.2f}" if on[s] else "(swing)" for s in Side)
+        print(f"{t:5.1f}   {1e3 * err[j]:+7.2f}                   {feet_err}")
 
     def at(t):
         return int(min(np.searchsorted(t_true, t), len(t_true) - 1))
