@@ -226,12 +226,20 @@ def predicted_icp(icp: np.ndarray, stance_sole: Polygon, omega0: float, time_to_
     sole (Polygon) nearest to it (the stance controller's CoP for an ICP outside the foot):
     r_cop + (icp - r_cop) exp(omega0 t) (3D-LIPM), moved `overshoot` [m] further along
     icp - r_cop."""
+    cop, d, ahead = icp_prediction_terms(icp, stance_sole, overshoot)
+    return cop + d * math.exp(omega0 * max(time_to_step, 0.0)) + ahead
+
+
+def icp_prediction_terms(icp: np.ndarray, stance_sole: Polygon, overshoot: float = 0.0
+                         ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """predicted_icp's terms, which do not depend on the time: (r_cop, icp - r_cop, the
+    overshoot along it), each (2,) [m]; the ICP t from now is r_cop + d exp(omega0 t) + ahead."""
     p = np.asarray(icp, dtype=float)[:2]
     cop = np.array(nearest_points(stance_sole, Point(p))[0].coords[0])
     d = p - cop
     n = math.hypot(float(d[0]), float(d[1]))
     ahead = d * (overshoot / n) if n > 1e-9 else np.zeros(2)
-    return cop + d * math.exp(omega0 * max(time_to_step, 0.0)) + ahead
+    return cop, d, ahead
 
 
 def landing_time(swing_reference: np.ndarray, swing_velocity: np.ndarray, step_reference: np.ndarray,
@@ -386,13 +394,9 @@ class WalkingFootstepCalculator(LeafSystem):
         T = float(self._time_to_step.Eval(context)[0])
         sole, w, overshoot = feet.polygons[stance], self._omega0, self._params.recovery_overshoot
         if self._params.recovery_intercept and math.isfinite(self._swing_acceleration):
-            # The CoP (the sole's point nearest to the ICP) does not depend on the landing time.
-            p = np.asarray(icp, dtype=float)[:2]
-            cop = np.array(nearest_points(sole, Point(p))[0].coords[0])
-            d = p - cop
-            n = math.hypot(float(d[0]), float(d[1]))
-            beyond = d * (overshoot / n) if n > 1e-9 else np.zeros(2)
-            goal = lambda T: cop + d * math.exp(w * T) + beyond   # noqa: E731  (predicted_icp)
+            # predicted_icp at landing time T; its CoP does not depend on T, so it is found once.
+            cop, d, beyond = icp_prediction_terms(icp, sole, overshoot)
+            goal = lambda T: cop + d * math.exp(w * T) + beyond   # noqa: E731
             swing = stance.other
             found = intercept_time(lambda T: (place or (lambda g: g))(goal(T)), feet.reference[swing, :2],
                                    feet.reference_velocity[swing, :2], self._swing_acceleration)
