@@ -202,7 +202,12 @@ class SwingParams:
     cruise_height [m] of the sole; takeoff_slope, landing_slope [-]: height gained per metre
     travelled / lost per metre left; landing_height [m]: the sole's final target, a little
     below the ground so the foot does land; orientation_time [s]: the quintic's duration;
-    ik_damping, ik_iterations: DLS; kp, kd per leg joint (the ankle's kd must stay below about
+    ik_damping, ik_iterations: DLS; ik_knee_floor [rad]: the IK starts from a knee bent at
+    least this much (0: from the last solution as it is). At the straight knee the leg's
+    length does not change with the knee to first order, so a DLS step there hardly bends
+    it. In the loop, a rear leg pulled straight at lift-off kept its knee within 0.02 rad of
+    straight while the swing's reference rose 6 cm, and the foot dragged along the ground
+    (BUILD_NOTES.md, "Stepping stones: wider courses"); kp, kd per leg joint (the ankle's kd must stay below about
     half its inertia over the loop delay, 0.0023 kg m^2 / 5 ms: at 0.6 N m s/rad the swing
     ankle roll went unstable at ~50 Hz); terminal_ankle_gain: scale of the
     ankle gains in terminal swing (softer for impact); pre_swing_hip_torque [N m]: the
@@ -226,6 +231,7 @@ class SwingParams:
     orientation_time: float = 0.35
     ik_damping: float = 0.03
     ik_iterations: int = 2
+    ik_knee_floor: float = 0.0
     kp: list[float] = field(default_factory=lambda: [100.0, 300.0, 300.0, 300.0, 15.0, 15.0])
     kd: list[float] = field(default_factory=lambda: [1.0, 15.0, 20.0, 10.0, 0.15, 0.15])
     terminal_ankle_gain: float = 0.3
@@ -241,6 +247,7 @@ class SwingParams:
             check.nonnegative(where, name, getattr(self, name))
         check.number(where, "landing_height", self.landing_height)
         check.integer(where, "ik_iterations", self.ik_iterations, lo=1)
+        check.number(where, "ik_knee_floor", self.ik_knee_floor, lo=0.0, hi=1.0)
         check.vector(where, "kp", self.kp, len(LEG_JOINTS), lo=0.0)
         check.vector(where, "kd", self.kd, len(LEG_JOINTS), lo=0.0)
         check.number(where, "terminal_ankle_gain", self.terminal_ankle_gain, lo=0.0, hi=1.0)
@@ -382,6 +389,7 @@ _SLICES = {name: slice(start - n, start) for (name, n), start in
 
 
 _SIDES = tuple(Side)   # (iterating the enum class itself costs ~1 us a time)
+_KNEE = LEG_JOINTS.index("knee")   # in a leg's joints
 
 
 class SwingController(LeafSystem):
@@ -545,6 +553,9 @@ class SwingController(LeafSystem):
 
         # IK (warm-started at the last q_d), then rates by the same DLS map.
         X_PF_des = X_WP.inverse().multiply(X_WF_des)
+        if p.ik_knee_floor > 0.0 and q_warm[_KNEE] < p.ik_knee_floor:
+            q_warm = q_warm.copy()
+            q_warm[_KNEE] = p.ik_knee_floor
         q_d, J = m.solve_ik(leg, X_PF_des, q_warm, p.ik_damping, p.ik_iterations)
         # Rates and accelerations map through the same DLS inverse (J-dot q-dot neglected):
         # differencing q_d instead would feed the pelvis estimate's noise into the torques.

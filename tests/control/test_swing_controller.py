@@ -11,6 +11,7 @@ from m2v2.control.support_geometry import controller_plant
 from m2v2.control.swing_controller import (
     SwingController,
     SwingLegModel,
+    SwingParams,
     bang_zero_bang_step,
     damped_least_squares,
     feasible_share,
@@ -21,7 +22,7 @@ from m2v2.control.swing_controller import (
     swing_inverse_dynamics,
     within_reach,
 )
-from m2v2.model import Posture, standing_state
+from m2v2.model import Posture, joint_position_indices, standing_state
 
 DT = 0.001
 
@@ -194,3 +195,31 @@ def test_speed_scale_input_makes_the_step_reference_faster():
         travelled.append(np.linalg.norm(swing.GetOutputPort("swing_foot_desired").Eval(sim.get_context())[:2] - start))
     assert travelled[0] == pytest.approx(0.5 * 6.0 * 0.15 ** 2, rel=0.05)
     assert travelled[1] == pytest.approx(2 * travelled[0], rel=0.05)
+
+
+def test_the_knee_floor_starts_a_straight_rear_legs_swing_bent():
+    """A rear leg pulled straight (knee 0, hip extended 0.36 rad, ankle -0.40) begins its swing
+    toward a step 0.7 m ahead. At the straight knee the leg's length does not change with the
+    knee to first order, so the IK warm-started there barely bends it on the first tick: a few
+    N m of knee torque. Started from a knee bent ik_knee_floor = 0.1 rad, it bends it at once:
+    hundreds of N m of flexion (positive), the swing's gains of walking."""
+    plant = controller_plant()
+    instance = plant.GetModelInstanceByName("m2v2")
+    x = standing_state(plant, instance, Posture(), ground_clearance=0.0)
+    iq = joint_position_indices(plant, instance)
+    x[iq[2]], x[iq[3]], x[iq[4]] = 0.36, 0.0, -0.40      # the left leg's hip pitch, knee, ankle pitch
+    knee = []
+    for floor in (0.0, 0.1):
+        params = SwingParams(kp=[100.0, 1000.0, 1500.0, 1500.0, 15.0, 15.0],
+                             kd=[1.0, 20.0, 40.0, 20.0, 0.15, 0.15], ik_knee_floor=floor)
+        swing = SwingController(plant, DT, params)
+        ctx = swing.CreateDefaultContext()
+        swing.GetInputPort("estimated_state").FixValue(ctx, x)
+        swing.GetInputPort("legs_in_stance").FixValue(ctx, [0.0, 1.0])
+        swing.GetInputPort("swing_mode").FixValue(ctx, [float(SwingMode.STEP)])
+        swing.GetInputPort("step_target").FixValue(ctx, [0.4, 0.09, 0.0])
+        sim = Simulator(swing, ctx)
+        sim.AdvanceTo(0.0015)
+        knee.append(float(swing.GetOutputPort("swing_torque").Eval(sim.get_context())[3]))
+    assert abs(knee[0]) < 20.0
+    assert knee[1] > 200.0

@@ -29,9 +29,12 @@ def _walking_swing() -> SwingParams:
     # closed-loop period (2 pi sqrt(I / kp), I ~ 2.5 kg m^2 about the hip) is 0.57 s, longer
     # than a walking swing; at 1000-1500 it is 0.25-0.3 s, and the swing foot lands within
     # 1.5 cm of its target (BUILD_NOTES.md). The ankles keep the balancing gains (their kd
-    # is bounded by the loop delay).
+    # is bounded by the loop delay). The IK starts each tick from a knee bent at least 0.1 rad:
+    # the rear leg is straight at lift-off, and started there the swing of a robot off its
+    # model dragged its foot and the walk fell, in 4 of the Monte Carlo's 49 cases and on a
+    # wider stone course (BUILD_NOTES.md, "The swing's knee floor").
     return SwingParams(kp=[100.0, 1000.0, 1500.0, 1500.0, 15.0, 15.0],
-                       kd=[1.0, 20.0, 40.0, 20.0, 0.15, 0.15])
+                       kd=[1.0, 20.0, 40.0, 20.0, 0.15, 0.15], ik_knee_floor=0.1)
 
 
 def recovery_acceleration(params: "WalkingController") -> float:
