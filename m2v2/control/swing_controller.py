@@ -207,9 +207,9 @@ class SwingParams:
     length does not change with the knee to first order, so a DLS step there hardly bends
     it. In the loop, a rear leg pulled straight at lift-off kept its knee within 0.02 rad of
     straight while the swing's reference rose 6 cm, and the foot dragged along the ground
-    (BUILD_NOTES.md, "Stepping stones: wider courses"); kp, kd per leg joint (the ankle's kd must stay below about
-    half its inertia over the loop delay, 0.0023 kg m^2 / 5 ms: at 0.6 N m s/rad the swing
-    ankle roll went unstable at ~50 Hz); terminal_ankle_gain: scale of the
+    (BUILD_NOTES.md, "The swing's knee floor"); kp, kd per leg joint (the ankle's kd must
+    stay below about half its inertia over the loop delay, 0.0023 kg m^2 / 5 ms: at 0.6 N m
+    s/rad the swing ankle roll went unstable at ~50 Hz); terminal_ankle_gain: scale of the
     ankle gains in terminal swing (softer for impact); pre_swing_hip_torque [N m]: the
     constant hip pitch torque of pre-swing (negative flexes the hip), which unlocks the knee
     while every other swing-leg torque is zero (Sec. 4.1.2);
