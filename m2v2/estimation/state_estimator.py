@@ -22,6 +22,7 @@ from shapely.geometry import Point, Polygon
 from shapely.ops import nearest_points
 
 from m2v2 import params as check
+from m2v2.angles import wrap_angle, yaw_of
 from m2v2.model import (
     FOOT_BODIES,
     NUM_JOINTS,
@@ -246,12 +247,6 @@ def absorb_new_foot_slip(anchors: np.ndarray, rel_p: np.ndarray, since: np.ndarr
     return out
 
 
-def foot_yaw(R_world_foot: np.ndarray) -> float:
-    """The heading [rad] of a foot of world orientation R_world_foot (3, 3): the yaw of its x
-    axis (pitching onto toe or heel leaves it unchanged)."""
-    return math.atan2(float(R_world_foot[1, 0]), float(R_world_foot[0, 0]))
-
-
 def heading_error(yaws: np.ndarray, anchored: np.ndarray, weight: np.ndarray) -> float:
     """The yaw [rad] to add to the estimate to put the feet at their anchored yaws: the
     weighted (weight (2,), summing to 1 or all zero: no reference) mean of anchored - yaws
@@ -260,7 +255,7 @@ def heading_error(yaws: np.ndarray, anchored: np.ndarray, weight: np.ndarray) ->
     for i in range(2):
         if weight[i] > 0:
             d = float(anchored[i] - yaws[i])
-            e += float(weight[i]) * math.atan2(math.sin(d), math.cos(d))
+            e += float(weight[i]) * wrap_angle(d)
     return e
 
 
@@ -443,7 +438,7 @@ class StateEstimator(LeafSystem):
             # The feet's anchored yaws (2) [rad] (the initial state's), then the yaw correction
             # [rad] added to the IMU filter's and the integral of its error [rad s].
             self._yaw_anchors = self.DeclareDiscreteState(
-                np.array([foot_yaw(plant.EvalBodyPoseInWorld(ctx, f).rotation().matrix()) for f in self._feet]))
+                np.array([yaw_of(plant.EvalBodyPoseInWorld(ctx, f).rotation().matrix()) for f in self._feet]))
             self._heading_state = self.DeclareDiscreteState(np.zeros(2))
             self.DeclareStateOutputPort("heading_correction", self._heading_state)
 
@@ -458,7 +453,7 @@ class StateEstimator(LeafSystem):
                     return np.zeros(2)
                 continue
             ref = (pelvis_p + rel_p[i] + R @ (self._point - pivots[i]))[:2]
-            hold = hold_of(ref, math.atan2(R[1, 0], R[0, 0]),
+            hold = hold_of(ref, yaw_of(R),
                            self._stones.near(float(ref[0]), float(ref[1]), STONE_REACH), self._slack)
             if hold is None:
                 if i == settled:
@@ -483,8 +478,9 @@ class StateEstimator(LeafSystem):
             yaw_anchors = xd.value(self._yaw_anchors).copy()
             yaw_correction, yaw_integral = xd.value(self._heading_state)
             quat, w_world = turn_about_z(quat, w_world, yaw_correction)
-            # The gyro's z bias learnt (-ki integral) out of the yaw rate, too.
-            w_world = w_world + np.array([0.0, 0.0, self._heading_ki * yaw_integral])
+            # The gyro's z bias learnt (-ki integral) out of the yaw rate, too (turn_about_z's
+            # array is a new one: changed in place).
+            w_world[2] += self._heading_ki * yaw_integral
         anchors = xd.value(self._anchors).reshape(2, 3).copy()
         previous_contact = xd.value(self._contact) > 0.5
         previous_pelvis = previous[self._position]
@@ -514,7 +510,7 @@ class StateEstimator(LeafSystem):
         since = xd.value(self._since).copy()
         correction = xd.value(self._correction) if self._stones is not None else None
         if self._heading:
-            yaws = np.array([foot_yaw(R) for R in R_feet])
+            yaws = np.array([yaw_of(R) for R in R_feet])
         for i in Side:
             if contact[i] and not previous_contact[i]:
                 anchors[i] = previous_pelvis + rel_p[i]   # touchdown: the foot is here now

@@ -18,6 +18,7 @@ from shapely.geometry import Point, Polygon
 from shapely.ops import nearest_points
 
 from m2v2 import params as check
+from m2v2.angles import wrap_angle
 from m2v2.control.footsteps import keep_in_region, reference_offset
 from m2v2.control.stones import (
     MAX_SWITCH,
@@ -28,11 +29,6 @@ from m2v2.control.stones import (
     region_on_stones,
 )
 from m2v2.model import Side
-
-
-def wrap_angle(a: float) -> float:
-    """`a` wrapped to (-pi, pi]."""
-    return math.atan2(math.sin(a), math.cos(a))
 
 
 @dataclass

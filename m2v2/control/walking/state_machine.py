@@ -31,12 +31,13 @@ from pydrake.systems.framework import LeafSystem, ValueProducer
 from shapely.geometry import Point, Polygon
 
 from m2v2 import params as check
+from m2v2.angles import wrap_angle
 from m2v2.capturability.geometry import unbounded_ground
 from m2v2.control.footsteps import allowable_cop_regions, no_cross_over_region, reference_offset
 from m2v2.control.gait import ControllerState, SwingMode, single_support_state, terminal_state, transfer_state
 from m2v2.control.stones import StoneRegions, allowable_on_stones, footholds_for_step, support_on_stones
 from m2v2.control.support_geometry import FeetState, support_polygon
-from m2v2.control.walking.footstep_calculator import landing_time, wrap_angle
+from m2v2.control.walking.footstep_calculator import landing_time
 from m2v2.model import Side
 
 

@@ -9,8 +9,8 @@ import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import LeafSystem, ValueProducer
 
+from m2v2.angles import wrap_angle
 from m2v2.control.gait import SwingMode
-from m2v2.control.walking.footstep_calculator import wrap_angle
 from m2v2.control.zmp.plan import GaitPhase, ZmpGaitParams, ZmpWalkPlan, gait_phase, landed_now
 
 _NO_TARGET = np.full(3, math.nan)

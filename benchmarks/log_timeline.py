@@ -1,0 +1,93 @@
+"""What a run did, read off its logs: a timeline of the controller state, the legs in stance,
+the true pelvis yaw, each foot's true pose, the ICP (ground truth and estimate) and the
+desired and measured CoP; or, with --swings, one line per swing.
+
+    python benchmarks/log_timeline.py OUT_DIR --start T0 --end T1 [--every DT]
+    python benchmarks/log_timeline.py OUT_DIR --swings
+
+OUT_DIR: a `m2v2 simulate` output folder (logs.npz with `plant_state`, `controller_state`,
+`legs_in_stance`, `icp`, `com_true`, `com_velocity_true`, `desired_cop`, `measured_cop`,
+`joint_state`). The feet's poses are the controller plant's forward kinematics of the true
+state; the true ICP is com + v / omega with omega = sqrt(g / z_com). --swings lists each
+swing's start (a leg leaving stance while the other stands), the swing leg's knee angle then [rad] and how far
+its foot rose [m] over the next 0.5 s or until the next swing. The readings of falls in
+BUILD_NOTES.md (the walking Monte Carlo's cases, the stepping-stone courses) come from here.
+"""
+
+import argparse
+import math
+import pathlib
+import sys
+
+import numpy as np
+
+ROOT = pathlib.Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT))
+
+
+def main(argv=None) -> None:
+    from pydrake.math import RollPitchYaw
+
+    from m2v2.analysis.signal_logs import SignalLogs
+    from m2v2.control.support_geometry import controller_plant
+    from m2v2.model import FOOT_BODIES, GRAVITY, LEG_JOINTS, PELVIS, Side
+
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("out")
+    parser.add_argument("--start", type=float, default=0.0)
+    parser.add_argument("--end", type=float, default=math.inf)
+    parser.add_argument("--every", type=float, default=0.05)
+    parser.add_argument("--swings", action="store_true")
+    args = parser.parse_args(argv)
+    logs = SignalLogs.load(pathlib.Path(args.out) / "logs.npz")
+    plant = controller_plant()
+    ctx = plant.CreateDefaultContext()
+    feet = [plant.GetBodyByName(FOOT_BODIES[s]) for s in Side]
+    pelvis = plant.GetBodyByName(PELVIS)
+    t_x, X = logs.t("plant_state"), logs["plant_state"]
+    t_c, state, legs = logs.t("controller_state"), logs["controller_state"][:, 0], logs["legs_in_stance"]
+    knee = LEG_JOINTS.index("knee")
+
+    def at(t_series, t):
+        return min(int(np.searchsorted(t_series, t)), len(t_series) - 1)
+
+    def foot_poses(i):
+        plant.SetPositionsAndVelocities(ctx, X[i])
+        return [plant.EvalBodyPoseInWorld(ctx, f) for f in feet]
+
+    if args.swings:
+        # A swing starts where a leg leaves stance with the other in it (from double support,
+        # or straight from the other leg's swing when a touchdown lifts the rear foot at once).
+        starts = [(t_c[j], leg) for j in range(1, len(t_c)) for leg in (0, 1)
+                  if legs[j - 1][leg] > 0.5 and legs[j][leg] < 0.5 and legs[j][1 - leg] > 0.5]
+        for n, (t, leg) in enumerate(starts):
+            end = min(starts[n + 1][0] if n + 1 < len(starts) else t_x[-1], t + 0.5)
+            rows = range(at(t_x, t), at(t_x, end) + 1)
+            z = [foot_poses(i)[leg].translation()[2] for i in rows]
+            q = logs["joint_state"][at(logs.t("joint_state"), t)][6 * leg + knee]
+            print(f"{t:7.3f} s  {Side(leg).name.lower():5s} swing  knee {q:+.2f} rad  foot rose "
+                  f"{max(z) - z[0]:.3f} m")
+        return
+    icp, t_icp = logs["icp"], logs.t("icp")
+    com, vcom, t_com = logs["com_true"], logs["com_velocity_true"], logs.t("com_true")
+    cop, t_cop = logs["desired_cop"], logs.t("desired_cop")
+    mcop, t_mcop = logs["measured_cop"], logs.t("measured_cop")
+    end = min(args.end, t_x[-1])
+    for t in np.arange(args.start, end + 1e-9, args.every):
+        i, j = at(t_x, t), at(t_c, t)
+        poses = foot_poses(i)
+        yaw = RollPitchYaw(plant.EvalBodyPoseInWorld(ctx, pelvis).rotation()).yaw_angle()
+        line = f"{t:7.3f} state {int(state[j])} legs {legs[j].astype(int)} pelvis yaw {yaw:+.3f} "
+        for s, X_WF in zip(Side, poses):
+            p, r = X_WF.translation(), RollPitchYaw(X_WF.rotation()).vector()
+            line += f"{s.name[0]} ({p[0]:.2f}, {p[1]:.2f}, {p[2]:.3f}) rpy ({r[0]:+.2f}, {r[1]:+.2f}, {r[2]:+.2f}) "
+        k = at(t_com, t)
+        true_icp = com[k][:2] + vcom[k][:2] / math.sqrt(GRAVITY / com[k][2])
+        e, c, m = icp[at(t_icp, t)], cop[at(t_cop, t)], mcop[at(t_mcop, t)]
+        line += (f"icp true ({true_icp[0]:.3f}, {true_icp[1]:.3f}) est ({e[0]:.3f}, {e[1]:.3f}) "
+                 f"cop desired ({c[0]:.3f}, {c[1]:.3f}) measured ({m[0]:.3f}, {m[1]:.3f})")
+        print(line)
+
+
+if __name__ == "__main__":
+    main()
