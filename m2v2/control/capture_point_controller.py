@@ -20,7 +20,7 @@ from pydrake.multibody.plant import MultibodyPlant
 from pydrake.systems.framework import Diagram, DiagramBuilder, LeafSystem
 from pydrake.systems.primitives import Adder, ConstantVectorSource
 
-from m2v2.capturability.capture_region import CaptureRegionCalculator, CaptureRegionParams
+from m2v2.capturability.capture_region import CaptureRegionCalculator, CaptureRegionParams, omega0_of
 from m2v2.control.stance_controller import StanceController, StanceParams
 from m2v2.control.support_geometry import SupportGeometry
 from m2v2.control.swing_controller import SwingController, SwingParams
@@ -58,9 +58,9 @@ def add_capture_point_blocks(builder: DiagramBuilder, plant: MultibodyPlant, per
     b = builder
     geometry = b.AddNamedSystem("support_geometry", SupportGeometry(plant))
     b.AddNamedSystem("state_machine", machine)
-    capture = b.AddNamedSystem("capture_region_calculator",
-                               CaptureRegionCalculator(with_model_z0(capture_region, plant, posture)))
-    stance_block = b.AddNamedSystem("stance_controller", StanceController(plant, stance))
+    region = with_model_z0(capture_region, plant, posture)
+    capture = b.AddNamedSystem("capture_region_calculator", CaptureRegionCalculator(region))
+    stance_block = b.AddNamedSystem("stance_controller", StanceController(plant, stance, omega0_of(region.z0)))
     swing_block = b.AddNamedSystem("swing_controller", SwingController(plant, period, swing))
     b.AddNamedSystem("footstep_calculator", footstep)
     height = b.AddNamedSystem("desired_pelvis_height", ConstantVectorSource(
@@ -90,6 +90,7 @@ def add_capture_point_blocks(builder: DiagramBuilder, plant: MultibodyPlant, per
     b.Connect(footstep.GetOutputPort("guide_point"), stance_block.GetInputPort("guide_point"))
     b.Connect(machine.GetOutputPort("desired_icp"), stance_block.GetInputPort("desired_icp"))
     b.Connect(swing_block.GetOutputPort("w_comp"), stance_block.GetInputPort("w_comp"))
+    b.Connect(swing_block.GetOutputPort("time_to_touchdown"), stance_block.GetInputPort("time_to_touchdown"))
     b.Connect(height.get_output_port(), stance_block.GetInputPort("desired_pelvis_height"))
     return CapturePointBlocks(b, machine, footstep, geometry, capture, stance_block, swing_block)
 

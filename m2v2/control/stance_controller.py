@@ -114,6 +114,39 @@ def icp_control_inside(icp: np.ndarray, desired_icp: np.ndarray, k_ic: float,
     return np.array(planar.nearest_boundary_point(V, tx, ty))
 
 
+def arrival_gain(time_left: float, omega0: float, k_max: float) -> float:
+    """The gain k [-] of r_cop = r_ic + k (r_ic - r_ic,des) that brings the 3D-LIPM's ICP
+    onto r_ic,des in `time_left` [s] with the CoP held still: r_ic(T) = r_cop + (r_ic -
+    r_cop) exp(omega0 T) = r_ic,des gives k = 1 / (exp(omega0 T) - 1); at most k_max (Eq. 2's
+    k_ic: the gain grows without bound as T -> 0)."""
+    e = math.expm1(omega0 * max(time_left, 0.0))
+    return k_max if e * k_max <= 1.0 else 1.0 / e
+
+
+def icp_control_arrival(icp: np.ndarray, desired_icp: np.ndarray, time_left: float, omega0: float,
+                        k_max: float, polygon) -> np.ndarray:
+    """Desired CoP (2,) [m] on one foot that brings the ICP to `desired_icp` (2,) [m] when the
+    swing lands, `time_left` [s] from now: Eq. 2's r_ic + k (r_ic - r_ic,des) with k =
+    arrival_gain (in place of the constant k_ic), or, outside `polygon` (the shrunk stance
+    foot; convex: a shapely Polygon or vertices), the polygon point nearest to it.
+
+    Why not Eqs. 2 and 4 as printed: while walking the desired ICP is the guide point, 0.3-0.4 m
+    ahead of the stance foot. With the ICP inside the foot, Eq. 2's constant gain put the CoP
+    on the heel's corner at lift-off; 1 mm further out, Eq. 4 put it near the toe. The ICP
+    walks along the inner edge at swing start, the CoP jumped between the two, and on robots
+    off their model the ICP ran past the toe and the step could not catch it (the walking
+    Monte Carlo's own falls, BUILD_NOTES.md "A single-support CoP timed to the landing").
+    This law is continuous in the ICP, inside the foot or out, and asks no more of the CoP than
+    the landing's time needs."""
+    V = _vertices(polygon)
+    k = arrival_gain(time_left, omega0, k_max)
+    ix, iy = float(icp[0]), float(icp[1])
+    tx, ty = ix + k * (ix - float(desired_icp[0])), iy + k * (iy - float(desired_icp[1]))
+    if planar.covers(V, tx, ty):
+        return np.array([tx, ty])
+    return np.array(planar.nearest_boundary_point(V, tx, ty))
+
+
 #: What icp_control_outside does when the control line misses the foot: the foot vertex
 #: nearest to L_c (the paper's) or the foot point nearest to the ICP.
 OUTSIDE_FALLBACKS = ("line_vertex", "nearest_to_icp")
@@ -396,6 +429,10 @@ class StanceParams:
     the foot: the rear foot of the wide stance after a sideways recovery step rolled onto
     its edge and rose (BUILD_NOTES.md, "Push recovery while walking"). 0 gains: off (the
     paper's).
+    single_support_arrival: on one foot, while the swing controller says when the step lands
+    (the `time_to_touchdown` input), the CoP is icp_control_arrival's, Eq. 2 with the gain that
+    brings the ICP to the desired ICP at the landing, in place of Eqs. 2 and 4 (False: the
+    paper's; walking sets it).
     """
 
     k_ic: float = 1.5
@@ -414,6 +451,7 @@ class StanceParams:
     flat_foot_fraction: float = 0.0
     flat_foot_kp: float = 0.0
     flat_foot_kd: float = 0.0
+    single_support_arrival: bool = False
 
     def validate(self, where: str = "stance") -> None:
         """Raises ValueError naming the bad field by its YAML path."""
@@ -428,6 +466,9 @@ class StanceParams:
         check.nonnegative(where, "single_support_yaw_arm", self.single_support_yaw_arm)
         check.nonnegative(where, "single_support_yaw_friction", self.single_support_yaw_friction)
         check.choice(where, "outside_fallback", self.outside_fallback, OUTSIDE_FALLBACKS)
+        if not isinstance(self.single_support_arrival, bool):
+            raise ValueError(f"{where}.single_support_arrival: expected true or false, "
+                             f"got {self.single_support_arrival!r}")
         check.number(where, "flat_foot_fraction", self.flat_foot_fraction, lo=0.0, hi=1.0)
         check.nonnegative(where, "flat_foot_kp", self.flat_foot_kp)
         check.nonnegative(where, "flat_foot_kd", self.flat_foot_kd)
@@ -468,14 +509,20 @@ class StanceController(LeafSystem):
       `desired_pelvis_rpy` (3) [rad], in double support with the yaw relative to the feet's
       mean heading; `desired_pelvis_height` (1) [m]; optional `hold_unloaded_feet` (1: > 0.5
       holds an unloaded stance foot flat in double support, StanceParams.flat_foot_*;
-      unconnected: always, when those gains are set).
+      unconnected: always, when those gains are set); optional `time_to_touchdown` (1) [s]: the
+      swing controller's, when the step lands (NaN or unconnected: Eqs. 2 and 4), read with
+      StanceParams.single_support_arrival and `omega0` [1/s] (the 3D-LIPM's, the capture
+      region's).
     Outputs: `stance_torque` (12) [N m], zero on swing-leg joints; for logging `desired_cop`
       (2), `virtual_toe_points` (4), `leg_support_fractions` (2), `fz` (1) [N], `body_torque` (3).
     """
 
-    def __init__(self, plant: MultibodyPlant, params: StanceParams = StanceParams()):
+    def __init__(self, plant: MultibodyPlant, params: StanceParams = StanceParams(), omega0: float = math.nan):
         super().__init__()
         params.validate()
+        if params.single_support_arrival and not (math.isfinite(omega0) and omega0 > 0.0):
+            raise ValueError(f"StanceController: single_support_arrival needs the 3D-LIPM's omega0 > 0, got {omega0!r}")
+        self._omega0 = omega0
         self._plant = plant
         self._context = plant.CreateDefaultContext()
         self._params = params
@@ -512,6 +559,8 @@ class StanceController(LeafSystem):
         self._height = self.DeclareVectorInputPort("desired_pelvis_height", 1)
         # Optional: when to hold an unloaded stance foot flat (walking: after a recovery step).
         self._hold_flat = self.DeclareVectorInputPort("hold_unloaded_feet", 1)
+        # Optional: when the swing lands (walking's single-support CoP, single_support_arrival).
+        self._touchdown = self.DeclareVectorInputPort("time_to_touchdown", 1)
         self._cache = self.DeclareCacheEntry(
             "stance_output", ValueProducer(allocate=lambda: AbstractValue.Make(StanceOutput()),
                                            calc=self._calc),
@@ -526,6 +575,12 @@ class StanceController(LeafSystem):
         self.DeclareVectorOutputPort("leg_support_fractions", 2, out(lambda r: r.fractions), only)
         self.DeclareVectorOutputPort("fz", 1, out(lambda r: [r.fz]), only)
         self.DeclareVectorOutputPort("body_torque", 3, out(lambda r: r.body_torque), only)
+
+    def _time_to_touchdown(self, context) -> float:
+        """The `time_to_touchdown` input [s] when single_support_arrival reads it, else NaN."""
+        if not self._params.single_support_arrival or not self._touchdown.HasValue(context):
+            return math.nan
+        return float(self._touchdown.Eval(context)[0])
 
     def _calc(self, context, value):
         p = self._params
@@ -570,7 +625,11 @@ class StanceController(LeafSystem):
         # The CoP is kept off the very edge in both modes (the paper's note): at the edge the
         # foot tips onto it, and leg kinematics then loses the pelvis.
         shrunk = planar.shrink(support, p.polygon_shrink) or support
-        if not single or planar.covers(support, float(icp[0]), float(icp[1])):
+        arrival = self._time_to_touchdown(context) if single else math.nan
+        if math.isfinite(arrival):
+            result.cop = icp_control_arrival(icp, self._desired_icp.Eval(context), arrival, self._omega0, p.k_ic,
+                                             shrunk)
+        elif not single or planar.covers(support, float(icp[0]), float(icp[1])):
             full = support if (p.double_support_edge_exit and not single) else None
             result.cop = icp_control_inside(icp, self._desired_icp.Eval(context), p.k_ic, shrunk, full)
         else:

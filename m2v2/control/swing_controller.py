@@ -66,6 +66,41 @@ def bang_zero_bang_step(p: np.ndarray, v: np.ndarray, target: np.ndarray, dt: fl
     return np.array([npx, npy]), np.array([nvx, nvy]), np.array([ax, ay])
 
 
+def _rest_to_rest_time(d: float, u: float, a: float, v_max: float) -> float:
+    """The time [s] to come to rest `d` [m] ahead, starting at speed `u` [m/s] toward it
+    (negative: away), at acceleration a and speed v_max: brake first when moving away, else
+    the triangle or trapezoid profile; too fast to stop short of it (on its braking curve, to
+    the tick), braking until it is reached: bang_zero_bang_step stops its reference there
+    rather than pass it."""
+    t = 0.0
+    if u < 0.0:
+        t, d, u = -u / a, d + u * u / (2.0 * a), 0.0
+    if u * u > 2.0 * a * d:
+        return t + (u - math.sqrt(u * u - 2.0 * a * d)) / a
+    if u > v_max:   # faster than the limit (just lowered): down to it first
+        t, d, u = t + (u - v_max) / a, d - (u * u - v_max * v_max) / (2.0 * a), v_max
+    peak = math.sqrt(0.5 * u * u + a * d)   # the triangle profile's top speed
+    if peak <= v_max:
+        return t + (2.0 * peak - u) / a
+    cruise = max(d - (v_max * v_max - u * u) / (2.0 * a) - v_max * v_max / (2.0 * a), 0.0) / v_max
+    return t + (v_max - u) / a + cruise + v_max / a
+
+
+def bang_zero_bang_time(p: np.ndarray, v: np.ndarray, target: np.ndarray, a_max: float,
+                        v_max: float) -> float:
+    """The time [s] bang_zero_bang_step's reference at p, v (2,) [m, m/s] takes to come to rest
+    on a still `target` (2,) [m] at a_max [m/s^2] and v_max [m/s]: the rest-to-rest profile
+    along the line to the target from the velocity along it (_rest_to_rest_time). The velocity
+    across is taken out meanwhile (the generator's acceleration is one vector), so it is not
+    added: the swing's reference moves along the line but for a target's late shift."""
+    gx, gy = float(target[0]) - float(p[0]), float(target[1]) - float(p[1])
+    vx, vy = float(v[0]), float(v[1])
+    d = math.sqrt(gx * gx + gy * gy)
+    if d < 1e-9:
+        return math.sqrt(vx * vx + vy * vy) / a_max
+    return _rest_to_rest_time(d, (vx * gx + vy * gy) / d, a_max, v_max)
+
+
 def swing_height(start_xy: np.ndarray, p_xy: np.ndarray, target_xy: np.ndarray, start_z: float,
                  cruise_z: float, takeoff_slope: float, landing_slope: float,
                  landing_z: float) -> float:
@@ -381,7 +416,7 @@ _MEMORY = (("reference_position", 2),   # the horizontal reference p [m] ...
            ("leg", 1),                  # the swing leg (Side), -1 none
            ("mode", 1))                 # the SwingMode of the last tick
 _OUTPUTS = (("swing_torque", NUM_JOINTS), ("w_comp", 6), ("swing_foot_desired", 3),
-            ("trajectory_done", 1))
+            ("trajectory_done", 1), ("time_to_touchdown", 1))
 _MEMORY_SIZE = sum(n for _, n in _MEMORY)
 #: Where each memory quantity sits in the memory group.
 _SLICES = {name: slice(start - n, start) for (name, n), start in
@@ -402,7 +437,10 @@ class SwingController(LeafSystem):
     Outputs (discrete state, refreshed every `period` s): `swing_torque` (12) [N m], zero on
       stance legs; `w_comp` (6, [tau; f] world about the pelvis origin) for the stance
       controller; `swing_foot_desired` (3, desired ankle position [m]) and
-      `trajectory_done` (1) for the state machine.
+      `trajectory_done` (1) for the state machine; `time_to_touchdown` (1) [s]: while
+      stepping, how long the reference still takes to come to rest on the step target as it
+      is now (bang_zero_bang_time at this step's limits), for the stance controller's
+      single-support CoP (StanceParams.single_support_arrival); NaN when not stepping.
     Holding, the lifted foot keeps its lift-off x-y at the cruise height; stepping, a
     bang-zero-bang reference runs from wherever the reference is to the (moving) target while
     the height follows take-off slope, cruise height and landing slope, and the orientation a
@@ -473,7 +511,8 @@ class SwingController(LeafSystem):
         swing = [side for side in _SIDES if not stance[side]]
         if not swing or mode == SwingMode.NONE:
             self._write(discrete_state, swing_torque=np.zeros(NUM_JOINTS), w_comp=np.zeros(6),
-                        leg=-1.0, mode=float(SwingMode.NONE), trajectory_done=0.0)
+                        leg=-1.0, mode=float(SwingMode.NONE), trajectory_done=0.0,
+                        time_to_touchdown=math.nan)
             return
         leg = swing[0]
         if mode == SwingMode.PRE_SWING:
@@ -481,7 +520,8 @@ class SwingController(LeafSystem):
             tau = np.zeros(NUM_JOINTS)
             tau[6 * leg + 2] = p.pre_swing_hip_torque
             self._write(discrete_state, swing_torque=tau, w_comp=np.zeros(6),
-                        mode=float(SwingMode.NONE), trajectory_done=0.0, leg=-1.0)
+                        mode=float(SwingMode.NONE), trajectory_done=0.0, leg=-1.0,
+                        time_to_touchdown=math.nan)
             return
         t = context.get_time()
         est = self._state.Eval(context)
@@ -521,6 +561,7 @@ class SwingController(LeafSystem):
             ramp = quintic((t - t0) / max(p.orientation_time, 1e-9))
             z_sole = z0 + (p.cruise_height - z0) * ramp
             pos, vel, acc = target_xy, np.zeros(2), np.zeros(2)
+            time_left = math.nan
         else:
             target = self._target.Eval(context)
             target_xy, yaw = target[:2], target[2]
@@ -529,6 +570,8 @@ class SwingController(LeafSystem):
                                                 scale * p.max_acceleration, scale * p.max_velocity)
             z_sole = swing_height(start_xy, pos, target_xy, z0, p.cruise_height,
                                   p.takeoff_slope, p.landing_slope, p.landing_height)
+            time_left = bang_zero_bang_time(pos, vel, target_xy, scale * p.max_acceleration,
+                                            scale * p.max_velocity)
         R_des = interpolate_orientation(R0, z_rotation(yaw), s)
         z_prev = desired_prev[2] if previous_mode != SwingMode.NONE else z_sole + SOLE_DEPTH
         stretched = None
@@ -603,4 +646,4 @@ class SwingController(LeafSystem):
                     start_sole_height=z0, phase_start_time=t0, start_rotation=R0.reshape(9),
                     q_desired=q_d, qd_desired=qd_d, qdd_desired=qdd_d, desired_vz=vz,
                     mode=float(mode), swing_foot_desired=X_WF_des.translation(),
-                    trajectory_done=done, swing_torque=tau, w_comp=w_comp)
+                    trajectory_done=done, swing_torque=tau, w_comp=w_comp, time_to_touchdown=time_left)

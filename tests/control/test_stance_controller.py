@@ -16,9 +16,11 @@ from pydrake.systems.framework import DiagramBuilder
 from shapely.geometry import Point, box
 
 from m2v2.control.stance_controller import (
+    arrival_gain,
     connecting_edges,
     flat_foot_torque,
     height_force,
+    icp_control_arrival,
     icp_control_inside,
     icp_control_outside,
     leg_wrench,
@@ -113,6 +115,70 @@ def test_eq2_near_the_edge_exits_the_full_polygon_on_the_icp_line():
     icp, desired = np.array([0.095, 0.0]), np.array([0.095, 0.1])
     assert icp_control_inside(icp, desired, 1.0, shrunk) == pytest.approx([0.09, -0.09])
     assert icp_control_inside(icp, desired, 1.0, shrunk, full) == pytest.approx([0.095, -0.1])
+
+
+OMEGA0 = math.sqrt(9.81 / 0.9)
+
+
+def test_arrival_gain_by_hand():
+    """k = 1 / (exp(omega0 T) - 1): omega0 T = ln 2 gives 1, ln 5 gives 1/4; T = 0 and T small
+    give k_max (Eq. 2's k_ic); a late swing never has a gain above it."""
+    assert arrival_gain(math.log(2.0) / OMEGA0, OMEGA0, 1.5) == pytest.approx(1.0)
+    assert arrival_gain(math.log(5.0) / OMEGA0, OMEGA0, 1.5) == pytest.approx(0.25)
+    assert arrival_gain(0.0, OMEGA0, 1.5) == 1.5
+    assert arrival_gain(0.01, OMEGA0, 1.5) == 1.5
+    assert arrival_gain(-1.0, OMEGA0, 1.5) == 1.5
+
+
+def test_arrival_cop_by_hand():
+    """ICP (0.05, 0), desired (0.25, 0.04), omega0 T = ln 5 (k = 1/4): CoP = 0.05 + (0.05 -
+    0.25) / 4 = 0, y = -0.01, inside the foot. Far from the foot the nearest point."""
+    foot = box(-0.1, -0.1, 0.1, 0.1)
+    T = math.log(5.0) / OMEGA0
+    cop = icp_control_arrival(np.array([0.05, 0.0]), np.array([0.25, 0.04]), T, OMEGA0, 1.5, foot)
+    assert cop == pytest.approx([0.0, -0.01])
+    cop = icp_control_arrival(np.array([0.3, 0.0]), np.array([0.6, 0.0]), T, OMEGA0, 1.5, foot)
+    assert cop == pytest.approx([0.1, 0.0])     # tentative 0.225: the toe edge
+
+
+@given(st.floats(-0.09, 0.09), st.floats(-0.09, 0.09), st.floats(0.1, 0.4), st.floats(-0.2, 0.2),
+       st.floats(0.25, 1.0))
+def test_arrival_cop_lands_the_lipm_icp_on_the_desired_one(ix, iy, dx, dy, T):
+    """Whenever the CoP the law asks for is inside the foot (and its gain below k_max), the
+    3D-LIPM's ICP held on it, r_cop + (r_ic - r_cop) exp(omega0 T), is the desired ICP at T."""
+    foot = box(-0.1, -0.1, 0.1, 0.1)
+    icp, desired = np.array([ix, iy]), np.array([ix + dx, iy + dy])
+    cop = icp_control_arrival(icp, desired, T, OMEGA0, 1.5, foot)
+    if not foot.buffer(-1e-9).contains(Point(*cop)) or arrival_gain(T, OMEGA0, 1.5) >= 1.5:
+        return
+    landed = cop + (icp - cop) * math.exp(OMEGA0 * T)
+    assert landed == pytest.approx(desired, abs=1e-9)
+
+
+@given(st.floats(-0.3, 0.3), st.floats(0.05, 0.6))
+def test_arrival_cop_is_continuous_across_the_foot_edge(y, T):
+    """An ICP crossing the foot's edge 1 mm at a time moves the CoP by no more than a few mm
+    (Eqs. 2 and 4 jumped there: the heel corner inside, the toe outside)."""
+    foot = box(-0.1, -0.1, 0.1, 0.1)
+    desired = np.array([0.35, -0.15])
+    cops = [icp_control_arrival(np.array([x, y]), desired, T, OMEGA0, 1.5, foot)
+            for x in np.arange(0.08, 0.12, 0.001)]
+    jumps = np.linalg.norm(np.diff(cops, axis=0), axis=1)
+    assert jumps.max() <= 0.001 * (1.0 + 1.5) * math.sqrt(2.0) + 1e-9
+
+
+def test_arrival_cop_at_lift_off_stays_off_the_heel_corner():
+    """The walking Monte Carlo's case 80 at lift-off (2.85 s), in the stance foot's frame: the
+    ICP on the inner edge 12 cm ahead of the ankle, the guide point 0.39 m ahead and 0.19 m to
+    the inside. Eq. 2 (k_ic 1.5) puts the CoP on the heel's outer corner; with the swing's
+    0.65 s to go the arrival law keeps it 4 cm behind the ICP, on the inner edge."""
+    foot = box(-0.07 + 0.015, -0.055 + 0.015, 0.15 - 0.015, 0.055 - 0.015)   # the shrunk sole
+    icp, desired = np.array([0.12, -0.056]), np.array([0.39, -0.16])
+    heel = icp_control_inside(icp, desired, 1.5, foot)
+    assert heel == pytest.approx([-0.055, 0.04], abs=0.01)
+    cop = icp_control_arrival(icp, desired, 0.65, OMEGA0, 1.5, foot)
+    assert cop[0] == pytest.approx(0.12 - 0.27 / math.expm1(OMEGA0 * 0.65), abs=1e-9)
+    assert cop[1] == pytest.approx(-0.04)
 
 
 # ---------------------------------------------------------------- 4.5.4 VTPs

@@ -1,7 +1,11 @@
 """Swing sub-controller numerics (Sec. 4.4)."""
 
+import math
+
 import numpy as np
 import pytest
+from hypothesis import given
+from hypothesis import strategies as st
 from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.multibody.tree import MultibodyForces
 from pydrake.systems.analysis import Simulator
@@ -13,6 +17,7 @@ from m2v2.control.swing_controller import (
     SwingLegModel,
     SwingParams,
     bang_zero_bang_step,
+    bang_zero_bang_time,
     damped_least_squares,
     feasible_share,
     interpolate_orientation,
@@ -57,6 +62,39 @@ def test_trajectory_follows_a_target_moved_mid_swing():
     assert np.all(np.linalg.norm(accel[:-1], axis=1) <= 6.0 + 1e-9)
     late = path[int(0.6 / DT):]
     assert np.all(np.linalg.norm(late - second, axis=1) <= np.linalg.norm(late[0] - second) + 1e-9)
+
+
+def test_bang_zero_bang_time_by_hand():
+    """From rest: 0.2 m at 6 m/s^2 never reaches 1.2 m/s (peak sqrt(a d) = 1.10), the
+    triangle takes 2 sqrt(d / a) = 0.365 s; 0.68 m (two walking step lengths) cruises:
+    0.2 s up, 0.44 m at 1.2 m/s (0.367 s), 0.2 s down. Moving away at 0.5 m/s first costs
+    0.083 s of braking and 2 cm."""
+    z = np.zeros(2)
+    assert bang_zero_bang_time(z, z, np.array([0.2, 0.0]), 6.0, 1.2) == pytest.approx(2 * math.sqrt(0.2 / 6))
+    assert bang_zero_bang_time(z, z, np.array([0.0, 0.68]), 6.0, 1.2) == pytest.approx(0.4 + 0.44 / 1.2)
+    away = bang_zero_bang_time(z, np.array([-0.5, 0.0]), np.array([0.2, 0.0]), 6.0, 1.2)
+    assert away == pytest.approx(0.5 / 6 + 2 * math.sqrt((0.2 + 0.25 / 12) / 6))
+    assert bang_zero_bang_time(np.ones(2), z, np.ones(2), 6.0, 1.2) == 0.0
+
+
+@given(st.floats(0.05, 0.9), st.floats(-math.pi, math.pi), st.floats(3.0, 24.0), st.floats(0.8, 2.4))
+def test_bang_zero_bang_time_is_the_generators(d, heading, a_max, v_max):
+    """Along a swing of bang_zero_bang_step's reference toward a still target, from rest, the
+    time it predicts every 10 ms (the continuous profile's) is the time the discrete reference
+    still takes to come to rest there, within 10 % or 50 ms, while more than 0.15 s are left.
+    The discrete generator's last ticks snap onto the target, or pass it and come back, which
+    is worth up to ~50 ms; the stance controller's arrival gain reaches its cap k_ic below
+    0.15 s, so it never reads those."""
+    target = d * np.array([math.cos(heading), math.sin(heading)])
+    p, v, k, predicted = np.zeros(2), np.zeros(2), 0, []
+    while k < 5000 and not (np.linalg.norm(p - target) < 1e-6 and np.linalg.norm(v) < 1e-6):
+        if k % 10 == 0:
+            predicted.append((k, bang_zero_bang_time(p, v, target, a_max, v_max)))
+        p, v, _ = bang_zero_bang_step(p, v, target, DT, a_max, v_max)
+        k += 1
+    for at, t in predicted:
+        if (k - at) * DT > 0.15:
+            assert t == pytest.approx((k - at) * DT, rel=0.1, abs=0.05)
 
 
 def test_height_profile_and_quintic():
@@ -195,6 +233,34 @@ def test_speed_scale_input_makes_the_step_reference_faster():
         travelled.append(np.linalg.norm(swing.GetOutputPort("swing_foot_desired").Eval(sim.get_context())[:2] - start))
     assert travelled[0] == pytest.approx(0.5 * 6.0 * 0.15 ** 2, rel=0.05)
     assert travelled[1] == pytest.approx(2 * travelled[0], rel=0.05)
+
+
+def test_time_to_touchdown_counts_down_while_stepping_and_is_nan_otherwise():
+    """The `time_to_touchdown` output: NaN while the foot is held or no leg swings; stepping
+    toward a still target 0.4 m ahead it is bang_zero_bang_time of the reference, counting
+    down 0.1 s per 0.1 s of the swing."""
+    plant = controller_plant()
+    x0 = standing_state(plant, plant.GetModelInstanceByName("m2v2"), Posture(), ground_clearance=0.0)
+    swing = SwingController(plant, DT)
+    ctx = swing.CreateDefaultContext()
+    swing.GetInputPort("estimated_state").FixValue(ctx, x0)
+    swing.GetInputPort("legs_in_stance").FixValue(ctx, [1.0, 0.0])
+    swing.GetInputPort("swing_mode").FixValue(ctx, [float(SwingMode.HOLD)])
+    swing.GetInputPort("step_target").FixValue(ctx, [0.4, -0.1, 0.0])
+    sim = Simulator(swing, ctx)
+    out = lambda: float(swing.GetOutputPort("time_to_touchdown").Eval(sim.get_context())[0])  # noqa: E731
+    sim.AdvanceTo(0.0105)
+    assert math.isnan(out())
+    swing.GetInputPort("swing_mode").FixValue(sim.get_context(), [float(SwingMode.STEP)])
+    sim.AdvanceTo(0.0205)
+    first = out()
+    assert first == pytest.approx(bang_zero_bang_time(np.zeros(2), np.zeros(2), np.array([0.4, 0.0]), 6.0, 1.2),
+                                  abs=0.03)
+    sim.AdvanceTo(0.1205)
+    assert out() == pytest.approx(first - 0.1, abs=0.02)
+    swing.GetInputPort("legs_in_stance").FixValue(sim.get_context(), [1.0, 1.0])
+    sim.AdvanceTo(0.1255)
+    assert math.isnan(out())
 
 
 def test_the_knee_floor_starts_a_straight_rear_legs_swing_bent():

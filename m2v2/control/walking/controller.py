@@ -53,8 +53,11 @@ def _walking_stance() -> StanceParams:
     # after a sideways recovery step: the ICP behind the front foot's heel).
     # On one foot the yaw torque is held to what the sole can hold at the CoP (it spun about
     # the heel corner at swing start on two noise seeds of walk.yaml with the fixed arm alone).
+    # On one foot the CoP brings the ICP to the guide point when the swing lands, continuous
+    # inside the foot and out (StanceParams.single_support_arrival; BUILD_NOTES.md, "A
+    # single-support CoP timed to the landing").
     return StanceParams(outside_fallback="nearest_to_icp", double_support_edge_exit=True,
-                        single_support_yaw_friction=SOLE_YAW_FRICTION)
+                        single_support_yaw_friction=SOLE_YAW_FRICTION, single_support_arrival=True)
 
 
 @dataclass
