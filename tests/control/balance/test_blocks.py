@@ -11,7 +11,13 @@ from m2v2.control.balance.footstep_calculator import FootstepCalculator, Footste
 from m2v2.control.balance.state_machine import BalanceTaskParams, StateMachine
 from m2v2.control.footsteps import no_cross_over_region
 from m2v2.control.gait import ControllerState, SwingMode
-from m2v2.control.stance_controller import StanceController, StanceParams, sole_yaw_arm
+from m2v2.control.stance_controller import (
+    StanceController,
+    StanceParams,
+    icp_control_arrival,
+    icp_control_inside,
+    sole_yaw_arm,
+)
 from m2v2.control.support_geometry import SupportGeometry, controller_plant, feet_state
 from m2v2.control.swing_controller import SwingController
 from m2v2.model import Posture, Side, standing_state
@@ -131,6 +137,37 @@ def test_stance_controller_single_support_leaves_the_swing_leg_alone(plant, x0):
     edge = feet.polygons[0].bounds[2] - StanceParams().polygon_shrink
     assert cop[0] == pytest.approx(edge) and cop[1] == pytest.approx(centre[1])
 
+
+
+def test_stance_single_support_arrival_reads_the_time_to_touchdown(plant, x0):
+    """One foot, the ICP at the sole's middle, the desired ICP (walking's guide point) 0.38 m
+    ahead and 0.16 m to the right. With single_support_arrival and the swing's
+    time_to_touchdown at 0.65 s the CoP is icp_control_arrival's on the shrunk sole, a few cm
+    behind the ICP; with it NaN (not stepping) or the option off, Eq. 2's, on the heel's
+    corner. Without omega0 the option is refused."""
+    omega0 = 3.3
+    params = StanceParams(single_support_arrival=True)
+    arrival = StanceController(plant, params, omega0)
+    feet = _feet(plant, x0)
+    centre = np.array(feet.polygons[0].centroid.coords[0])
+    desired = centre + [0.38, -0.16]
+    shrunk = feet.polygons[0].buffer(-params.polygon_shrink, join_style="mitre")
+
+    def cop(stance, time_left):
+        ctx = _stance_context(stance, plant, x0, [1, 0], centre, desired)
+        if time_left is not None:
+            stance.GetInputPort("time_to_touchdown").FixValue(ctx, [time_left])
+        return stance.GetOutputPort("desired_cop").Eval(ctx)
+
+    timed = cop(arrival, 0.65)
+    assert timed == pytest.approx(icp_control_arrival(centre, desired, 0.65, omega0, params.k_ic, shrunk), abs=1e-9)
+    assert 0.02 < np.linalg.norm(timed - centre) < 0.06
+    paper = icp_control_inside(centre, desired, params.k_ic, shrunk)
+    assert np.linalg.norm(paper - centre) > 0.1                      # the heel's corner
+    assert cop(arrival, np.nan) == pytest.approx(paper, abs=1e-9)
+    assert cop(StanceController(plant, StanceParams(), omega0), 0.65) == pytest.approx(paper, abs=1e-9)
+    with pytest.raises(ValueError, match="omega0"):
+        StanceController(plant, params)
 
 
 def test_stance_yaw_torque_is_held_to_what_the_sole_holds_at_the_cop(plant, x0):

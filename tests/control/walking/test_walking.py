@@ -50,6 +50,19 @@ def test_walks_on_other_noise_seeds(seed):
     assert result.stood, result.summary()
     assert result.steps_taken >= 4
 
+def test_a_robot_off_its_model_walks_past_the_step_it_fell_on():
+    """The walking Monte Carlo's case 80 unpushed: links off by up to 10 %, its noise seed.
+    With Eqs. 2 and 4 the stance foot's CoP jumped between the heel corner and the toe as the
+    ICP crossed the inner edge at lift-off, the ICP ran 10 cm past the toe in the third swing,
+    the moved step landed 0.53 m out and the walk fell at 4.42 s; with the CoP timed to the
+    landing it walks on (BUILD_NOTES.md, "A single-support CoP timed to the landing")."""
+    robot = "robot: {model_error: {mass_error: 0.1, inertia_error: 0.1, seed: 929779}, ground: {friction: 0.992}}"
+    result = run_scenario(load_scenario(DIAGRAMS / "walk.yaml", data=["duration: 5.0", "seed: 934227", robot]))
+    assert result.stood, result.summary()
+    assert result.steps_taken >= 4
+    assert result.logs["step_moved"][:, 0].max() < 0.5      # and no step had to be moved
+
+
 def test_a_commanded_stop_ends_in_double_support():
     stop = ("controller: !WalkingController {commands: {keyframes: [{time: 0, speed: 0}, {time: 1.0, speed: 0}, "
             "{time: 1.01, speed: 0.35}, {time: 4.0, speed: 0.35}, {time: 4.01, speed: 0}]}}")
