@@ -9,8 +9,9 @@
 # 0.6-1.0.
 #
 # phase_clock: the first left swing after 6 s of an unpushed run of walk.yaml (noise seed 0;
-# `swing_timing(walk.yaml, [], 6.0)` of benchmarks/walking_push_recovery.py, 2026-12-20:
-# lift-off 7.388 s, touchdown 8.080 s), so push.phase is the same fraction of the swing as the
+# `swing_timing(walk.yaml, [], 6.0)` of benchmarks/walking_push_recovery.py, 2026-12-20, with
+# the single-support CoP timed to the landing: lift-off 7.418 s, touchdown 8.100 s; before it,
+# 7.388 and 8.080 s), so push.phase is the same fraction of the swing as the
 # envelope's phases. Other seeds and robots shift that swing by a few milliseconds. After 6 s
 # rather than the envelope's swing after 3.5 s: the gait is steady by then, and the unpushed
 # walk's own falls on some noise seeds (at 4.6-5.1 s, BUILD_NOTES.md "walk.yaml on other noise
@@ -28,7 +29,7 @@ overrides:
   - "robot: {model_error: {mass_error: 0.1, inertia_error: 0.1}}"
   - "pushes: [{start: 7.5, duration: 0.05, impulse: 1.0}]"
 settle: 3.0
-phase_clock: {start: 7.388, period: 0.692}
+phase_clock: {start: 7.418, period: 0.682}
 envelope:
   direction_deg: [0.0, 90.0, 180.0, -90.0]
   phase: [0.2, 0.45, 0.7]

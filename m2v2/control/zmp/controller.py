@@ -51,6 +51,10 @@ class ZmpPreviewController:
         self.gait.validate(f"{where}.gait")
         self.footstep.validate(f"{where}.footstep")
         self.stance.validate(f"{where}.stance")
+        if self.stance.single_support_arrival:
+            # Its stance controller tracks the preview CoP (Eq. 2 with r_ic = r_ic,des): no ICP to land.
+            raise ValueError(f"{where}.stance.single_support_arrival: the ZMP-preview baseline has no use for "
+                             "it (its CoP is the preview's); leave it false")
         self.swing.validate(f"{where}.swing")
         check.number(where, "body_yaw_lead", self.body_yaw_lead, lo=0.0, hi=1.0)
 

@@ -146,3 +146,13 @@ def test_bad_gait_parameters_name_the_field():
         ZmpGaitParams(pre_swing_time=1.0).validate()
     with pytest.raises(ValueError, match=r"gait\.r"):
         ZmpGaitParams(r=0.0).validate()
+
+
+def test_the_baseline_refuses_the_walking_stance_cop_it_cannot_use():
+    """The ZMP baseline's stance controller tracks the preview CoP: single_support_arrival
+    (walking's CoP timed to the landing) has no landing time to read there, and is refused by
+    its YAML path rather than ignored."""
+    from m2v2.control.stance_controller import StanceParams
+    from m2v2.control.zmp.controller import ZmpPreviewController
+    with pytest.raises(ValueError, match=r"controller\.stance\.single_support_arrival"):
+        ZmpPreviewController(stance=StanceParams(single_support_arrival=True)).validate()
