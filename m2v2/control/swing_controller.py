@@ -68,10 +68,10 @@ def bang_zero_bang_step(p: np.ndarray, v: np.ndarray, target: np.ndarray, dt: fl
 
 def _rest_to_rest_time(d: float, u: float, a: float, v_max: float) -> float:
     """The time [s] to come to rest `d` [m] ahead, starting at speed `u` [m/s] toward it
-    (negative: away), at acceleration a and speed v_max: brake first when moving away, else
-    the triangle or trapezoid profile; too fast to stop short of it (on its braking curve, to
-    the tick), braking until it is reached: bang_zero_bang_step stops its reference there
-    rather than pass it."""
+    (negative: away), at acceleration a and speed v_max: brake first when moving away, then
+    the triangle or trapezoid profile. Moving faster than it can stop in d (a tick past its
+    braking curve), it brakes until it gets there: bang_zero_bang_step stops its reference on
+    the target rather than pass it."""
     t = 0.0
     if u < 0.0:
         t, d, u = -u / a, d + u * u / (2.0 * a), 0.0
