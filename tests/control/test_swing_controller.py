@@ -210,6 +210,17 @@ def test_float_rotations_equal_drakes():
     assert np.linalg.norm(rotation_vector(RotationMatrix.MakeZRotation(np.pi).matrix())) == pytest.approx(np.pi)
 
 
+def _swing_context(swing, x, legs, mode, target):
+    """A context of `swing` with its inputs fixed: the estimated state, legs in stance, the
+    SwingMode and the step target (ankle x, y [m], yaw [rad])."""
+    ctx = swing.CreateDefaultContext()
+    swing.GetInputPort("estimated_state").FixValue(ctx, x)
+    swing.GetInputPort("legs_in_stance").FixValue(ctx, legs)
+    swing.GetInputPort("swing_mode").FixValue(ctx, [float(mode)])
+    swing.GetInputPort("step_target").FixValue(ctx, target)
+    return ctx
+
+
 def test_speed_scale_input_makes_the_step_reference_faster():
     """The optional `speed_scale` input (walking's recovery step): the same step from the
     same standing state covers more ground in 0.15 s at 2x the limits than unconnected (1x),
@@ -219,11 +230,7 @@ def test_speed_scale_input_makes_the_step_reference_faster():
     travelled = []
     for scale in (None, 2.0):
         swing = SwingController(plant, DT)
-        ctx = swing.CreateDefaultContext()
-        swing.GetInputPort("estimated_state").FixValue(ctx, x0)
-        swing.GetInputPort("legs_in_stance").FixValue(ctx, [1.0, 0.0])
-        swing.GetInputPort("swing_mode").FixValue(ctx, [float(SwingMode.STEP)])
-        swing.GetInputPort("step_target").FixValue(ctx, [1.0, -0.1, 0.0])
+        ctx = _swing_context(swing, x0, [1.0, 0.0], SwingMode.STEP, [1.0, -0.1, 0.0])
         if scale is not None:
             swing.GetInputPort("speed_scale").FixValue(ctx, [scale])
         sim = Simulator(swing, ctx)
@@ -242,11 +249,7 @@ def test_time_to_touchdown_counts_down_while_stepping_and_is_nan_otherwise():
     plant = controller_plant()
     x0 = standing_state(plant, plant.GetModelInstanceByName("m2v2"), Posture(), ground_clearance=0.0)
     swing = SwingController(plant, DT)
-    ctx = swing.CreateDefaultContext()
-    swing.GetInputPort("estimated_state").FixValue(ctx, x0)
-    swing.GetInputPort("legs_in_stance").FixValue(ctx, [1.0, 0.0])
-    swing.GetInputPort("swing_mode").FixValue(ctx, [float(SwingMode.HOLD)])
-    swing.GetInputPort("step_target").FixValue(ctx, [0.4, -0.1, 0.0])
+    ctx = _swing_context(swing, x0, [1.0, 0.0], SwingMode.HOLD, [0.4, -0.1, 0.0])
     sim = Simulator(swing, ctx)
     out = lambda: float(swing.GetOutputPort("time_to_touchdown").Eval(sim.get_context())[0])  # noqa: E731
     sim.AdvanceTo(0.0105)
@@ -279,11 +282,7 @@ def test_the_knee_floor_starts_a_straight_rear_legs_swing_bent():
         params = SwingParams(kp=[100.0, 1000.0, 1500.0, 1500.0, 15.0, 15.0],
                              kd=[1.0, 20.0, 40.0, 20.0, 0.15, 0.15], ik_knee_floor=floor)
         swing = SwingController(plant, DT, params)
-        ctx = swing.CreateDefaultContext()
-        swing.GetInputPort("estimated_state").FixValue(ctx, x)
-        swing.GetInputPort("legs_in_stance").FixValue(ctx, [0.0, 1.0])
-        swing.GetInputPort("swing_mode").FixValue(ctx, [float(SwingMode.STEP)])
-        swing.GetInputPort("step_target").FixValue(ctx, [0.4, 0.09, 0.0])
+        ctx = _swing_context(swing, x, [0.0, 1.0], SwingMode.STEP, [0.4, 0.09, 0.0])
         sim = Simulator(swing, ctx)
         sim.AdvanceTo(0.0015)
         knee.append(float(swing.GetOutputPort("swing_torque").Eval(sim.get_context())[3]))
