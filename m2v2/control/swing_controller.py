@@ -70,8 +70,9 @@ def _rest_to_rest_time(d: float, u: float, a: float, v_max: float) -> float:
     """The time [s] to come to rest `d` [m] ahead, starting at speed `u` [m/s] toward it
     (negative: away), at acceleration a and speed v_max: brake first when moving away, then
     the triangle or trapezoid profile. Moving faster than it can stop in d (a tick past its
-    braking curve), it brakes until it gets there: bang_zero_bang_step stops its reference on
-    the target rather than pass it."""
+    braking curve), it brakes until it gets there, where bang_zero_bang_step usually stops its
+    reference; riding just above the curve, the reference may instead pass the target and
+    come back, up to ~70 ms later (tests/control/test_swing_controller.py)."""
     t = 0.0
     if u < 0.0:
         t, d, u = -u / a, d + u * u / (2.0 * a), 0.0

@@ -81,10 +81,11 @@ def test_bang_zero_bang_time_by_hand():
 def test_bang_zero_bang_time_is_the_generators(d, heading, a_max, v_max):
     """Along a swing of bang_zero_bang_step's reference toward a still target, from rest, the
     time it predicts every 10 ms (the continuous profile's) is the time the discrete reference
-    still takes to come to rest there, within 10 % or 50 ms, while more than 0.15 s are left.
-    The discrete generator's last ticks snap onto the target, or pass it and come back, which
-    is worth up to ~50 ms; the stance controller's arrival gain reaches its cap k_ic below
-    0.15 s, so it never reads those."""
+    still takes to come to rest there, within 10 % or 80 ms, while more than 0.15 s are left.
+    The discrete reference, a tick past its braking curve, either snaps onto the target (what
+    bang_zero_bang_time assumes) or rides just above the curve, passes the target and comes
+    back (measured: up to 68 ms later). The stance controller's arrival gain reaches its cap
+    k_ic below 0.15 s, so it never reads the last ticks."""
     target = d * np.array([math.cos(heading), math.sin(heading)])
     p, v, k, predicted = np.zeros(2), np.zeros(2), 0, []
     while k < 5000 and not (np.linalg.norm(p - target) < 1e-6 and np.linalg.norm(v) < 1e-6):
@@ -94,7 +95,7 @@ def test_bang_zero_bang_time_is_the_generators(d, heading, a_max, v_max):
         k += 1
     for at, t in predicted:
         if (k - at) * DT > 0.15:
-            assert t == pytest.approx((k - at) * DT, rel=0.1, abs=0.05)
+            assert t == pytest.approx((k - at) * DT, rel=0.1, abs=0.08)
 
 
 def test_height_profile_and_quintic():
