@@ -5,7 +5,7 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import given
+from hypothesis import assume, given
 from hypothesis import strategies as st
 from pydrake.geometry import AddContactMaterial, HalfSpace, ProximityProperties
 from pydrake.math import RigidTransform, RollPitchYaw, RotationMatrix
@@ -149,8 +149,7 @@ def test_arrival_cop_lands_the_lipm_icp_on_the_desired_one(ix, iy, dx, dy, T):
     foot = box(-0.1, -0.1, 0.1, 0.1)
     icp, desired = np.array([ix, iy]), np.array([ix + dx, iy + dy])
     cop = icp_control_arrival(icp, desired, T, OMEGA0, 1.5, foot)
-    if not foot.buffer(-1e-9).contains(Point(*cop)) or arrival_gain(T, OMEGA0, 1.5) >= 1.5:
-        return
+    assume(foot.buffer(-1e-9).contains(Point(*cop)) and arrival_gain(T, OMEGA0, 1.5) < 1.5)
     landed = cop + (icp - cop) * math.exp(OMEGA0 * T)
     assert landed == pytest.approx(desired, abs=1e-9)
 
