@@ -14,12 +14,14 @@ the stones: recovered = crossed all the same.
         [--gap-max 0.06] [--group-gap-max 0.08] [--offset-max 0.05] [--push-seeds 5]
         [--push-impulse 10] [--push-time 7.0] [--set YAML]... [--out out/stepping_stones_bench]
 
-Writes results.csv (one row per run) to --out and prints the summary. Runs from any
-working directory.
+Writes results.csv (one row per run) to --out and prints the summary; a rerun into the same
+--out with the same ranges, push time and overrides runs only what is not in it yet (runs whose
+process died are listed as not run, and the exit status is 1). Runs from any working directory.
 """
 
 import argparse
 import csv
+import json
 import math
 import pathlib
 import sys
@@ -59,6 +61,23 @@ def _run(case: dict) -> dict:
             "cpu_s": f"{time.process_time() - cpu:.0f}"}
 
 
+#: results.csv's columns, in _run's order.
+FIELDS = ["seed", "push", "crossed", "fell", "fall_time", "stones", "stones_reached", "touchdowns",
+          "overhang_max", "overhangs", "cpu_s"]
+
+
+def finished_rows(path: pathlib.Path) -> list[dict]:
+    """The rows of an earlier run's results.csv (none if there is no such file), with seed,
+    push and crossed as numbers, as _run returns them."""
+    if not path.is_file():
+        return []
+    with open(path, newline="") as f:
+        rows = list(csv.DictReader(f))
+    for r in rows:
+        r["seed"], r["push"], r["crossed"] = int(r["seed"]), float(r["push"]), int(r["crossed"])
+    return rows
+
+
 def main(argv=None) -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--seeds", type=int, default=20)
@@ -83,24 +102,41 @@ def main(argv=None) -> None:
               for s in list(seeds)[:args.push_seeds]]
     out = pathlib.Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    rows = []
-    # Rows are written as they finish, so an interrupted benchmark keeps what it measured; a
-    # case whose process died is reported as such, not lost with the pool.
-    with ProcessPoolExecutor(max_workers=args.workers) as pool, open(out / "results.csv", "w", newline="") as f:
+    # Rows are written as they finish, so an interrupted benchmark keeps what it measured, and
+    # a rerun into the same --out runs only the cases not in its results.csv: a worker that
+    # dies (a segfault inside Drake's geometry code killed one twice on 2026-12-21) breaks the
+    # pool and every case still pending, which are then reported, not counted as run.
+    settings = {"generator": gen, "push_time": args.push_time, "set": args.set}
+    recorded = out / "settings.json"
+    if (out / "results.csv").is_file():
+        if not recorded.is_file() or json.loads(recorded.read_text()) != settings:
+            raise SystemExit(f"{out}: holds the results of a run with other course ranges, push time or "
+                             "overrides; give another --out")
+    recorded.write_text(json.dumps(settings))
+    wanted = {(c["seed"], c["push"]) for c in cases}
+    rows = [r for r in finished_rows(out / "results.csv") if (r["seed"], r["push"]) in wanted]
+    done = {(r["seed"], r["push"]) for r in rows}
+    todo = [c for c in cases if (c["seed"], c["push"]) not in done]
+    if rows:
+        print(f"{len(rows)} runs already in {out / 'results.csv'}; running the other {len(todo)}", flush=True)
+    errors = []
+    with ProcessPoolExecutor(max_workers=args.workers) as pool, open(out / "results.csv", "a", newline="") as f:
         writer = None
-        futures = {pool.submit(_run, case): case for case in cases}
+        futures = {pool.submit(_run, case): case for case in todo}
         for future in as_completed(futures):
             case = futures[future]
             try:
                 row = future.result()
-            except Exception as e:  # noqa: BLE001 -- a dead worker or a crash is a row, not the end
+            except Exception as e:  # noqa: BLE001 -- a dead worker or a crash is this case's error
+                errors.append(f"seed={case['seed']} push={case['push']} {type(e).__name__}")
                 print(f"seed={case['seed']} push={case['push']} ERROR {type(e).__name__}: {e}", flush=True)
                 continue
             rows.append(row)
             print(" ".join(f"{k}={v}" for k, v in row.items() if k != "overhangs"), flush=True)
             if writer is None:
-                writer = csv.DictWriter(f, fieldnames=list(row))
-                writer.writeheader()
+                writer = csv.DictWriter(f, fieldnames=FIELDS)
+                if f.tell() == 0:
+                    writer.writeheader()
             writer.writerow(row)
             f.flush()
     if not rows:
@@ -121,7 +157,10 @@ def main(argv=None) -> None:
               f"{sum(r['crossed'] for r in pushed)}/{len(pushed)}")
     cpu = [float(r["cpu_s"]) for r in rows]
     print(f"  CPU time per run    {min(cpu):.0f}-{max(cpu):.0f} s; wrote {out / 'results.csv'}")
-    if not math.isfinite(sum(cpu)):
+    if errors:
+        print(f"  NOT RUN             {len(errors)} of {len(cases)} runs did not finish ({', '.join(errors)}); "
+              "the figures above leave them out: rerun with the same --out to run them")
+    if errors or not math.isfinite(sum(cpu)):
         raise SystemExit(1)
 
 
