@@ -7,8 +7,8 @@
 # a right touchdown (in loading), so the left step that takes each push is a recovery step
 # from double support. On the true state (`--set 'estimator: {use_ground_truth_state: true}'`)
 # it recovers all three pushes, each with one faster, moved left step, and walks on (19 steps
-# in 17 s); with the estimator in the loop it recovers the first push and falls at 8.78 s, at
-# the second (BUILD_NOTES.md, "Push recovery while walking", second pass of 2026-12-20).
+# in 17 s); with the estimator in the loop it recovers the first two pushes and falls at
+# 11.11 s, before the third (BUILD_NOTES.md, "A single-support CoP timed to the landing").
 name: walk_push
 description: >
   Walk at 0.35 m/s from 1 s; 15 N s pushes to the left at the hips at 3.75, 8.73 and 13.71 s,
