@@ -14,7 +14,8 @@ ROW_100 = "100,0.0,1,0,,21,21,26,0.0000,0.000 0.020,165\n"
 
 
 def _benchmark():
-    spec = importlib.util.spec_from_file_location("stepping_stones_benchmark", ROOT / "benchmarks" / "stepping_stones.py")
+    path = ROOT / "benchmarks" / "stepping_stones.py"
+    spec = importlib.util.spec_from_file_location("stepping_stones_benchmark", path)
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
     return module
