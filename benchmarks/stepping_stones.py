@@ -104,14 +104,14 @@ def main(argv=None) -> None:
     out.mkdir(parents=True, exist_ok=True)
     # Rows are written as they finish, so an interrupted benchmark keeps what it measured, and
     # a rerun into the same --out runs only the cases not in its results.csv: a worker that
-    # dies (a segfault inside Drake's geometry code killed one twice on 2026-12-21) breaks the
-    # pool and every case still pending, which are then reported, not counted as run.
+    # dies (a segfault inside libdrake killed one twice on 2026-12-21) breaks the pool and
+    # every case still pending, which are then reported as not run, not counted.
     settings = {"generator": gen, "push_time": args.push_time, "set": args.set}
     recorded = out / "settings.json"
     if (out / "results.csv").is_file():
         if not recorded.is_file() or json.loads(recorded.read_text()) != settings:
             raise SystemExit(f"{out}: holds the results of a run with other course ranges, push time or "
-                             "overrides; give another --out")
+                             "overrides (or with none recorded); give another --out")
     recorded.write_text(json.dumps(settings))
     wanted = {(c["seed"], c["push"]) for c in cases}
     rows = [r for r in finished_rows(out / "results.csv") if (r["seed"], r["push"]) in wanted]
