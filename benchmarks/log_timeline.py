@@ -1,13 +1,14 @@
 """What a run did, read off its logs: a timeline of the controller state, the legs in stance,
-the true pelvis yaw, each foot's true pose, the ICP (ground truth and estimate) and the
-desired and measured CoP; or, with --swings, one line per swing.
+the true pelvis yaw, each foot's true pose, the ICP (ground truth, estimate and desired), the
+desired and measured CoP and, where logged, the swing's expected time to touchdown; or, with
+--swings, one line per swing.
 
     python benchmarks/log_timeline.py OUT_DIR --start T0 --end T1 [--every DT]
     python benchmarks/log_timeline.py OUT_DIR --swings
 
 OUT_DIR: a `m2v2 simulate` output folder (logs.npz with `plant_state`, `controller_state`,
-`legs_in_stance`, `icp`, `com_true`, `com_velocity_true`, `desired_cop`, `measured_cop`,
-`joint_state`). The feet's poses are the controller plant's forward kinematics of the true
+`legs_in_stance`, `icp`, `desired_icp`, `com_true`, `com_velocity_true`, `desired_cop`,
+`measured_cop`, `joint_state`; `time_to_touchdown` if there). The feet's poses are the controller plant's forward kinematics of the true
 state; the true ICP is com + v / omega with omega = sqrt(g / z_com). --swings lists each
 swing's start (a leg leaving stance while the other stands), the swing leg's knee angle then [rad] and how far
 its foot rose [m] over the next 0.5 s or until the next swing. The readings of falls in
@@ -72,6 +73,9 @@ def main(argv=None) -> None:
     com, vcom, t_com = logs["com_true"], logs["com_velocity_true"], logs.t("com_true")
     cop, t_cop = logs["desired_cop"], logs.t("desired_cop")
     mcop, t_mcop = logs["measured_cop"], logs.t("measured_cop")
+    dicp, t_dicp = logs["desired_icp"], logs.t("desired_icp")
+    # The swing's expected landing (logged since 2026-12-21; older logs lack it).
+    ttd = (logs["time_to_touchdown"], logs.t("time_to_touchdown")) if "time_to_touchdown" in logs.data else None
     end = min(args.end, t_x[-1])
     for t in np.arange(args.start, end + 1e-9, args.every):
         i, j = at(t_x, t), at(t_c, t)
@@ -84,8 +88,12 @@ def main(argv=None) -> None:
         k = at(t_com, t)
         true_icp = com[k][:2] + vcom[k][:2] / math.sqrt(GRAVITY / com[k][2])
         e, c, m = icp[at(t_icp, t)], cop[at(t_cop, t)], mcop[at(t_mcop, t)]
+        d = dicp[at(t_dicp, t)]
         line += (f"icp true ({true_icp[0]:.3f}, {true_icp[1]:.3f}) est ({e[0]:.3f}, {e[1]:.3f}) "
+                 f"desired ({d[0]:.3f}, {d[1]:.3f}) "
                  f"cop desired ({c[0]:.3f}, {c[1]:.3f}) measured ({m[0]:.3f}, {m[1]:.3f})")
+        if ttd is not None:
+            line += f" touchdown in {float(ttd[0][at(ttd[1], t)][0]):.3f} s"
         print(line)
 
 

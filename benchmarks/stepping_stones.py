@@ -61,11 +61,6 @@ def _run(case: dict) -> dict:
             "cpu_s": f"{time.process_time() - cpu:.0f}"}
 
 
-#: results.csv's columns, in _run's order.
-FIELDS = ["seed", "push", "crossed", "fell", "fall_time", "stones", "stones_reached", "touchdowns",
-          "overhang_max", "overhangs", "cpu_s"]
-
-
 def finished_rows(path: pathlib.Path) -> list[dict]:
     """The rows of an earlier run's results.csv (none if there is no such file), with seed,
     push and crossed as numbers, as _run returns them."""
@@ -134,7 +129,7 @@ def main(argv=None) -> None:
             rows.append(row)
             print(" ".join(f"{k}={v}" for k, v in row.items() if k != "overhangs"), flush=True)
             if writer is None:
-                writer = csv.DictWriter(f, fieldnames=FIELDS)
+                writer = csv.DictWriter(f, fieldnames=list(row))
                 if f.tell() == 0:
                     writer.writeheader()
             writer.writerow(row)

@@ -101,7 +101,9 @@ def finish(blocks: CapturePointBlocks, name: str) -> Diagram:
     `controller_state`, `desired_icp`, `steps_taken` (machine); `icp`, `capturability_margin`,
     `capture_region_vertices`, `estimate_valid` (capture region); `desired_cop`,
     `virtual_toe_points`, `leg_support_fractions`, `fz`, `body_torque` (stance);
-    `foot_reference_points`; `step_target`; `swing_foot_desired`, `w_comp` (swing)."""
+    `foot_reference_points`; `step_target`; `swing_foot_desired`, `w_comp`, `time_to_touchdown`
+    (swing: when the timed single-support CoP expects the landing, logged so it can be read
+    against the landing that came)."""
     b = blocks.builder
     total = b.AddNamedSystem("torque_sum", Adder(2, NUM_JOINTS))
     b.Connect(blocks.stance.GetOutputPort("stance_torque"), total.get_input_port(0))
@@ -112,7 +114,7 @@ def finish(blocks: CapturePointBlocks, name: str) -> Diagram:
                blocks.stance: ("desired_cop", "virtual_toe_points", "leg_support_fractions", "fz", "body_torque"),
                blocks.geometry: ("foot_reference_points",),
                blocks.footstep: ("step_target",),
-               blocks.swing: ("swing_foot_desired", "w_comp")}
+               blocks.swing: ("swing_foot_desired", "w_comp", "time_to_touchdown")}
     for system, names in exports.items():
         for port in names:
             b.ExportOutput(system.GetOutputPort(port), port)
