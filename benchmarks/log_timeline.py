@@ -8,11 +8,12 @@ desired and measured CoP and, where logged, the swing's expected time to touchdo
 
 OUT_DIR: a `m2v2 simulate` output folder (logs.npz with `plant_state`, `controller_state`,
 `legs_in_stance`, `icp`, `desired_icp`, `com_true`, `com_velocity_true`, `desired_cop`,
-`measured_cop`, `joint_state`; `time_to_touchdown` if there). The feet's poses are the controller plant's forward kinematics of the true
-state; the true ICP is com + v / omega with omega = sqrt(g / z_com). --swings lists each
-swing's start (a leg leaving stance while the other stands), the swing leg's knee angle then [rad] and how far
-its foot rose [m] over the next 0.5 s or until the next swing. The readings of falls in
-BUILD_NOTES.md (the walking Monte Carlo's cases, the stepping-stone courses) come from here.
+`measured_cop`, `joint_state`; `time_to_touchdown` if there). The feet's poses are the
+controller plant's forward kinematics of the true state; the true ICP is com + v / omega with
+omega = sqrt(g / z_com). --swings lists each swing's start (a leg leaving stance while the
+other stands), the swing leg's knee angle then [rad] and how far its foot rose [m] over the
+next 0.5 s or until the next swing. The readings of falls in BUILD_NOTES.md (the walking
+Monte Carlo's cases, the stepping-stone courses) come from here.
 """
 
 import argparse
