@@ -102,6 +102,103 @@ def bang_zero_bang_time(p: np.ndarray, v: np.ndarray, target: np.ndarray, a_max:
     return _rest_to_rest_time(d, (vx * gx + vy * gy) / d, a_max, v_max)
 
 
+def _axis_rest_time(g: float, v: float, a: float, v_max: float, passing: bool) -> float:
+    """The time [s] one axis takes to come to rest `g` [m] away (signed), moving at v [m/s],
+    at acceleration a and speed v_max. An axis moving toward the target faster than it can
+    stop there brakes until it gets there, where _axis_step stops it (passing False: the
+    time it takes), or stops past it and comes back (passing True: a time that never shrinks
+    as a does, which the split's bisection needs; the snap's does). With no acceleration
+    left (a or v_max 0) only an axis with nothing to do takes no time."""
+    if a < 1e-12 or v_max < 1e-12:
+        return 0.0 if abs(g) < 1e-9 and abs(v) < 1e-9 else math.inf
+    d = abs(g)
+    u = v if g >= 0.0 else -v
+    if d < 1e-9:   # on it: _axis_step keeps it there
+        return 0.0
+    if passing and u > 0.0 and u * u > 2.0 * a * d:
+        return u / a + _rest_to_rest_time(u * u / (2.0 * a) - d, 0.0, a, v_max)
+    return _rest_to_rest_time(d, u, a, v_max)
+
+
+def synchronized_split(g: tuple[float, float], v: tuple[float, float], a_max: float, v_max: float,
+                       iterations: int = 10) -> tuple[float, float, float]:
+    """How synchronized_step shares the limits between x and y: (cos theta, sin theta, T).
+
+    x gets a_max cos theta and v_max cos theta, y the sines (so the acceleration vector and
+    the velocity stay within a_max and v_max), and theta in [0, pi/2] is found by bisection
+    so that both axes come to rest at the target in the same time (each axis's time, its
+    overshoot counted, grows as its share shrinks, so there is one crossing); T [s] is the
+    later axis's time as _axis_step takes it (a tick past the target it stops there). From rest this is the straight
+    line's profile; g (2,) [m] is the target minus the reference, v (2,) [m/s] its rate."""
+    gx, gy = g
+    vx, vy = v
+    lo, hi = 0.0, 0.5 * math.pi
+    for _ in range(iterations):
+        mid = 0.5 * (lo + hi)
+        c, s = math.cos(mid), math.sin(mid)
+        if _axis_rest_time(gx, vx, a_max * c, v_max * c, True) < _axis_rest_time(gy, vy, a_max * s, v_max * s, True):
+            lo = mid   # x has time to spare: y gets more
+        else:
+            hi = mid
+    # Of the bracket's two ends, the shares under which the later axis is sooner (an axis
+    # with almost nothing to do needs a share finer than the bracket: at its lower end it
+    # would be the slower one).
+    best = None
+    for theta in (lo, hi):
+        c, s = math.cos(theta), math.sin(theta)
+        later = max(_axis_rest_time(gx, vx, a_max * c, v_max * c, True),
+                    _axis_rest_time(gy, vy, a_max * s, v_max * s, True))
+        if best is None or later < best[0]:
+            best = (later, c, s)
+    _, c, s = best
+    return c, s, max(_axis_rest_time(gx, vx, a_max * c, v_max * c, False),
+                     _axis_rest_time(gy, vy, a_max * s, v_max * s, False))
+
+
+def _axis_step(p: float, v: float, target: float, dt: float, a: float, v_max: float) -> tuple[float, float, float]:
+    """bang_zero_bang_step on one axis: (p, v, a) after dt."""
+    g = target - p
+    d = abs(g)
+    if d < 1e-9:   # on it: stays (as it would had it passed it in this tick, below)
+        return target, 0.0, min(max(-v / dt, -a), a)
+    sign = 1.0 if g > 0.0 else -1.0
+    acc = min(max((sign * min(v_max, math.sqrt(2.0 * a * d)) - v) / dt, -a), a)
+    nv = v + acc * dt
+    np_ = p + 0.5 * (v + nv) * dt
+    r = target - np_
+    # Passed it in this tick: on it. (bang_zero_bang_step's test, |r| < |v_new| dt, misses a
+    # reference that brakes through the target: it moved 0.5 (v + v_new) dt, and the
+    # reference rode on past and came back, up to ~70 ms later.)
+    if r * sign < 0.0 and abs(r) < abs(np_ - p):
+        return target, 0.0, acc
+    return np_, nv, acc
+
+
+def synchronized_step(p: np.ndarray, v: np.ndarray, target: np.ndarray, dt: float, a_max: float,
+                      v_max: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
+    """One tick of the horizontal trajectory generator with one bang-zero-bang profile per
+    axis, their limits shared so that both axes arrive together (synchronized_split):
+    returns (p, v, a) after dt, as bang_zero_bang_step, and the time [s] still left to come
+    to rest on the target as it is now (at this tick's shares; re-shared every tick, the
+    reference can arrive sooner: tests/control/test_swing_controller.py).
+
+    Why not bang_zero_bang_step's one acceleration vector toward the target: when the target
+    jumps sideways under a fast reference (a recovery step re-aimed 0.2 s before its landing),
+    that vector is spent turning the velocity while the speed along the line still follows
+    the braking curve of the whole acceleration, and the reference circles the target: in a
+    walking push (70 % of the swing, 16 N s outward) it came no closer than 3 cm in 0.3 s,
+    the foot hovered while the landing slope rose with the distance left, and the swing landed
+    0.1 s late (BUILD_NOTES.md, "The recovery swing that circles its target"). Per axis, each
+    profile stops on its own coordinate, so a still target is reached without circling."""
+    px, py = float(p[0]), float(p[1])
+    vx, vy = float(v[0]), float(v[1])
+    tx, ty = float(target[0]), float(target[1])
+    c, s, time_left = synchronized_split((tx - px, ty - py), (vx, vy), a_max, v_max)
+    x, nvx, ax = _axis_step(px, vx, tx, dt, a_max * c, v_max * c)
+    y, nvy, ay = _axis_step(py, vy, ty, dt, a_max * s, v_max * s)
+    return np.array([x, y]), np.array([nvx, nvy]), np.array([ax, ay]), max(time_left - dt, 0.0)
+
+
 def swing_height(start_xy: np.ndarray, p_xy: np.ndarray, target_xy: np.ndarray, start_z: float,
                  cruise_z: float, takeoff_slope: float, landing_slope: float,
                  landing_z: float) -> float:
@@ -256,6 +353,12 @@ class SwingParams:
     swing torques and W_comp. Unscaled, a swing target thrown about by a noisy capture
     region (the estimator run of walk_push.yaml) put +-1000 N m into W_comp's pitch every
     few ticks, which the stance leg's saturated joints could not deliver either.
+    synchronized_axes: the horizontal reference runs one bang-zero-bang profile per axis,
+    arriving together (synchronized_step), instead of one acceleration vector toward the
+    target (bang_zero_bang_step). From rest to a still target the two are the same straight
+    line; they differ when the target moves under a moving reference, where the single vector
+    can circle the target (synchronized_step's docstring). Walking turns it on; the balancing
+    task's measured results are on the single vector.
     """
 
     max_acceleration: float = 6.0
@@ -274,6 +377,7 @@ class SwingParams:
     pre_swing_hip_torque: float = -8.0
     max_reach: float = 0.0
     feasible_feedforward: bool = False
+    synchronized_axes: bool = False
 
     def validate(self, where: str = "swing") -> None:
         """Raises ValueError naming the bad field by its YAML path."""
@@ -440,7 +544,8 @@ class SwingController(LeafSystem):
       controller; `swing_foot_desired` (3, desired ankle position [m]) and
       `trajectory_done` (1) for the state machine; `time_to_touchdown` (1) [s]: while
       stepping, how long the reference still takes to come to rest on the step target as it
-      is now (bang_zero_bang_time at this step's limits), for the stance controller's
+      is now (at this step's limits: synchronized_step's time, or bang_zero_bang_time on the
+      single vector), for the stance controller's
       single-support CoP (StanceParams.single_support_arrival); NaN when not stepping.
     Holding, the lifted foot keeps its lift-off x-y at the cruise height; stepping, a
     bang-zero-bang reference runs from wherever the reference is to the (moving) target while
@@ -567,12 +672,14 @@ class SwingController(LeafSystem):
             target = self._target.Eval(context)
             target_xy, yaw = target[:2], target[2]
             scale = self._step_speed_scale(context)
-            pos, vel, acc = bang_zero_bang_step(ref_p, ref_v, target_xy, self._dt,
-                                                scale * p.max_acceleration, scale * p.max_velocity)
+            a_max, v_max = scale * p.max_acceleration, scale * p.max_velocity
+            if p.synchronized_axes:
+                pos, vel, acc, time_left = synchronized_step(ref_p, ref_v, target_xy, self._dt, a_max, v_max)
+            else:
+                pos, vel, acc = bang_zero_bang_step(ref_p, ref_v, target_xy, self._dt, a_max, v_max)
+                time_left = bang_zero_bang_time(pos, vel, target_xy, a_max, v_max)
             z_sole = swing_height(start_xy, pos, target_xy, z0, p.cruise_height,
                                   p.takeoff_slope, p.landing_slope, p.landing_height)
-            time_left = bang_zero_bang_time(pos, vel, target_xy, scale * p.max_acceleration,
-                                            scale * p.max_velocity)
         R_des = interpolate_orientation(R0, z_rotation(yaw), s)
         z_prev = desired_prev[2] if previous_mode != SwingMode.NONE else z_sole + SOLE_DEPTH
         stretched = None

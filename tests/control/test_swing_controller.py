@@ -4,7 +4,7 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import given
+from hypothesis import given, settings
 from hypothesis import strategies as st
 from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.multibody.tree import MultibodyForces
@@ -25,6 +25,8 @@ from m2v2.control.swing_controller import (
     static_wrench_of,
     swing_height,
     swing_inverse_dynamics,
+    synchronized_split,
+    synchronized_step,
     within_reach,
 )
 from m2v2.model import Posture, joint_position_indices, standing_state
@@ -96,6 +98,91 @@ def test_bang_zero_bang_time_is_the_generators(d, heading, a_max, v_max):
     for at, t in predicted:
         if (k - at) * DT > 0.15:
             assert t == pytest.approx((k - at) * DT, rel=0.1, abs=0.08)
+
+
+def _run_synchronized(p, v, target, a_max, v_max, seconds=1.5):
+    """synchronized_step's reference, tick by tick, until it has been at rest on `target`
+    for 10 ticks or `seconds` have passed: (path, accelerations, predicted times left)."""
+    path, accel, times, resting = [], [], [], 0
+    for _ in range(int(seconds / DT)):
+        p, v, a, left = synchronized_step(p, v, target, DT, a_max, v_max)
+        path.append(p.copy())
+        accel.append(a.copy())
+        times.append(left)
+        resting = resting + 1 if np.array_equal(p, target) and not v.any() else 0
+        if resting >= 10:
+            break
+    return np.array(path), np.array(accel), np.array(times)
+
+
+@settings(deadline=None)   # ~1000 ticks of two generators an example
+@given(st.floats(0.05, 0.9), st.floats(-math.pi, math.pi), st.floats(3.0, 24.0), st.floats(0.8, 2.4))
+def test_synchronized_step_from_rest_is_the_straight_line(d, heading, a_max, v_max):
+    """From rest to a still target the per-axis profiles, sharing the limits, are the single
+    vector's straight line: within 1 mm of the segment, never back or past the target,
+    arriving when the continuous profile does and the time left it predicts at the start
+    that arrival, each within 5 % or 30 ms (the discrete reference snaps onto the target the
+    tick it passes it), and never later than the single vector (which can brake through
+    the target and come back)."""
+    target = d * np.array([math.cos(heading), math.sin(heading)])
+    path, accel, times = _run_synchronized(np.zeros(2), np.zeros(2), target, a_max, v_max)
+    reference, _ = _run(lambda t: target, a_max, v_max, seconds=1.5)
+    assert np.array_equal(path[-1], target)
+    along = path @ (target / d)
+    across = np.abs(path @ np.array([-target[1], target[0]]) / d)
+    assert across.max() < 1e-3 and np.all(np.diff(along) >= -1e-12) and along.max() <= d + 1e-9
+    arrived = [int(np.argmax(np.linalg.norm(x - target, axis=1) < 1e-6)) for x in (path, reference)]
+    profile = bang_zero_bang_time(np.zeros(2), np.zeros(2), target, a_max, v_max)
+    assert arrived[0] * DT == pytest.approx(profile, rel=0.05, abs=0.03)
+    assert arrived[0] <= arrived[1] + 1   # never later than the single vector
+    assert times[0] == pytest.approx(arrived[0] * DT, rel=0.05, abs=0.03)   # the time left it predicts
+    assert np.all(np.linalg.norm(accel, axis=1) <= a_max * (1 + 1e-9))
+    # The shares move a little as the reference goes: an axis above its new share slows to it.
+    assert np.max(np.linalg.norm(np.diff(path, axis=0), axis=1)) / DT <= v_max * (1 + 1e-3)
+
+
+def test_synchronized_step_does_not_circle_a_target_moved_under_it():
+    """A recovery step re-aimed under a fast reference (the walking push at 70 % of the swing,
+    16 N s outward, scale 2: 12 m/s^2, 2.4 m/s): moving +x at 1.2 m/s, the target jumps to
+    12.6 cm ahead and 26.3 cm to the side. The single vector circles it; per axis, the reference comes to rest on it,
+    each coordinate without passing it, and the time it predicts (for the shares of the first
+    tick; re-shared each tick it arrives a little sooner) is within 10 % of the time it takes."""
+    v0, target = np.array([1.2, 0.0]), np.array([0.126, 0.263])
+    path, accel, times = _run_synchronized(np.zeros(2), v0, target, 12.0, 2.4, seconds=0.6)
+    arrived = int(np.argmax(np.linalg.norm(path - target, axis=1) < 1e-6))
+    assert 0 < arrived and np.all(np.linalg.norm(path[arrived:] - target, axis=1) < 1e-6)
+    assert path[:, 0].max() <= target[0] + 1e-9 and path[:, 1].max() <= target[1] + 1e-9
+    assert np.all(np.linalg.norm(accel, axis=1) <= 12.0 * (1 + 1e-9))
+    assert times[0] == pytest.approx((arrived + 1) * DT, rel=0.1)
+    p, v, single = np.zeros(2), v0.copy(), []
+    for _ in range(800):
+        p, v, _ = bang_zero_bang_step(p, v, target, DT, 12.0, 2.4)
+        single.append(p.copy())
+    single = np.array(single)
+    # The single vector passes the target by more than 2 cm on both axes, swings back and
+    # arrives more than 0.1 s later (measured: 2.4 and 3.8 cm, 439 against 289 ms).
+    assert np.all(single.max(axis=0) > target + 0.02)
+    assert int(np.argmax(np.linalg.norm(single - target, axis=1) < 1e-6)) - arrived > 100
+
+
+@settings(deadline=None)
+@given(st.floats(-0.5, 0.5), st.floats(-0.5, 0.5), st.floats(-1.5, 1.5), st.floats(-1.5, 1.5))
+def test_synchronized_split_shares_the_limits_and_predicts_the_arrival(gx, gy, vx, vy):
+    """The split keeps the acceleration and speed limits (cos^2 + sin^2 = 1), and from any
+    reference state the time it predicts is never more than 30 ms short of the time the
+    per-axis reference takes to come to rest on a still target. It can be long: it holds
+    the first tick's shares, while the reference is re-shared every tick and an axis that
+    is done hands its share to the other (600 random states, 12 m/s^2, 2.4 m/s: at most
+    19 ms short, up to 0.24 s long where one axis must stop and come back while the other
+    is all but there). From rest it is the straight line's (the straight-line test)."""
+    c, s, predicted = synchronized_split((gx, gy), (vx, vy), 12.0, 2.4)
+    assert c >= 0.0 and s >= 0.0 and c * c + s * s == pytest.approx(1.0)
+    target = np.array([gx, gy])
+    path, _, _ = _run_synchronized(np.zeros(2), np.array([vx, vy]), target, 12.0, 2.4, seconds=2.0)
+    at_rest = np.linalg.norm(path - target, axis=1) < 1e-6
+    assert at_rest[-1]
+    arrived = (int(np.argmax(at_rest)) + 1) * DT if not at_rest[0] else 0.0
+    assert predicted >= arrived - 0.03
 
 
 def test_height_profile_and_quintic():

@@ -32,9 +32,13 @@ def _walking_swing() -> SwingParams:
     # is bounded by the loop delay). The IK starts each tick from a knee bent at least 0.1 rad:
     # the rear leg is straight at lift-off, and started there the swing of a robot off its
     # model dragged its foot and the walk fell, in 4 of the Monte Carlo's 49 cases and on a
-    # wider stone course (BUILD_NOTES.md, "The swing's knee floor").
+    # wider stone course (BUILD_NOTES.md, "The swing's knee floor"). The reference runs one
+    # profile per axis: a recovery step re-aimed late circled its target on the single
+    # acceleration vector and landed 0.1 s late (BUILD_NOTES.md, "The recovery swing that
+    # circles its target").
     return SwingParams(kp=[100.0, 1000.0, 1500.0, 1500.0, 15.0, 15.0],
-                       kd=[1.0, 20.0, 40.0, 20.0, 0.15, 0.15], ik_knee_floor=0.1)
+                       kd=[1.0, 20.0, 40.0, 20.0, 0.15, 0.15], ik_knee_floor=0.1,
+                       synchronized_axes=True)
 
 
 def recovery_acceleration(params: "WalkingController") -> float:
