@@ -106,9 +106,10 @@ def _axis_rest_time(g: float, v: float, a: float, v_max: float, passing: bool) -
     """The time [s] one axis takes to come to rest `g` [m] away (signed), moving at v [m/s],
     at acceleration a and speed v_max. An axis moving toward the target faster than it can
     stop there brakes until it gets there, where _axis_step stops it (passing False: the
-    time it takes), or stops past it and comes back (passing True: a time that never shrinks
-    as a does, which the split's bisection needs; the snap's does). With no acceleration
-    left (a or v_max 0) only an axis with nothing to do takes no time."""
+    time it takes), or is counted as stopping past it and coming back (passing True: a time
+    that never shrinks as a shrinks, which the split's bisection needs; braking less, the
+    snapping axis gets there sooner). An axis on its target stays there. With no
+    acceleration left (a or v_max 0) only an axis with nothing to do takes no time."""
     if a < 1e-12 or v_max < 1e-12:
         return 0.0 if abs(g) < 1e-9 and abs(v) < 1e-9 else math.inf
     d = abs(g)
@@ -128,8 +129,9 @@ def synchronized_split(g: tuple[float, float], v: tuple[float, float], a_max: fl
     the velocity stay within a_max and v_max), and theta in [0, pi/2] is found by bisection
     so that both axes come to rest at the target in the same time (each axis's time, its
     overshoot counted, grows as its share shrinks, so there is one crossing); T [s] is the
-    later axis's time as _axis_step takes it (a tick past the target it stops there). From rest this is the straight
-    line's profile; g (2,) [m] is the target minus the reference, v (2,) [m/s] its rate."""
+    later axis's time as _axis_step takes it (it stops on the target the tick it passes
+    it). From rest this is the straight line's profile. g (2,) [m] is the target minus the
+    reference, v (2,) [m/s] the reference's rate."""
     gx, gy = g
     vx, vy = v
     lo, hi = 0.0, 0.5 * math.pi
