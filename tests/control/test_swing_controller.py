@@ -144,9 +144,10 @@ def test_synchronized_step_from_rest_is_the_straight_line(d, heading, a_max, v_m
 def test_synchronized_step_does_not_circle_a_target_moved_under_it():
     """A recovery step re-aimed under a fast reference (the walking push at 70 % of the swing,
     16 N s outward, scale 2: 12 m/s^2, 2.4 m/s): moving +x at 1.2 m/s, the target jumps to
-    12.6 cm ahead and 26.3 cm to the side. The single vector circles it; per axis, the reference comes to rest on it,
-    each coordinate without passing it, and the time it predicts (for the shares of the first
-    tick; re-shared each tick it arrives a little sooner) is within 10 % of the time it takes."""
+    12.6 cm ahead and 26.3 cm to the side. The single vector circles it; per axis, the
+    reference comes to rest on it, each coordinate without passing it, and the time it
+    predicts (for the shares of the first tick; re-shared each tick it arrives a little
+    sooner) is within 10 % of the time it takes."""
     v0, target = np.array([1.2, 0.0]), np.array([0.126, 0.263])
     path, accel, times = _run_synchronized(np.zeros(2), v0, target, 12.0, 2.4, seconds=0.6)
     arrived = int(np.argmax(np.linalg.norm(path - target, axis=1) < 1e-6))
