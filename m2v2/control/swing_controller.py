@@ -125,13 +125,15 @@ def synchronized_split(g: tuple[float, float], v: tuple[float, float], a_max: fl
                        iterations: int = 10) -> tuple[float, float, float]:
     """How synchronized_step shares the limits between x and y: (cos theta, sin theta, T).
 
-    x gets a_max cos theta and v_max cos theta, y the sines (so the acceleration vector and
-    the velocity stay within a_max and v_max), and theta in [0, pi/2] is found by bisection
-    so that both axes come to rest at the target in the same time (each axis's time, its
-    overshoot counted, grows as its share shrinks, so there is one crossing); T [s] is the
-    later axis's time as _axis_step takes it (it stops on the target the tick it passes
-    it). From rest this is the straight line's profile. g (2,) [m] is the target minus the
-    reference, v (2,) [m/s] the reference's rate."""
+    x gets a_max cos theta [m/s^2] and v_max cos theta [m/s], y the sines (so the commanded
+    acceleration stays within a_max and the cruise within v_max), and theta in [0, pi/2] is
+    found by `iterations` bisection steps so that both axes come to rest at the target in the
+    same time. The bisection assumes each axis's time, its overshoot counted, grows as its
+    share shrinks; an axis faster than its shrunken v_max share breaks that (BUILD_NOTES.md,
+    "The recovery swing that circles its target", known defects). T [s] is the later axis's
+    time as _axis_step takes it (it stops on the target the tick it passes it). From rest
+    this is the straight line's profile. g (2,) [m] is the target minus the reference, v (2,)
+    [m/s] the reference's rate."""
     gx, gy = g
     vx, vy = v
     lo, hi = 0.0, 0.5 * math.pi
@@ -158,7 +160,10 @@ def synchronized_split(g: tuple[float, float], v: tuple[float, float], a_max: fl
 
 
 def _axis_step(p: float, v: float, target: float, dt: float, a: float, v_max: float) -> tuple[float, float, float]:
-    """bang_zero_bang_step on one axis: (p, v, a) after dt."""
+    """bang_zero_bang_step on one axis, p, target [m], v [m/s], a [m/s^2], v_max [m/s], dt [s]:
+    (p, v, a) after dt. The tick it passes the target it is put on it at rest, a velocity step
+    the returned a does not show (BUILD_NOTES.md, "The recovery swing that circles its
+    target", known defects)."""
     g = target - p
     d = abs(g)
     if d < 1e-9:   # on it: stays (as it would had it passed it in this tick, below)
