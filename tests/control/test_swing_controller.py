@@ -172,10 +172,9 @@ def test_synchronized_split_time_is_never_short_of_the_arrival(gx, gy, vx, vy):
     """From any reference state the time the split predicts is never more than 30 ms short
     of the time the per-axis reference takes to come to rest on a still target. It can be
     long: it holds the first tick's shares, while the reference is re-shared every tick and
-    an axis that is done hands its share to the other (offline, 600 random states, 12 m/s^2,
-    2.4 m/s: at most 19 ms short, up to 0.24 s long where one axis must stop and come back
-    while the other is all but there; the long side is not asserted here). From rest it is
-    the straight line's (the straight-line test)."""
+    an axis that is done hands its share to the other (`python benchmarks/swing_generator.py`:
+    22 ms short to 90 ms long over 600 random states at 12 m/s^2, 2.4 m/s; the long side is
+    not asserted here). From rest it is the straight line's (the straight-line test)."""
     _, _, predicted = synchronized_split((gx, gy), (vx, vy), 12.0, 2.4)
     target = np.array([gx, gy])
     path, _, _ = _run_synchronized(np.zeros(2), np.array([vx, vy]), target, 12.0, 2.4, seconds=2.0)

@@ -1,0 +1,126 @@
+"""The walking swing's horizontal reference, offline: the single acceleration vector
+(`bang_zero_bang_step`) against one profile per axis (`synchronized_step`).
+
+Prints, for BUILD_NOTES.md ("The recovery swing that circles its target"):
+- with OUT: the run's logged step targets replayed through both generators from the logged
+  reference at --start (1 ms ticks, the recovery step's limits): closest approach, arrival;
+- over random reference states (seeded): how far the per-axis time to touchdown is from the
+  time the reference takes, and the velocity step where an axis reaches its coordinate;
+- from rest, the velocity step at arrival; how often one axis's time rises with its share
+  (the bisection's assumption); the split's time against the best on a grid of shares;
+- the cost of a call of each generator (timeit).
+
+    python benchmarks/swing_generator.py [OUT --start 4.296 --end 4.72] [--seed 0]
+"""
+
+import argparse
+import math
+import pathlib
+import sys
+import timeit
+
+import numpy as np
+
+ROOT = pathlib.Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT))  # runnable from any working directory, installed or not
+
+from m2v2.control.swing_controller import (  # noqa: E402
+    _axis_rest_time,
+    bang_zero_bang_step,
+    bang_zero_bang_time,
+    synchronized_split,
+    synchronized_step,
+)
+
+DT, A, V = 0.001, 12.0, 2.4   # the walking recovery step: twice SwingParams' 6 m/s^2, 1.2 m/s
+
+
+def _per_axis(p, v, target, a=A, vm=V, ticks=3000):
+    """Ticks to rest on a still target, and the largest velocity step where an axis stopped."""
+    jump = 0.0
+    for k in range(ticks):
+        p2, v2, _, _ = synchronized_step(p, v, target, DT, a, vm)
+        jump = max(jump, float(np.max(np.where((v2 == 0) & (v != 0), np.abs(v), 0.0))))
+        p, v = p2, v2
+        if np.array_equal(p, target) and not v.any():
+            return k + 1, jump
+    return ticks, jump
+
+
+def replay(out: pathlib.Path, start: float, end: float) -> None:
+    d = np.load(out / "logs.npz")
+    tt, targets, desired = d["step_target__t"], d["step_target"], d["swing_foot_desired"]
+    i = int(np.searchsorted(tt, start))
+    p0 = desired[i, :2].copy()
+    v0 = (desired[i, :2] - desired[i - 1, :2]) / (tt[i] - tt[i - 1])
+    for name in ("single vector", "per axis"):
+        p, v, t, rows = p0.copy(), v0.copy(), float(tt[i]), []
+        while t < end:
+            j = min(int(np.searchsorted(tt, t)), len(tt) - 1)
+            target = targets[j, :2] if np.all(np.isfinite(targets[j, :2])) else targets[j - 1, :2]
+            if name == "single vector":
+                p, v, _ = bang_zero_bang_step(p, v, target, DT, A, V)
+            else:
+                p, v, _, _ = synchronized_step(p, v, target, DT, A, V)
+            t += DT
+            if np.all(np.isfinite(target)):   # (the step's end: no target logged)
+                rows.append((t, float(np.linalg.norm(target - p))))
+        rows = np.array(rows)
+        k = int(np.argmin(rows[:, 1]))
+        arrived = rows[rows[:, 1] < 1e-6]
+        print(f"  replay {name:13s}: closest {100 * rows[k, 1]:.1f} cm at {rows[k, 0]:.3f} s; "
+              + (f"at rest on the target from {arrived[0, 0]:.3f} s" if len(arrived) else "never on the target"))
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("out", nargs="?", type=pathlib.Path, help="a `m2v2 simulate` output folder")
+    parser.add_argument("--start", type=float, default=4.296)
+    parser.add_argument("--end", type=float, default=4.72)
+    parser.add_argument("--seed", type=int, default=0)
+    args = parser.parse_args()
+    rng = np.random.default_rng(args.seed)
+    if args.out is not None:
+        replay(args.out, args.start, args.end)
+
+    errors, jumps = [], []
+    for _ in range(600):
+        g, v = rng.uniform(-0.5, 0.5, 2), rng.uniform(-1.5, 1.5, 2)
+        ticks, jump = _per_axis(np.zeros(2), v, g)
+        errors.append(synchronized_split(tuple(g), tuple(v), A, V)[2] - ticks * DT)
+        jumps.append(jump)
+    print(f"  600 random states (|g| <= 0.5 m, |v| <= 1.5 m/s): predicted time {1000 * min(errors):+.0f} to "
+          f"{1000 * max(errors):+.0f} ms of the time taken; velocity step at an axis's arrival up to "
+          f"{max(jumps):.2f} m/s")
+    v_case = _per_axis(np.zeros(2), np.array([1.2, 0.0]), np.array([0.126, 0.263]))[1]
+    rest = 0.0
+    for _ in range(100):
+        h = rng.choice([0.0, math.pi]) + rng.uniform(-0.3, 0.3)
+        target = rng.uniform(0.05, 0.9) * np.array([math.cos(h), math.sin(h)])
+        rest = max(rest, _per_axis(np.zeros(2), np.zeros(2), target, rng.uniform(3, 24), rng.uniform(0.8, 2.4))[1])
+    print(f"  velocity step at arrival: {v_case:.2f} m/s in the moved-target test case; up to {rest:.2f} m/s "
+          "from rest (100 targets within 0.3 rad of the x axis, 3-24 m/s^2)")
+
+    shares, rising = np.linspace(0.02, 1.0, 50), 0
+    for _ in range(1000):
+        g, v = rng.uniform(-0.5, 0.5), rng.uniform(-2.0, 2.0)
+        times = [_axis_rest_time(g, v, A * c, V * c, True) for c in shares]
+        rising += any(b > a + 1e-9 for a, b in zip(times, times[1:]))   # time rises with the share
+    worst, grid = 0.0, np.linspace(0.0, 0.5 * math.pi, 2001)
+    for _ in range(1000):
+        g, v = tuple(rng.uniform(-0.5, 0.5, 2)), tuple(rng.uniform(-1.5, 1.5, 2))
+        best = min(max(_axis_rest_time(g[0], v[0], A * math.cos(t), V * math.cos(t), False),
+                       _axis_rest_time(g[1], v[1], A * math.sin(t), V * math.sin(t), False)) for t in grid)
+        worst = max(worst, synchronized_split(g, v, A, V)[2] - best)
+    print(f"  one axis's time rises with its share in {100 * rising / 1000:.0f} % of 1000 states (|v| <= 2 m/s); "
+          f"the split's time up to {1000 * worst:.0f} ms above the best of 2001 shares (1000 states)")
+
+    p, v, t = np.array([1.19, 0.09]), np.array([1.2, 0.0]), np.array([1.316, 0.356])
+    per = min(timeit.repeat(lambda: synchronized_step(p, v, t, DT, A, V), number=3000, repeat=5)) / 3000
+    single = min(timeit.repeat(lambda: (bang_zero_bang_step(p, v, t, DT, A, V), bang_zero_bang_time(p, v, t, A, V)),
+                               number=3000, repeat=5)) / 3000
+    print(f"  cost a call: per axis {1e6 * per:.1f} us, single vector (step and time) {1e6 * single:.1f} us")
+
+
+if __name__ == "__main__":
+    main()
