@@ -5,9 +5,11 @@ Prints, for BUILD_NOTES.md ("The recovery swing that circles its target"):
 - with OUT: the run's logged step targets replayed through both generators from the logged
   reference at --start (1 ms ticks, the recovery step's limits): closest approach, arrival;
 - over random reference states (seeded): how far the per-axis time to touchdown is from the
-  time the reference takes, and the velocity step where an axis reaches its coordinate;
-- from rest, the velocity step at arrival; how often one axis's time rises with its share
-  (the bisection's assumption); the split's time against the best on a grid of shares;
+  time the reference takes, and the largest rate change not explained by the returned
+  acceleration (a velocity step the joint PD would see);
+- from rest, the same velocity step; how often one axis's time rises with its share above
+  its least share (the bisection's assumption); the split's time against the best on a grid
+  of shares (which may lie below an axis's least share);
 - the cost of a call of each generator (timeit).
 
     python benchmarks/swing_generator.py [OUT --start 4.296 --end 4.72] [--seed 0]
@@ -25,6 +27,7 @@ ROOT = pathlib.Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))  # runnable from any working directory, installed or not
 
 from m2v2.control.swing_controller import (  # noqa: E402
+    _axis_min_share,
     _axis_rest_time,
     bang_zero_bang_step,
     bang_zero_bang_time,
@@ -36,11 +39,12 @@ DT, A, V = 0.001, 12.0, 2.4   # the walking recovery step: twice SwingParams' 6 
 
 
 def _per_axis(p, v, target, a=A, vm=V, ticks=3000):
-    """Ticks to rest on a still target, and the largest velocity step where an axis stopped."""
+    """Ticks to rest on a still target, and the largest rate change [m/s] the returned
+    acceleration does not explain."""
     jump = 0.0
     for k in range(ticks):
-        p2, v2, _, _ = synchronized_step(p, v, target, DT, a, vm)
-        jump = max(jump, float(np.max(np.where((v2 == 0) & (v != 0), np.abs(v), 0.0))))
+        p2, v2, acc, _ = synchronized_step(p, v, target, DT, a, vm)
+        jump = max(jump, float(np.max(np.abs(v2 - v - acc * DT))))
         p, v = p2, v2
         if np.array_equal(p, target) and not v.any():
             return k + 1, jump
@@ -90,30 +94,32 @@ def main() -> None:
         errors.append(synchronized_split(tuple(g), tuple(v), A, V)[2] - ticks * DT)
         jumps.append(jump)
     print(f"  600 random states (|g| <= 0.5 m, |v| <= 1.5 m/s): predicted time {1000 * min(errors):+.0f} to "
-          f"{1000 * max(errors):+.0f} ms of the time taken; velocity step at an axis's arrival up to "
-          f"{max(jumps):.2f} m/s")
+          f"{1000 * max(errors):+.0f} ms of the time taken; velocity step not in the acceleration up to "
+          f"{max(jumps):.1g} m/s")
     v_case = _per_axis(np.zeros(2), np.array([1.2, 0.0]), np.array([0.126, 0.263]))[1]
     rest = 0.0
     for _ in range(100):
         h = rng.choice([0.0, math.pi]) + rng.uniform(-0.3, 0.3)
         target = rng.uniform(0.05, 0.9) * np.array([math.cos(h), math.sin(h)])
         rest = max(rest, _per_axis(np.zeros(2), np.zeros(2), target, rng.uniform(3, 24), rng.uniform(0.8, 2.4))[1])
-    print(f"  velocity step at arrival: {v_case:.2f} m/s in the moved-target test case; up to {rest:.2f} m/s "
-          "from rest (100 targets within 0.3 rad of the x axis, 3-24 m/s^2)")
+    print(f"  velocity step not in the acceleration: {v_case:.1g} m/s in the moved-target test case; "
+          f"up to {rest:.1g} m/s from rest (100 targets within 0.3 rad of the x axis, 3-24 m/s^2)")
 
     shares, rising = np.linspace(0.02, 1.0, 50), 0
     for _ in range(1000):
         g, v = rng.uniform(-0.5, 0.5), rng.uniform(-2.0, 2.0)
-        times = [_axis_rest_time(g, v, A * c, V * c, True) for c in shares]
+        times = [_axis_rest_time(g, v, A * c, V * c) for c in shares if c >= _axis_min_share(g, v, A, V)]
         rising += any(b > a + 1e-9 for a, b in zip(times, times[1:]))   # time rises with the share
-    worst, grid = 0.0, np.linspace(0.0, 0.5 * math.pi, 2001)
+    above, grid = [], np.linspace(0.0, 0.5 * math.pi, 2001)
     for _ in range(1000):
         g, v = tuple(rng.uniform(-0.5, 0.5, 2)), tuple(rng.uniform(-1.5, 1.5, 2))
-        best = min(max(_axis_rest_time(g[0], v[0], A * math.cos(t), V * math.cos(t), False),
-                       _axis_rest_time(g[1], v[1], A * math.sin(t), V * math.sin(t), False)) for t in grid)
-        worst = max(worst, synchronized_split(g, v, A, V)[2] - best)
-    print(f"  one axis's time rises with its share in {100 * rising / 1000:.0f} % of 1000 states (|v| <= 2 m/s); "
-          f"the split's time up to {1000 * worst:.0f} ms above the best of 2001 shares (1000 states)")
+        best = min(max(_axis_rest_time(g[0], v[0], A * math.cos(t), V * math.cos(t)),
+                       _axis_rest_time(g[1], v[1], A * math.sin(t), V * math.sin(t))) for t in grid)
+        above.append(synchronized_split(g, v, A, V)[2] - best)
+    above = np.array(above)
+    print(f"  one axis's time rises with its share above its least share in {100 * rising / 1000:.0f} % of 1000 "
+          f"states (|v| <= 2 m/s); the split's time up to {1000 * above.max():.0f} ms above the best of 2001 shares "
+          f"(1000 states; more than 10 ms above in {100 * np.mean(above > 0.01):.0f} %)")
 
     p, v, t = np.array([1.19, 0.09]), np.array([1.2, 0.0]), np.array([1.316, 0.356])
     per = min(timeit.repeat(lambda: synchronized_step(p, v, t, DT, A, V), number=3000, repeat=5)) / 3000

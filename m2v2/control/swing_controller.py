@@ -102,23 +102,38 @@ def bang_zero_bang_time(p: np.ndarray, v: np.ndarray, target: np.ndarray, a_max:
     return _rest_to_rest_time(d, (vx * gx + vy * gy) / d, a_max, v_max)
 
 
-def _axis_rest_time(g: float, v: float, a: float, v_max: float, passing: bool) -> float:
+def _axis_rest_time(g: float, v: float, a: float, v_max: float) -> float:
     """The time [s] one axis takes to come to rest `g` [m] away (signed), moving at v [m/s],
-    at acceleration a and speed v_max. An axis moving toward the target faster than it can
-    stop there brakes until it gets there, where _axis_step stops it (passing False: the
-    time it takes), or is counted as stopping past it and coming back (passing True: a time
-    that never shrinks as a shrinks, which the split's bisection needs; braking less, the
-    snapping axis gets there sooner). An axis on its target stays there. With no
-    acceleration left (a or v_max 0) only an axis with nothing to do takes no time."""
+    at acceleration a and speed v_max, as _axis_step's reference takes it (within a tick, for
+    a still target: tests/control/test_swing_controller.py). Moving toward the target faster
+    than it can stop there, it brakes through it and comes back; on the target and moving, it
+    leaves it and comes back. With no acceleration left (a or v_max 0) only an axis with
+    nothing to do takes no time."""
     if a < 1e-12 or v_max < 1e-12:
         return 0.0 if abs(g) < 1e-9 and abs(v) < 1e-9 else math.inf
     d = abs(g)
     u = v if g >= 0.0 else -v
-    if d < 1e-9:   # on it: _axis_step keeps it there
-        return 0.0
-    if passing and u > 0.0 and u * u > 2.0 * a * d:
+    if d < 1e-9:
+        u = -abs(v)   # whichever way it moves, it moves away first
+    if u > 0.0 and u * u > 2.0 * a * d:   # through it: braking stops it past it, then back
         return u / a + _rest_to_rest_time(u * u / (2.0 * a) - d, 0.0, a, v_max)
     return _rest_to_rest_time(d, u, a, v_max)
+
+
+def _axis_min_share(g: float, v: float, a_max: float, v_max: float) -> float:
+    """The least share c in [0, 1] of the limits above which one axis's time only shrinks as
+    its share grows, which synchronized_split's bisection needs; `g` [m] from its target and
+    moving toward it at u [m/s] (v signed), d = |g|. Under a share with u > v_max c that does
+    not brake through the target (u^2 <= 2 a_max c d), it brakes down to the lowered cruise
+    at the lowered acceleration, keeps its speed longer and can arrive sooner: its time
+    u/(a c) + d/(v_max c) - u^2/(2 a v_max c^2) rises with c for small c. So c >= u / v_max
+    when such shares exist (2 a_max d > u v_max), else 0; 1 when no share will do. Braking
+    through (smaller c) or below its cruise (larger), its time falls as c grows."""
+    d = abs(g)
+    u = v if g >= 0.0 else -v
+    if u <= 0.0 or d < 1e-9 or 2.0 * a_max * d <= u * v_max:
+        return 0.0
+    return min(1.0, u / v_max)
 
 
 def synchronized_split(g: tuple[float, float], v: tuple[float, float], a_max: float, v_max: float,
@@ -128,19 +143,26 @@ def synchronized_split(g: tuple[float, float], v: tuple[float, float], a_max: fl
     x gets a_max cos theta [m/s^2] and v_max cos theta [m/s], y the sines (so the commanded
     acceleration stays within a_max and the cruise within v_max), and theta in [0, pi/2] is
     found by `iterations` bisection steps so that both axes come to rest at the target in the
-    same time. The bisection assumes each axis's time, its overshoot counted, grows as its
-    share shrinks; an axis faster than its shrunken v_max share breaks that (BUILD_NOTES.md,
-    "The recovery swing that circles its target", known defects). T [s] is the later axis's
-    time as _axis_step takes it (it stops on the target the tick it passes it). From rest
-    this is the straight line's profile. g (2,) [m] is the target minus the reference, v (2,)
-    [m/s] the reference's rate."""
+    same time T [s] (the later axis's, as _axis_rest_time counts it). Each axis first gets
+    its least share (_axis_min_share); within those bounds x's time grows with theta and y's
+    shrinks, so the bisection brackets the crossing. The bounds leave out shares under which
+    an axis, braking down to a lowered cruise, would arrive a little sooner: over random
+    states T is up to ~70 ms above the best share on a fine grid, in ~9 % of them by more
+    than 10 ms (`python benchmarks/swing_generator.py`). When the two least shares do not fit
+    together (the reference faster than v_max: a step-speed scale just lowered) the bisection
+    runs over the whole quarter. From rest this is the straight line's profile. g (2,) [m] is
+    the target minus the reference, v (2,) [m/s] its rate."""
     gx, gy = g
     vx, vy = v
-    lo, hi = 0.0, 0.5 * math.pi
+    cx, sy = _axis_min_share(gx, vx, a_max, v_max), _axis_min_share(gy, vy, a_max, v_max)
+    if cx * cx + sy * sy < 1.0:
+        lo, hi = math.asin(sy), math.acos(cx)
+    else:   # faster than v_max (a step-speed scale just lowered): the whole quarter
+        lo, hi = 0.0, 0.5 * math.pi
     for _ in range(iterations):
         mid = 0.5 * (lo + hi)
         c, s = math.cos(mid), math.sin(mid)
-        if _axis_rest_time(gx, vx, a_max * c, v_max * c, True) < _axis_rest_time(gy, vy, a_max * s, v_max * s, True):
+        if _axis_rest_time(gx, vx, a_max * c, v_max * c) < _axis_rest_time(gy, vy, a_max * s, v_max * s):
             lo = mid   # x has time to spare: y gets more
         else:
             hi = mid
@@ -150,34 +172,40 @@ def synchronized_split(g: tuple[float, float], v: tuple[float, float], a_max: fl
     best = None
     for theta in (lo, hi):
         c, s = math.cos(theta), math.sin(theta)
-        later = max(_axis_rest_time(gx, vx, a_max * c, v_max * c, True),
-                    _axis_rest_time(gy, vy, a_max * s, v_max * s, True))
+        later = max(_axis_rest_time(gx, vx, a_max * c, v_max * c),
+                    _axis_rest_time(gy, vy, a_max * s, v_max * s))
         if best is None or later < best[0]:
             best = (later, c, s)
-    _, c, s = best
-    return c, s, max(_axis_rest_time(gx, vx, a_max * c, v_max * c, False),
-                     _axis_rest_time(gy, vy, a_max * s, v_max * s, False))
+    return best[1], best[2], best[0]
 
 
 def _axis_step(p: float, v: float, target: float, dt: float, a: float, v_max: float) -> tuple[float, float, float]:
-    """bang_zero_bang_step on one axis, p, target [m], v [m/s], a [m/s^2], v_max [m/s], dt [s]:
-    (p, v, a) after dt. The tick it passes the target it is put on it at rest, a velocity step
-    the returned a does not show (BUILD_NOTES.md, "The recovery swing that circles its
-    target", known defects)."""
+    """One tick of one axis's bang-zero-bang profile, p, target [m], v [m/s], a [m/s^2],
+    v_max [m/s], dt [s]: (p, v, a) after dt, with v the old v plus a dt, and p advanced by
+    their mean (trapezoidal, as the swing's reference is integrated).
+
+    The rate it aims for is the largest from which, after this tick, it can still brake to
+    rest on the target: w with w^2 = 2 a (d - (v + w) dt / 2). On that discrete braking
+    curve a tick of full braking lands exactly on the curve again, so the reference neither
+    falls short nor brakes through the target; the continuous curve sqrt(2 a d) left it
+    passing the target at up to 2 a dt and hunting about it. The tick it reaches or passes
+    the target at a speed one tick's acceleration stops, it is put on it at rest (a
+    position step of at most a dt^2, ~10 um here). Faster than that it goes on: it brakes
+    through and comes back (_axis_rest_time counts it)."""
     g = target - p
     d = abs(g)
-    if d < 1e-9:   # on it: stays (as it would had it passed it in this tick, below)
-        return target, 0.0, min(max(-v / dt, -a), a)
-    sign = 1.0 if g > 0.0 else -1.0
-    acc = min(max((sign * min(v_max, math.sqrt(2.0 * a * d)) - v) / dt, -a), a)
+    sign = 1.0 if g >= 0.0 else -1.0
+    q = a * dt   # one tick's rate change
+    stoppable = abs(v) <= q * (1.0 + 1e-9)
+    if d < 1e-9 and stoppable:
+        return target, 0.0, -v / dt
+    disc = q * q + 4.0 * (2.0 * a * d - q * sign * v)
+    w = 0.5 * (math.sqrt(disc) - q) if disc > 0.0 else 0.0
+    acc = min(max((sign * min(v_max, max(w, 0.0)) - v) / dt, -a), a)
     nv = v + acc * dt
     np_ = p + 0.5 * (v + nv) * dt
-    r = target - np_
-    # Passed it in this tick: on it. (bang_zero_bang_step's test, |r| < |v_new| dt, misses a
-    # reference that brakes through the target: it moved 0.5 (v + v_new) dt, and the
-    # reference rode on past and came back, up to ~70 ms later.)
-    if r * sign < 0.0 and abs(r) < abs(np_ - p):
-        return target, 0.0, acc
+    if (target - np_) * sign <= 0.0 and stoppable:   # reached in this tick: on it, at rest
+        return target, 0.0, -v / dt
     return np_, nv, acc
 
 
@@ -196,7 +224,9 @@ def synchronized_step(p: np.ndarray, v: np.ndarray, target: np.ndarray, dt: floa
     walking push (70 % of the swing, 16 N s outward) it came no closer than 3 cm in 0.3 s,
     the foot hovered while the landing slope rose with the distance left, and the swing landed
     0.1 s late (BUILD_NOTES.md, "The recovery swing that circles its target"). Per axis, each
-    profile stops on its own coordinate, so a still target is reached without circling."""
+    profile rides its own braking curve, so a still target is reached without circling (in
+    that case 315 ms instead of 439, x braking 1.1 cm through its coordinate). Every tick's
+    rate change is the returned acceleration times dt: no velocity step for the joint PD."""
     px, py = float(p[0]), float(p[1])
     vx, vy = float(v[0]), float(v[1])
     tx, ty = float(target[0]), float(target[1])

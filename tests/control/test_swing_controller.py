@@ -102,41 +102,52 @@ def test_bang_zero_bang_time_is_the_generators(d, heading, a_max, v_max):
 
 def _run_synchronized(p, v, target, a_max, v_max, seconds=1.5):
     """synchronized_step's reference, tick by tick, until it has been at rest on `target`
-    for 10 ticks or `seconds` have passed: (path, accelerations, predicted times left)."""
-    path, accel, times, resting = [], [], [], 0
+    for 10 ticks or `seconds` have passed: (path, rates, accelerations, predicted times
+    left), the rates starting with the initial one."""
+    path, rates, accel, times, resting = [], [np.asarray(v, float).copy()], [], [], 0
     for _ in range(int(seconds / DT)):
         p, v, a, left = synchronized_step(p, v, target, DT, a_max, v_max)
         path.append(p.copy())
+        rates.append(v.copy())
         accel.append(a.copy())
         times.append(left)
         resting = resting + 1 if np.array_equal(p, target) and not v.any() else 0
         if resting >= 10:
             break
-    return np.array(path), np.array(accel), np.array(times)
+    return np.array(path), np.array(rates), np.array(accel), np.array(times)
+
+
+def _assert_rates_follow_the_accelerations(rates, accel, a_max):
+    """Every tick's rate change is its acceleration times the tick, within the limit: no
+    velocity step for the joint PD to see (an axis used to be stopped on its coordinate
+    whatever its speed)."""
+    assert np.allclose(np.diff(rates, axis=0), accel * DT, rtol=0.0, atol=1e-12)
+    assert np.all(np.linalg.norm(accel, axis=1) <= a_max * (1 + 1e-9))
 
 
 @settings(deadline=None)   # ~1000 ticks of two generators an example
 @given(st.floats(0.05, 0.9), st.floats(-math.pi, math.pi), st.floats(3.0, 24.0), st.floats(0.8, 2.4))
 def test_synchronized_step_from_rest_is_the_straight_line(d, heading, a_max, v_max):
     """From rest to a still target the per-axis profiles, sharing the limits, are the single
-    vector's straight line: within 1 mm of the segment, never back or past the target,
-    arriving when the continuous profile does and the time left it predicts at the start
-    that arrival, each within 5 % or 30 ms (the discrete reference snaps onto the target the
-    tick it passes it), and never later than the single vector (which can brake through
-    the target and come back)."""
+    vector's straight line: within 2 mm of the segment (measured 1.0 mm: the shares jitter by the
+    bisection's resolution as the reference goes), never back or past the target by more
+    than 0.1 mm, with
+    rates that follow the accelerations, arriving within 10 ms of the continuous profile's
+    time and of the time left it predicts at the start (measured +-5 ms: the discrete
+    reference rides the braking curve it can still stop on after each tick)."""
     target = d * np.array([math.cos(heading), math.sin(heading)])
-    path, accel, times = _run_synchronized(np.zeros(2), np.zeros(2), target, a_max, v_max)
-    reference, _ = _run(lambda t: target, a_max, v_max, seconds=1.5)
+    path, rates, accel, times = _run_synchronized(np.zeros(2), np.zeros(2), target, a_max, v_max)
     assert np.array_equal(path[-1], target)
     along = path @ (target / d)
     across = np.abs(path @ np.array([-target[1], target[0]]) / d)
-    assert across.max() < 1e-3 and np.all(np.diff(along) >= -1e-12) and along.max() <= d + 1e-9
-    arrived = [int(np.argmax(np.linalg.norm(x - target, axis=1) < 1e-6)) for x in (path, reference)]
+    # (re-shared a little slower in its last ticks, an axis can brake tens of micrometres
+    # through its coordinate and come back: measured up to 25 um)
+    assert across.max() < 2e-3 and np.all(np.diff(along) >= -1e-4) and along.max() <= d + 1e-4
+    arrived = (int(np.argmax(np.linalg.norm(path - target, axis=1) < 1e-6)) + 1) * DT
     profile = bang_zero_bang_time(np.zeros(2), np.zeros(2), target, a_max, v_max)
-    assert arrived[0] * DT == pytest.approx(profile, rel=0.05, abs=0.03)
-    assert arrived[0] <= arrived[1] + 1   # never later than the single vector
-    assert times[0] == pytest.approx(arrived[0] * DT, rel=0.05, abs=0.03)   # the time left it predicts
-    assert np.all(np.linalg.norm(accel, axis=1) <= a_max * (1 + 1e-9))
+    assert arrived == pytest.approx(profile, abs=0.01)
+    assert times[0] + DT == pytest.approx(arrived, abs=0.01)   # the time left it predicts
+    _assert_rates_follow_the_accelerations(rates, accel, a_max)
     # The shares move a little as the reference goes: an axis above its new share slows to it.
     assert np.max(np.linalg.norm(np.diff(path, axis=0), axis=1)) / DT <= v_max * (1 + 1e-3)
 
@@ -145,15 +156,16 @@ def test_synchronized_step_does_not_circle_a_target_moved_under_it():
     """A recovery step re-aimed under a fast reference (the walking push at 70 % of the swing,
     16 N s outward, scale 2: 12 m/s^2, 2.4 m/s): moving +x at 1.2 m/s, the target jumps to
     12.6 cm ahead and 26.3 cm to the side. The single vector circles it; per axis, the
-    reference comes to rest on it, each coordinate without passing it, and the time it
-    predicts (for the shares of the first tick; re-shared each tick it arrives a little
-    sooner) is within 10 % of the time it takes."""
+    reference comes to rest on it, x braking 1.1 cm through its coordinate (too fast to stop
+    on it at the share that lets y arrive as soon: 315 ms), y not passing its own, its rates
+    following its accelerations, and the time it predicts (for the shares of the first tick; re-shared
+    each tick it arrives a little sooner) is within 10 % of the time it takes."""
     v0, target = np.array([1.2, 0.0]), np.array([0.126, 0.263])
-    path, accel, times = _run_synchronized(np.zeros(2), v0, target, 12.0, 2.4, seconds=0.6)
+    path, rates, accel, times = _run_synchronized(np.zeros(2), v0, target, 12.0, 2.4, seconds=0.6)
     arrived = int(np.argmax(np.linalg.norm(path - target, axis=1) < 1e-6))
     assert 0 < arrived and np.all(np.linalg.norm(path[arrived:] - target, axis=1) < 1e-6)
-    assert path[:, 0].max() <= target[0] + 1e-9 and path[:, 1].max() <= target[1] + 1e-9
-    assert np.all(np.linalg.norm(accel, axis=1) <= 12.0 * (1 + 1e-9))
+    assert path[:, 0].max() <= target[0] + 0.015 and path[:, 1].max() <= target[1] + 1e-5
+    _assert_rates_follow_the_accelerations(rates, accel, 12.0)
     assert times[0] == pytest.approx((arrived + 1) * DT, rel=0.1)
     p, v, single = np.zeros(2), v0.copy(), []
     for _ in range(800):
@@ -168,20 +180,23 @@ def test_synchronized_step_does_not_circle_a_target_moved_under_it():
 
 @settings(deadline=None)
 @given(st.floats(-0.5, 0.5), st.floats(-0.5, 0.5), st.floats(-1.5, 1.5), st.floats(-1.5, 1.5))
-def test_synchronized_split_time_is_never_short_of_the_arrival(gx, gy, vx, vy):
-    """From any reference state the time the split predicts is never more than 30 ms short
-    of the time the per-axis reference takes to come to rest on a still target. It can be
-    long: it holds the first tick's shares, while the reference is re-shared every tick and
-    an axis that is done hands its share to the other (`python benchmarks/swing_generator.py`:
-    22 ms short to 90 ms long over 600 random states at 12 m/s^2, 2.4 m/s; the long side is
-    not asserted here). From rest it is the straight line's (the straight-line test)."""
+def test_synchronized_split_time_is_the_arrivals(gx, gy, vx, vy):
+    """From any reference state the per-axis reference comes to rest on a still target, its
+    rates following its accelerations (an axis too fast to stop on its coordinate brakes
+    through it and comes back), and the time the split predicts is never more than 10 ms
+    short of the arrival nor more than 60 ms long. It can be long: it holds the first
+    tick's shares, while the reference is re-shared every tick and an axis that is done
+    hands its share to the other (`python benchmarks/swing_generator.py`: 7 ms short to
+    31 ms long over 600 random states at 12 m/s^2, 2.4 m/s). From rest it is the straight
+    line's (the straight-line test)."""
     _, _, predicted = synchronized_split((gx, gy), (vx, vy), 12.0, 2.4)
     target = np.array([gx, gy])
-    path, _, _ = _run_synchronized(np.zeros(2), np.array([vx, vy]), target, 12.0, 2.4, seconds=2.0)
+    path, rates, accel, _ = _run_synchronized(np.zeros(2), np.array([vx, vy]), target, 12.0, 2.4, seconds=2.0)
     at_rest = np.linalg.norm(path - target, axis=1) < 1e-6
     assert at_rest[-1]
+    _assert_rates_follow_the_accelerations(rates, accel, 12.0)
     arrived = (int(np.argmax(at_rest)) + 1) * DT if not at_rest[0] else 0.0
-    assert predicted >= arrived - 0.03
+    assert arrived - 0.01 <= predicted <= arrived + 0.06
 
 
 def test_height_profile_and_quintic():
