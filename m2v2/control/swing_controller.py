@@ -190,8 +190,8 @@ def _axis_step(p: float, v: float, target: float, dt: float, a: float, v_max: fl
     falls short nor brakes through the target; the continuous curve sqrt(2 a d) left it
     passing the target at up to 2 a dt and hunting about it. The tick it reaches or passes
     the target at a speed one tick's acceleration stops, it is put on it at rest (a
-    position step of at most a dt^2, ~10 um here). Faster than that it goes on: it brakes
-    through and comes back (_axis_rest_time counts it)."""
+    position step of at most about a dt^2; measured under 6 um). Faster than that it goes
+    on: it brakes through and comes back (_axis_rest_time counts it)."""
     g = target - p
     d = abs(g)
     sign = 1.0 if g >= 0.0 else -1.0
