@@ -129,12 +129,12 @@ def _assert_rates_follow_the_accelerations(rates, accel, a_max):
 @given(st.floats(0.05, 0.9), st.floats(-math.pi, math.pi), st.floats(3.0, 24.0), st.floats(0.8, 2.4))
 def test_synchronized_step_from_rest_is_the_straight_line(d, heading, a_max, v_max):
     """From rest to a still target the per-axis profiles, sharing the limits, are the single
-    vector's straight line: within 2 mm of the segment (measured 1.0 mm: the shares jitter by the
-    bisection's resolution as the reference goes), never back or past the target by more
-    than 0.1 mm, with
-    rates that follow the accelerations, arriving within 10 ms of the continuous profile's
-    time and of the time left it predicts at the start (measured +-5 ms: the discrete
-    reference rides the braking curve it can still stop on after each tick)."""
+    vector's straight line: within 2 mm of the segment (measured 1.0 mm: the shares jitter
+    by the bisection's resolution as the reference goes), never back or past the target by
+    more than 0.1 mm, with rates that follow the accelerations, arriving within 10 ms of the
+    continuous profile's time and of the time left it predicts at the start (measured +-5
+    ms: the discrete reference rides the braking curve it can still stop on after each
+    tick)."""
     target = d * np.array([math.cos(heading), math.sin(heading)])
     path, rates, accel, times = _run_synchronized(np.zeros(2), np.zeros(2), target, a_max, v_max)
     assert np.array_equal(path[-1], target)
