@@ -10,6 +10,12 @@ Prints, for BUILD_NOTES.md ("The recovery swing that circles its target"):
 - from rest, the same velocity step; how often one axis's time rises with its share above
   its least share (the bisection's assumption); the split's time against the best on a grid
   of shares (which may lie below an axis's least share);
+- from rest to targets in every direction: the arrival against the continuous profile's
+  time, the largest distance off the straight segment and past the target, and the
+  position step where an axis is put on its coordinate;
+- the rejected alternative (one axis on the continuous braking curve sqrt(2 a d), put on
+  the target only at a stoppable speed): how often it crosses the target and how late it
+  arrives against the predicted time;
 - the cost of a call of each generator (timeit).
 
     python benchmarks/swing_generator.py [OUT --start 4.296 --end 4.72] [--seed 0]
@@ -49,6 +55,25 @@ def _per_axis(p, v, target, a=A, vm=V, ticks=3000):
         if np.array_equal(p, target) and not v.any():
             return k + 1, jump
     return ticks, jump
+
+
+def _continuous_curve_axis(d, v, a, vm, ticks=5000):
+    """The rejected one-axis tick: aim for sqrt(2 a d) (the continuous braking curve), put on
+    the target only when one tick's acceleration stops it. From 0 toward d [m] at v [m/s]:
+    (times it crossed the target, ticks to rest on it)."""
+    p, crossings, side = 0.0, 0, -1.0
+    for k in range(ticks):
+        g = d - p
+        sign = 1.0 if g >= 0.0 else -1.0
+        acc = min(max((sign * min(vm, math.sqrt(2.0 * a * abs(g))) - v) / DT, -a), a)
+        nv = v + acc * DT
+        p_new = p + 0.5 * (v + nv) * DT
+        if ((d - p_new) * sign <= 0.0 or abs(g) < 1e-9) and abs(v) <= a * DT * (1 + 1e-9):
+            return crossings, k + 1
+        p, v = p_new, nv
+        if (p - d) * side > 0.0:
+            crossings, side = crossings + 1, -side
+    return crossings, ticks
 
 
 def replay(out: pathlib.Path, start: float, end: float) -> None:
@@ -96,7 +121,13 @@ def main() -> None:
     print(f"  600 random states (|g| <= 0.5 m, |v| <= 1.5 m/s): predicted time {1000 * min(errors):+.0f} to "
           f"{1000 * max(errors):+.0f} ms of the time taken; velocity step not in the acceleration up to "
           f"{max(jumps):.1g} m/s")
-    v_case = _per_axis(np.zeros(2), np.array([1.2, 0.0]), np.array([0.126, 0.263]))[1]
+    case_ticks, v_case = _per_axis(np.zeros(2), np.array([1.2, 0.0]), np.array([0.126, 0.263]))
+    p, v, x_max = np.zeros(2), np.array([1.2, 0.0]), 0.0
+    for _ in range(case_ticks):
+        p, v, _, _ = synchronized_step(p, v, np.array([0.126, 0.263]), DT, A, V)
+        x_max = max(x_max, float(p[0]))
+    print(f"  moved-target test case (+x at 1.2 m/s, target (0.126, 0.263) m): at rest on it after {case_ticks} ms, "
+          f"x {100 * (x_max - 0.126):.1f} cm past its coordinate on the way")
     rest = 0.0
     for _ in range(100):
         h = rng.choice([0.0, math.pi]) + rng.uniform(-0.3, 0.3)
@@ -120,6 +151,36 @@ def main() -> None:
     print(f"  one axis's time rises with its share above its least share in {100 * rising / 1000:.0f} % of 1000 "
           f"states (|v| <= 2 m/s); the split's time up to {1000 * above.max():.0f} ms above the best of 2001 shares "
           f"(1000 states; more than 10 ms above in {100 * np.mean(above > 0.01):.0f} %)")
+
+    late, off, past, snap = [], 0.0, 0.0, 0.0
+    for _ in range(300):
+        h, d = rng.uniform(-math.pi, math.pi), rng.uniform(0.05, 0.9)
+        a, vm = rng.uniform(3, 24), rng.uniform(0.8, 2.4)
+        target, u = d * np.array([math.cos(h), math.sin(h)]), np.array([math.cos(h), math.sin(h)])
+        p, v, arrived = np.zeros(2), np.zeros(2), 3000
+        for k in range(3000):
+            p2, v2, _, _ = synchronized_step(p, v, target, DT, a, vm)
+            if np.array_equal(p2, target):
+                snap = max(snap, float(np.max(np.abs(p + 0.5 * (v + v2) * DT - p2))))
+            p, v = p2, v2
+            off = max(off, abs(float(p @ np.array([-u[1], u[0]]))))
+            past = max(past, float(p @ u) - d)
+            if np.array_equal(p, target) and not v.any():
+                arrived = k + 1
+                break
+        late.append(arrived * DT - bang_zero_bang_time(np.zeros(2), np.zeros(2), target, a, vm))
+    print(f"  from rest (300 targets, any direction, 3-24 m/s^2): arrival {1000 * min(late):+.1f} to "
+          f"{1000 * max(late):+.1f} ms of the continuous profile; up to {1000 * off:.2f} mm off the segment, "
+          f"{1e6 * past:.0f} um past the target; position step onto the target up to {1e6 * snap:.1f} um")
+
+    crossings, lateness = 0, 0.0
+    for _ in range(1000):
+        a, vm, d, v0 = rng.uniform(3, 24), rng.uniform(0.8, 2.4), rng.uniform(0.001, 0.9), rng.uniform(-2, 2)
+        n, k = _continuous_curve_axis(d, v0, a, vm)
+        crossings = max(crossings, n)
+        lateness = max(lateness, k * DT - _axis_rest_time(d, v0, a, vm))
+    print(f"  rejected: the continuous braking curve, snapped only at a stoppable speed (1000 one-axis states): "
+          f"up to {crossings} crossings of the target, arriving up to {lateness:.2f} s after the predicted time")
 
     p, v, t = np.array([1.19, 0.09]), np.array([1.2, 0.0]), np.array([1.316, 0.356])
     per = min(timeit.repeat(lambda: synchronized_step(p, v, t, DT, A, V), number=3000, repeat=5)) / 3000

@@ -190,8 +190,9 @@ def _axis_step(p: float, v: float, target: float, dt: float, a: float, v_max: fl
     falls short nor brakes through the target; the continuous curve sqrt(2 a d) left it
     passing the target at up to 2 a dt and hunting about it. The tick it reaches or passes
     the target at a speed one tick's acceleration stops, it is put on it at rest (a
-    position step of at most about a dt^2; measured under 6 um). Faster than that it goes
-    on: it brakes through and comes back (_axis_rest_time counts it)."""
+    position step of at most about a dt^2; from rest up to 4.3 um, `python
+    benchmarks/swing_generator.py`). Faster than that it goes on: it brakes through and
+    comes back (_axis_rest_time counts it)."""
     g = target - p
     d = abs(g)
     sign = 1.0 if g >= 0.0 else -1.0
@@ -225,7 +226,7 @@ def synchronized_step(p: np.ndarray, v: np.ndarray, target: np.ndarray, dt: floa
     the foot hovered while the landing slope rose with the distance left, and the swing landed
     0.1 s late (BUILD_NOTES.md, "The recovery swing that circles its target"). Per axis, each
     profile rides its own braking curve, so a still target is reached without circling (in
-    that case 315 ms instead of 439, x braking 1.1 cm through its coordinate). Every tick's
+    that case 316 ms instead of 439, x braking 1.1 cm through its coordinate). Every tick's
     rate change is the returned acceleration times dt: no velocity step for the joint PD."""
     px, py = float(p[0]), float(p[1])
     vx, vy = float(v[0]), float(v[1])

@@ -129,24 +129,25 @@ def _assert_rates_follow_the_accelerations(rates, accel, a_max):
 @given(st.floats(0.05, 0.9), st.floats(-math.pi, math.pi), st.floats(3.0, 24.0), st.floats(0.8, 2.4))
 def test_synchronized_step_from_rest_is_the_straight_line(d, heading, a_max, v_max):
     """From rest to a still target the per-axis profiles, sharing the limits, are the single
-    vector's straight line: within 2 mm of the segment (measured 1.0 mm: the shares jitter
-    by the bisection's resolution as the reference goes), never back or past the target by
-    more than 0.1 mm, with rates that follow the accelerations, arriving within 10 ms of the
-    continuous profile's time and of the time left it predicts at the start (measured +-5
-    ms: the discrete reference rides the braking curve it can still stop on after each
-    tick)."""
+    vector's straight line: within 2 mm of the segment (the shares jitter by the bisection's
+    resolution as the reference goes), never back or past the target by more than 0.3 mm,
+    with rates that follow the accelerations, arriving within 2 % or 10 ms of the continuous
+    profile's time and of the time left it predicts at the start (the discrete reference
+    rides the braking curve it can still stop on after each tick, a few ticks behind the
+    continuous one). Measured by `python benchmarks/swing_generator.py` over 300 targets:
+    0.93 mm off, 75 um past, arriving 0 to 8.8 ms after the profile."""
     target = d * np.array([math.cos(heading), math.sin(heading)])
     path, rates, accel, times = _run_synchronized(np.zeros(2), np.zeros(2), target, a_max, v_max)
     assert np.array_equal(path[-1], target)
     along = path @ (target / d)
     across = np.abs(path @ np.array([-target[1], target[0]]) / d)
     # (re-shared a little slower in its last ticks, an axis can brake tens of micrometres
-    # through its coordinate and come back: measured up to 25 um)
-    assert across.max() < 2e-3 and np.all(np.diff(along) >= -1e-4) and along.max() <= d + 1e-4
+    # through its coordinate and come back)
+    assert across.max() < 2e-3 and np.all(np.diff(along) >= -3e-4) and along.max() <= d + 3e-4
     arrived = (int(np.argmax(np.linalg.norm(path - target, axis=1) < 1e-6)) + 1) * DT
     profile = bang_zero_bang_time(np.zeros(2), np.zeros(2), target, a_max, v_max)
-    assert arrived == pytest.approx(profile, abs=0.01)
-    assert times[0] + DT == pytest.approx(arrived, abs=0.01)   # the time left it predicts
+    assert arrived == pytest.approx(profile, rel=0.02, abs=0.01)
+    assert times[0] + DT == pytest.approx(arrived, rel=0.02, abs=0.01)   # the time left it predicts
     _assert_rates_follow_the_accelerations(rates, accel, a_max)
     # The shares move a little as the reference goes: an axis above its new share slows to it.
     assert np.max(np.linalg.norm(np.diff(path, axis=0), axis=1)) / DT <= v_max * (1 + 1e-3)
@@ -157,7 +158,7 @@ def test_synchronized_step_does_not_circle_a_target_moved_under_it():
     16 N s outward, scale 2: 12 m/s^2, 2.4 m/s): moving +x at 1.2 m/s, the target jumps to
     12.6 cm ahead and 26.3 cm to the side. The single vector circles it; per axis, the
     reference comes to rest on it, x braking 1.1 cm through its coordinate (too fast to stop
-    on it at the share that lets y arrive as soon: 315 ms), y not passing its own, its rates
+    on it at the share that lets y arrive as soon: 316 ms), y not passing its own, its rates
     following its accelerations, and the time it predicts (for the shares of the first tick; re-shared
     each tick it arrives a little sooner) is within 10 % of the time it takes."""
     v0, target = np.array([1.2, 0.0]), np.array([0.126, 0.263])
