@@ -124,16 +124,22 @@ def _axis_min_share(g: float, v: float, a_max: float, v_max: float) -> float:
     """The least share c in [0, 1] of the limits above which one axis's time only shrinks as
     its share grows, which synchronized_split's bisection needs; `g` [m] from its target and
     moving toward it at u [m/s] (v signed), d = |g|. Under a share with u > v_max c that does
-    not brake through the target (u^2 <= 2 a_max c d), it brakes down to the lowered cruise
-    at the lowered acceleration, keeps its speed longer and can arrive sooner: its time
-    u/(a c) + d/(v_max c) - u^2/(2 a v_max c^2) rises with c for small c. So c >= u / v_max
-    when such shares exist (2 a_max d > u v_max), else 0; 1 when no share will do. Braking
-    through (smaller c) or below its cruise (larger), its time falls as c grows."""
+    not brake through the target (c >= u^2 / (2 a_max d)), it brakes down to the lowered
+    cruise at the lowered acceleration and then brakes to rest: its time
+    T(c) = u/(a c) + d/(v_max c) - u^2/(2 a v_max c^2) has its one turning point at
+    c* = u^2 / (u v_max + a_max d), a maximum, and falls on either side of it. c* lies above
+    the brake-through bound (T rises over the shares between the two) only when
+    a_max d > u v_max, so the least share is c* then, else 0. Braking through (smaller c) or
+    below its cruise (c >= u / v_max > c*), its time falls as c grows. An earlier bound, u /
+    v_max whenever 2 a_max d > u v_max, held a cruising axis at its whole share: a target
+    moved sideways under a reference cruising forward got no lateral share until the forward
+    axis braked (a walking push, 20 % of the swing: the lateral reference stood still for
+    60 ms while its predicted time rose to 3.4 s)."""
     d = abs(g)
     u = v if g >= 0.0 else -v
-    if u <= 0.0 or d < 1e-9 or 2.0 * a_max * d <= u * v_max:
+    if u <= 0.0 or d < 1e-9 or a_max * d <= u * v_max:
         return 0.0
-    return min(1.0, u / v_max)
+    return min(1.0, u * u / (u * v_max + a_max * d))
 
 
 def synchronized_split(g: tuple[float, float], v: tuple[float, float], a_max: float, v_max: float,
@@ -145,10 +151,9 @@ def synchronized_split(g: tuple[float, float], v: tuple[float, float], a_max: fl
     found by `iterations` bisection steps so that both axes come to rest at the target in the
     same time T [s] (the later axis's, as _axis_rest_time counts it). Each axis first gets
     its least share (_axis_min_share); within those bounds x's time grows with theta and y's
-    shrinks, so the bisection brackets the crossing. The bounds leave out shares under which
-    an axis, braking down to a lowered cruise, would arrive a little sooner: over random
-    states T is up to ~70 ms above the best share on a fine grid, in ~9 % of them by more
-    than 10 ms (`python benchmarks/swing_generator.py`). When the two least shares do not fit
+    shrinks, so the bisection brackets the crossing. The bounds leave out the shares under
+    which an axis brakes through its target: over random states T is up to 4 ms above the
+    best share on a fine grid (`python benchmarks/swing_generator.py`). When the two least shares do not fit
     together (the reference faster than v_max: a step-speed scale just lowered) the bisection
     runs over the whole quarter. From rest this is the straight line's profile. g (2,) [m] is
     the target minus the reference, v (2,) [m/s] its rate."""
@@ -190,7 +195,7 @@ def _axis_step(p: float, v: float, target: float, dt: float, a: float, v_max: fl
     falls short nor brakes through the target; the continuous curve sqrt(2 a d) left it
     passing the target at up to 2 a dt and hunting about it. The tick it reaches or passes
     the target at a speed one tick's acceleration stops, it is put on it at rest (a
-    position step of at most about a dt^2; from rest up to 4.3 um, `python
+    position step of at most about a dt^2; from rest up to 2.7 um, `python
     benchmarks/swing_generator.py`). Faster than that it goes on: it brakes through and
     comes back (_axis_rest_time counts it)."""
     g = target - p
@@ -226,7 +231,7 @@ def synchronized_step(p: np.ndarray, v: np.ndarray, target: np.ndarray, dt: floa
     the foot hovered while the landing slope rose with the distance left, and the swing landed
     0.1 s late (BUILD_NOTES.md, "The recovery swing that circles its target"). Per axis, each
     profile rides its own braking curve, so a still target is reached without circling (in
-    that case 316 ms instead of 439, x braking 1.1 cm through its coordinate). Every tick's
+    that case 314 ms instead of 439, x braking 1.0 cm through its coordinate). Every tick's
     rate change is the returned acceleration times dt: no velocity step for the joint PD."""
     px, py = float(p[0]), float(p[1])
     vx, vy = float(v[0]), float(v[1])

@@ -25,6 +25,7 @@ from m2v2.control.swing_controller import (
     static_wrench_of,
     swing_height,
     swing_inverse_dynamics,
+    _axis_rest_time,
     synchronized_split,
     synchronized_step,
     within_reach,
@@ -129,13 +130,13 @@ def _assert_rates_follow_the_accelerations(rates, accel, a_max):
 @given(st.floats(0.05, 0.9), st.floats(-math.pi, math.pi), st.floats(3.0, 24.0), st.floats(0.8, 2.4))
 def test_synchronized_step_from_rest_is_the_straight_line(d, heading, a_max, v_max):
     """From rest to a still target the per-axis profiles, sharing the limits, are the single
-    vector's straight line: within 2 mm of the segment (the shares jitter by the bisection's
-    resolution as the reference goes), never back or past the target by more than 0.3 mm,
-    with rates that follow the accelerations, arriving within 2 % or 10 ms of the continuous
+    vector's straight line: within 1 mm of the segment (the shares jitter by the bisection's
+    resolution as the reference goes), never back or past the target by more than 0.1 mm,
+    with rates that follow the accelerations, arriving within 2 % or 5 ms of the continuous
     profile's time and of the time left it predicts at the start (the discrete reference
     rides the braking curve it can still stop on after each tick, a few ticks behind the
     continuous one). Measured by `python benchmarks/swing_generator.py` over 300 targets:
-    0.93 mm off, 75 um past, arriving 0 to 8.8 ms after the profile."""
+    0.24 mm off, 0 um past, arriving 0 to 2.0 ms after the profile."""
     target = d * np.array([math.cos(heading), math.sin(heading)])
     path, rates, accel, times = _run_synchronized(np.zeros(2), np.zeros(2), target, a_max, v_max)
     assert np.array_equal(path[-1], target)
@@ -143,11 +144,11 @@ def test_synchronized_step_from_rest_is_the_straight_line(d, heading, a_max, v_m
     across = np.abs(path @ np.array([-target[1], target[0]]) / d)
     # (re-shared a little slower in its last ticks, an axis can brake tens of micrometres
     # through its coordinate and come back)
-    assert across.max() < 2e-3 and np.all(np.diff(along) >= -3e-4) and along.max() <= d + 3e-4
+    assert across.max() < 1e-3 and np.all(np.diff(along) >= -1e-4) and along.max() <= d + 1e-4
     arrived = (int(np.argmax(np.linalg.norm(path - target, axis=1) < 1e-6)) + 1) * DT
     profile = bang_zero_bang_time(np.zeros(2), np.zeros(2), target, a_max, v_max)
-    assert arrived == pytest.approx(profile, rel=0.02, abs=0.01)
-    assert times[0] + DT == pytest.approx(arrived, rel=0.02, abs=0.01)   # the time left it predicts
+    assert arrived == pytest.approx(profile, rel=0.02, abs=0.005)
+    assert times[0] + DT == pytest.approx(arrived, rel=0.02, abs=0.005)   # the time left it predicts
     _assert_rates_follow_the_accelerations(rates, accel, a_max)
     # The shares move a little as the reference goes: an axis above its new share slows to it.
     assert np.max(np.linalg.norm(np.diff(path, axis=0), axis=1)) / DT <= v_max * (1 + 1e-3)
@@ -157,8 +158,8 @@ def test_synchronized_step_does_not_circle_a_target_moved_under_it():
     """A recovery step re-aimed under a fast reference (the walking push at 70 % of the swing,
     16 N s outward, scale 2: 12 m/s^2, 2.4 m/s): moving +x at 1.2 m/s, the target jumps to
     12.6 cm ahead and 26.3 cm to the side. The single vector circles it; per axis, the
-    reference comes to rest on it, x braking 1.1 cm through its coordinate (too fast to stop
-    on it at the share that lets y arrive as soon: 316 ms), y not passing its own, its rates
+    reference comes to rest on it, x braking 1.0 cm through its coordinate (too fast to stop
+    on it at the share that lets y arrive as soon: 314 ms), y not passing its own, its rates
     following its accelerations, and the time it predicts (for the shares of the first tick; re-shared
     each tick it arrives a little sooner) is within 10 % of the time it takes."""
     v0, target = np.array([1.2, 0.0]), np.array([0.126, 0.263])
@@ -197,7 +198,25 @@ def test_synchronized_split_time_is_the_arrivals(gx, gy, vx, vy):
     assert at_rest[-1]
     _assert_rates_follow_the_accelerations(rates, accel, 12.0)
     arrived = (int(np.argmax(at_rest)) + 1) * DT if not at_rest[0] else 0.0
-    assert arrived - 0.01 <= predicted <= arrived + 0.06
+    assert arrived - 0.01 <= predicted <= arrived + 0.015
+
+
+def test_a_target_moved_sideways_under_a_cruising_reference_gets_its_share_at_once():
+    """The reference cruising +x at 1.19 m/s (of 1.2), 16 cm from its target, when the target
+    moves 4.4 cm aside (a walking push 20 % into the swing, 6 m/s^2): x gives up speed at
+    once and y starts, both arriving in the best time over the shares (at most 5 ms above a
+    2001-share grid, ~0.25 s). With x held at its whole share while it cruised, y stood still
+    until x braked, and the split predicted 0.48 s."""
+    g, v = (0.16, 0.044), (1.19, 0.002)
+    c, s, predicted = synchronized_split(g, v, 6.0, 1.2)
+    grid = np.linspace(0.0, 0.5 * math.pi, 2001)
+    best = min(max(_axis_rest_time(g[0], v[0], 6.0 * math.cos(t), 1.2 * math.cos(t)),
+                   _axis_rest_time(g[1], v[1], 6.0 * math.sin(t), 1.2 * math.sin(t))) for t in grid)
+    assert predicted <= best + 0.005 and predicted < 0.3   # (the bisection can land between grid points)
+    path, rates, accel, _ = _run_synchronized(np.zeros(2), np.array(v), np.array(g), 6.0, 1.2, seconds=0.6)
+    assert accel[0][1] > 0.25 * 6.0 and accel[0][0] < 0.0   # y starts, x slows, on the first tick
+    arrived = (int(np.argmax(np.linalg.norm(path - np.array(g), axis=1) < 1e-6)) + 1) * DT
+    assert arrived == pytest.approx(predicted, abs=0.01)
 
 
 def test_height_profile_and_quintic():
