@@ -153,9 +153,9 @@ def synchronized_split(g: tuple[float, float], v: tuple[float, float], a_max: fl
     its least share (_axis_min_share); within those bounds x's time grows with theta and y's
     shrinks, so the bisection brackets the crossing. The bounds leave out the shares under
     which an axis brakes through its target: over random states T is up to 4 ms above the
-    best share on a fine grid (`python benchmarks/swing_generator.py`). When the two least shares do not fit
-    together (the reference faster than v_max: a step-speed scale just lowered) the bisection
-    runs over the whole quarter. From rest this is the straight line's profile. g (2,) [m] is
+    best share on a fine grid (`python benchmarks/swing_generator.py`). When the two least
+    shares do not fit together (the reference faster than v_max: a step-speed scale just
+    lowered) the bisection runs over the whole quarter. From rest this is the straight line's profile. g (2,) [m] is
     the target minus the reference, v (2,) [m/s] its rate."""
     gx, gy = g
     vx, vy = v
