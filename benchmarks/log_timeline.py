@@ -1,9 +1,13 @@
 """What a run did, read off its logs: a timeline of the controller state, the legs in stance,
 the true pelvis yaw, each foot's true pose, the ICP (ground truth, estimate and desired), the
-desired and measured CoP and, where logged, the swing's expected time to touchdown; or, with
---swings, one line per swing.
+desired and measured CoP and, where logged, the swing's expected time to touchdown; with
+--detail, a second line per time: the step target, the swing foot's desired position, whether
+the step has been moved, each stance leg's support fraction and virtual toe point in its true
+foot's frame (from the contact reference point, x toward the toe, y to the foot's left; the
+sole is +-0.110 x +-0.055 m), the body torque, W_comp's torque and the hip yaw torques asked
+of each leg; or, with --swings, one line per swing, and when the step was moved in it.
 
-    python benchmarks/log_timeline.py OUT_DIR --start T0 --end T1 [--every DT]
+    python benchmarks/log_timeline.py OUT_DIR --start T0 --end T1 [--every DT] [--detail]
     python benchmarks/log_timeline.py OUT_DIR --swings
 
 OUT_DIR: a `m2v2 simulate` output folder (logs.npz with `plant_state`, `controller_state`,
@@ -12,7 +16,9 @@ OUT_DIR: a `m2v2 simulate` output folder (logs.npz with `plant_state`, `controll
 controller plant's forward kinematics of the true state; the true ICP is com + v / omega with
 omega = sqrt(g / z_com). --swings lists each swing's start (a leg leaving stance while the
 other stands), the swing leg's knee angle then [rad] and how far its foot rose [m] over the
-next 0.5 s or until the next swing. The readings of falls in BUILD_NOTES.md (the walking
+next 0.5 s or until the next swing. --detail reads `step_target`, `swing_foot_desired`,
+`step_moved`, `leg_support_fractions`, `virtual_toe_points`, `body_torque`, `w_comp` and
+`desired_torque` too. The readings of falls in BUILD_NOTES.md (the walking
 Monte Carlo's cases, the stepping-stone courses) come from here.
 """
 
@@ -31,7 +37,7 @@ def main(argv=None) -> None:
     from pydrake.math import RollPitchYaw
 
     from m2v2.analysis.signal_logs import SignalLogs
-    from m2v2.control.support_geometry import controller_plant
+    from m2v2.control.support_geometry import controller_plant, feet_state
     from m2v2.model import FOOT_BODIES, GRAVITY, LEG_JOINTS, PELVIS, Side
 
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -40,6 +46,7 @@ def main(argv=None) -> None:
     parser.add_argument("--end", type=float, default=math.inf)
     parser.add_argument("--every", type=float, default=0.05)
     parser.add_argument("--swings", action="store_true")
+    parser.add_argument("--detail", action="store_true")
     args = parser.parse_args(argv)
     logs = SignalLogs.load(pathlib.Path(args.out) / "logs.npz")
     plant = controller_plant()
@@ -67,8 +74,13 @@ def main(argv=None) -> None:
             rows = range(at(t_x, t), at(t_x, end) + 1)
             z = [foot_poses(i)[leg].translation()[2] for i in rows]
             q = logs["joint_state"][at(logs.t("joint_state"), t)][6 * leg + knee]
+            moved = ""
+            if "step_moved" in logs.data:
+                t_m, m = logs.t("step_moved"), logs["step_moved"][:, 0] > 0.5
+                hit = np.flatnonzero(m[at(t_m, t):at(t_m, end) + 1])
+                moved = f"  step moved from {t_m[at(t_m, t) + hit[0]]:.3f} s" if len(hit) else ""
             print(f"{t:7.3f} s  {Side(leg).name.lower():5s} swing  knee {q:+.2f} rad  foot rose "
-                  f"{max(z) - z[0]:.3f} m")
+                  f"{max(z) - z[0]:.3f} m{moved}")
         return
     icp, t_icp = logs["icp"], logs.t("icp")
     com, vcom, t_com = logs["com_true"], logs["com_velocity_true"], logs.t("com_true")
@@ -96,6 +108,27 @@ def main(argv=None) -> None:
         if ttd is not None:
             line += f" touchdown in {float(ttd[0][at(ttd[1], t)][0]):.3f} s"
         print(line)
+        if args.detail:
+            print("        " + _detail(logs, at, t, feet_state(plant, ctx), legs[j], Side))
+
+
+def _detail(logs, at, t: float, feet, stance, Side) -> str:
+    """--detail's line at time t [s]; `feet` the FeetState of the true state then."""
+    def row(name):
+        return logs[name][at(logs.t(name), t)]
+
+    target, desired = row("step_target"), row("swing_foot_desired")
+    line = (f"step target ({target[0]:.3f}, {target[1]:.3f}) swing desired ({desired[0]:.3f}, "
+            f"{desired[1]:.3f}, {desired[2]:.3f}) moved {int(row('step_moved')[0] > 0.5)}")
+    fractions, vtp = row("leg_support_fractions"), row("virtual_toe_points")
+    for s in Side:
+        if stance[s] > 0.5:
+            R, o = feet.rotation[s][:2, :2], feet.reference[s, :2]
+            u, v = R.T @ (vtp[2 * s:2 * s + 2] - o)
+            line += f" {s.name[0]} support {fractions[s]:.2f} vtp in foot ({u:+.3f}, {v:+.3f})"
+    body, comp, tau = row("body_torque"), row("w_comp"), row("desired_torque")
+    return (line + f" body torque ({body[0]:+.1f}, {body[1]:+.1f}, {body[2]:+.1f}) W_comp torque "
+            f"({comp[0]:+.1f}, {comp[1]:+.1f}, {comp[2]:+.1f}) hip yaw L {tau[0]:+.1f} R {tau[6]:+.1f} N m")
 
 
 if __name__ == "__main__":

@@ -37,6 +37,7 @@ from m2v2.control.swing_controller import (  # noqa: E402
     _axis_rest_time,
     bang_zero_bang_step,
     bang_zero_bang_time,
+    split_time,
     synchronized_split,
     synchronized_step,
 )
@@ -144,8 +145,7 @@ def main() -> None:
     above, grid = [], np.linspace(0.0, 0.5 * math.pi, 2001)
     for _ in range(1000):
         g, v = tuple(rng.uniform(-0.5, 0.5, 2)), tuple(rng.uniform(-1.5, 1.5, 2))
-        best = min(max(_axis_rest_time(g[0], v[0], A * math.cos(t), V * math.cos(t)),
-                       _axis_rest_time(g[1], v[1], A * math.sin(t), V * math.sin(t))) for t in grid)
+        best = min(split_time(g, v, A, V, t) for t in grid)
         above.append(synchronized_split(g, v, A, V)[2] - best)
     above = np.array(above)
     print(f"  one axis's time rises with its share above its least share in {100 * rising / 1000:.0f} % of 1000 "

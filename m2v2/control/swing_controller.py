@@ -142,6 +142,15 @@ def _axis_min_share(g: float, v: float, a_max: float, v_max: float) -> float:
     return min(1.0, u * u / (u * v_max + a_max * d))
 
 
+def split_time(g: tuple[float, float], v: tuple[float, float], a_max: float, v_max: float,
+               theta: float) -> float:
+    """The time [s] both axes take to come to rest on the target under the split theta [rad]
+    (x at cos theta of the limits, y at sin theta; the later axis's _axis_rest_time). g (2,)
+    [m] is the target minus the reference, v (2,) [m/s] its rate."""
+    c, s = math.cos(theta), math.sin(theta)
+    return max(_axis_rest_time(g[0], v[0], a_max * c, v_max * c), _axis_rest_time(g[1], v[1], a_max * s, v_max * s))
+
+
 def synchronized_split(g: tuple[float, float], v: tuple[float, float], a_max: float, v_max: float,
                        iterations: int = 10) -> tuple[float, float, float]:
     """How synchronized_step shares the limits between x and y: (cos theta, sin theta, T).
@@ -152,11 +161,12 @@ def synchronized_split(g: tuple[float, float], v: tuple[float, float], a_max: fl
     same time T [s] (the later axis's, as _axis_rest_time counts it). Each axis first gets
     its least share (_axis_min_share); within those bounds x's time grows with theta and y's
     shrinks, so the bisection brackets the crossing. The bounds leave out the shares under
-    which an axis brakes through its target: over random states T is up to 4 ms above the
-    best share on a fine grid (`python benchmarks/swing_generator.py`). When the two least
-    shares do not fit together (the reference faster than v_max: a step-speed scale just
-    lowered) the bisection runs over the whole quarter. From rest this is the straight line's profile. g (2,) [m] is
-    the target minus the reference, v (2,) [m/s] its rate."""
+    which an axis brakes through its target or its time still rises with its share (below
+    c*): over random states T is up to 4 ms above the best split on a fine grid
+    (split_time; `python benchmarks/swing_generator.py`). When the two least shares do not
+    fit together (the reference faster than v_max: a step-speed scale just lowered) the
+    bisection runs over the whole quarter. From rest this is the straight line's profile.
+    g (2,) [m] is the target minus the reference, v (2,) [m/s] its rate."""
     gx, gy = g
     vx, vy = v
     cx, sy = _axis_min_share(gx, vx, a_max, v_max), _axis_min_share(gy, vy, a_max, v_max)
@@ -176,11 +186,9 @@ def synchronized_split(g: tuple[float, float], v: tuple[float, float], a_max: fl
     # would be the slower one).
     best = None
     for theta in (lo, hi):
-        c, s = math.cos(theta), math.sin(theta)
-        later = max(_axis_rest_time(gx, vx, a_max * c, v_max * c),
-                    _axis_rest_time(gy, vy, a_max * s, v_max * s))
+        later = split_time(g, v, a_max, v_max, theta)
         if best is None or later < best[0]:
-            best = (later, c, s)
+            best = (later, math.cos(theta), math.sin(theta))
     return best[1], best[2], best[0]
 
 

@@ -16,13 +16,13 @@ from m2v2.control.swing_controller import (
     SwingController,
     SwingLegModel,
     SwingParams,
-    _axis_rest_time,
     bang_zero_bang_step,
     bang_zero_bang_time,
     damped_least_squares,
     feasible_share,
     interpolate_orientation,
     quintic,
+    split_time,
     static_wrench_of,
     swing_height,
     swing_inverse_dynamics,
@@ -142,8 +142,8 @@ def test_synchronized_step_from_rest_is_the_straight_line(d, heading, a_max, v_m
     assert np.array_equal(path[-1], target)
     along = path @ (target / d)
     across = np.abs(path @ np.array([-target[1], target[0]]) / d)
-    # (re-shared a little slower in its last ticks, an axis can brake tens of micrometres
-    # through its coordinate and come back)
+    # (re-shared every tick, an axis could brake a little through its coordinate and come
+    # back; measured: none from rest over 300 targets)
     assert across.max() < 1e-3 and np.all(np.diff(along) >= -1e-4) and along.max() <= d + 1e-4
     arrived = (int(np.argmax(np.linalg.norm(path - target, axis=1) < 1e-6)) + 1) * DT
     profile = bang_zero_bang_time(np.zeros(2), np.zeros(2), target, a_max, v_max)
@@ -208,10 +208,8 @@ def test_a_target_moved_sideways_under_a_cruising_reference_gets_its_share_at_on
     2001-share grid, ~0.25 s). With x held at its whole share while it cruised, y stood still
     until x braked, and the split predicted 0.48 s."""
     g, v = (0.16, 0.044), (1.19, 0.002)
-    c, s, predicted = synchronized_split(g, v, 6.0, 1.2)
-    grid = np.linspace(0.0, 0.5 * math.pi, 2001)
-    best = min(max(_axis_rest_time(g[0], v[0], 6.0 * math.cos(t), 1.2 * math.cos(t)),
-                   _axis_rest_time(g[1], v[1], 6.0 * math.sin(t), 1.2 * math.sin(t))) for t in grid)
+    _, _, predicted = synchronized_split(g, v, 6.0, 1.2)
+    best = min(split_time(g, v, 6.0, 1.2, t) for t in np.linspace(0.0, 0.5 * math.pi, 2001))
     assert predicted <= best + 0.005 and predicted < 0.3   # (the bisection can land between grid points)
     path, rates, accel, _ = _run_synchronized(np.zeros(2), np.array(v), np.array(g), 6.0, 1.2, seconds=0.6)
     assert accel[0][1] > 0.25 * 6.0 and accel[0][0] < 0.0   # y starts, x slows, on the first tick
