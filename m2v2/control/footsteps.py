@@ -1,5 +1,6 @@
 """Footstep geometry shared by every task's footstep calculator (Sec. 4.3): keeping a step in
-the capture region, the ankle-to-reference offset, the no-cross-over allowable region."""
+the capture region, the ankle-to-reference offset, the no-cross-over allowable region and the
+capture region cut to the swing leg's own side."""
 
 import math
 
@@ -64,6 +65,21 @@ def no_cross_over_region(stance_reference: np.ndarray, yaw: float, swing_side: S
     lo, hi = (min_width, size) if sign > 0 else (-size, -min_width)
     corners = np.array([[-size, lo], [size, lo], [size, hi], [-size, hi]])
     return Polygon(stance_reference + corners @ R.T)
+
+
+def on_own_side(region: BaseGeometry, stance_reference: np.ndarray, yaw: float, swing_side: Side,
+                min_width: float) -> BaseGeometry:
+    """The capture region (of the step's contact reference point, shapely geometry) cut to
+    the swing leg's own side: at least `min_width` [m] from the stance foot's reference point
+    (2,) [m] to the `swing_side`, in the stance heading `yaw` [rad]. The no-cross-over
+    allowable region A bounds the step's CoP, and Algorithm 1's region is A's part offset by
+    r_max, which reaches r_max (0.12 m) back toward the stance foot: a step kept only in the
+    region can come down 4 cm beside the stance foot's reference point, on its sole
+    (walk_push.yaml with the estimator: the right foot landed on the left one and the robot
+    fell, BUILD_NOTES.md "The step on its own side")."""
+    if region.is_empty:
+        return region
+    return region.intersection(no_cross_over_region(stance_reference, yaw, swing_side, min_width, 2.0))
 
 
 def allowable_cop_regions(reference: np.ndarray, rotation: np.ndarray, stance: Side | None, width: float,

@@ -22,7 +22,7 @@ from m2v2 import params as check
 from m2v2.capturability.capture_region import CaptureRegionParams
 from m2v2.capturability.geometry import disk
 from m2v2.control.balance.step_choice import StepCapturability, short_step_region
-from m2v2.control.footsteps import keep_in_region, no_cross_over_region, reference_offset
+from m2v2.control.footsteps import keep_in_region, no_cross_over_region, on_own_side, reference_offset
 from m2v2.model import SOLE_HALF_WIDTH, Side
 
 
@@ -154,8 +154,8 @@ class FootstepCalculator(LeafSystem):
         # Keep the step's reference point inside the capture region (it is computed for it),
         # on the swing leg's own side: the region is the allowable CoP region offset by r_max,
         # which reaches back toward the stance foot, so it is cut to the step's own rule.
-        own_side = no_cross_over_region(feet.reference[side, :2], x.yaw, side.other, self._min_width, 2.0)
-        region = self._region.Eval(context).intersection(own_side)
+        region = on_own_side(self._region.Eval(context), feet.reference[side, :2], x.yaw, side.other,
+                             self._min_width)
         aim = np.array([x.init_x, x.init_y]) + offset
         c = self._capturability
         if (c is not None and region.is_empty and t - x.since <= p.adjust_time

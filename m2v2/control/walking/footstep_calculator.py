@@ -19,7 +19,7 @@ from shapely.ops import nearest_points
 
 from m2v2 import params as check
 from m2v2.angles import wrap_angle
-from m2v2.control.footsteps import keep_in_region, reference_offset
+from m2v2.control.footsteps import keep_in_region, on_own_side, reference_offset
 from m2v2.control.stones import (
     MAX_SWITCH,
     MIN_AREA,
@@ -439,14 +439,18 @@ class WalkingFootstepCalculator(LeafSystem):
             if math.hypot(*(here - foot)) < p.commit_distance:
                 discrete_state.set_value(self._xd, x[:])   # committed: the swing lands there
                 return
-        region = self._region.Eval(context)
+        # The region cut to the swing leg's own side, as the balance task's (on_own_side: the
+        # region reaches r_max back toward the stance foot, past A's min_step_width). On
+        # stones the footholds are already cut so.
+        feet = self._feet.Eval(context)
+        R = feet.rotation[stance]
+        yaw = math.atan2(R[1, 0], R[0, 0])
+        region = on_own_side(self._region.Eval(context), feet.reference[stance, :2], yaw, stance.other,
+                             self._min_width)
         t = context.get_time()
         empty = region.is_empty and not math.isnan(x.x)
         x.empty_since, empty_held = held_for(x.empty_since, empty, t, p.disturbance_time)
         if empty_held and self._icp.HasValue(context):
-            feet = self._feet.Eval(context)
-            R = feet.rotation[stance]
-            yaw = math.atan2(R[1, 0], R[0, 0])
             reach = lambda g: toward_icp(g, feet.reference[stance, :2], yaw, stance.other,  # noqa: E731
                                          self._min_width, p.max_recovery_step)
             ref = reach(self._recovery_goal(context, feet, stance, reach))
@@ -473,7 +477,6 @@ class WalkingFootstepCalculator(LeafSystem):
             # the region's point nearest to the undisturbed step (the paper's) is its far
             # front, and the pushed step landed 16 cm ahead of the ICP, which was then
             # behind the new foot's heel, outside the support polygon (BUILD_NOTES.md).
-            feet = self._feet.Eval(context)
             kept = lambda g: keep_in_region(g, region, p.region_margin)   # noqa: E731
             ref = kept(self._recovery_goal(context, feet, stance, kept))
         x.x, x.y = ref - reference_offset(x.yaw)

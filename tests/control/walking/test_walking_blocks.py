@@ -175,10 +175,10 @@ def test_footstep_calculator_plans_at_swing_start_and_moves_only_when_it_must(fe
     # step moves it inside by the margin (Fig. 20).
     calc.GetInputPort("walking_command").FixValue(sim.get_context(), [0.0, 1.0])
     calc.GetInputPort("capture_region").FixValue(sim.get_context(), AbstractValue.Make(
-        box(ref[0] - 0.5, ref[1] + 0.1, ref[0] + 0.5, ref[1] + 0.5)))
+        box(ref[0] - 0.5, ref[1] - 0.5, ref[0] + 0.5, ref[1] - 0.1)))
     sim.AdvanceTo(0.02)
     assert out("planned_step") == pytest.approx([*ref, 0.0])
-    assert out("step_target")[1] == pytest.approx(ref[1] + 0.12)
+    assert out("step_target")[1] == pytest.approx(ref[1] - 0.12)
     # Out of the swing, no step.
     calc.GetInputPort("stepping").FixValue(sim.get_context(), [0.0])
     sim.AdvanceTo(0.03)
@@ -333,6 +333,44 @@ def test_a_moved_step_swings_faster_aims_at_the_icp_and_is_committed_near_its_ta
     calc.GetInputPort("capture_region").FixValue(sim.get_context(), AbstractValue.Make(region.buffer(-0.1)))
     sim.AdvanceTo(0.04 + params.disturbance_time)
     assert out("step_target") == pytest.approx(held)
+
+
+def test_a_step_stays_on_its_own_side_of_the_stance_foot_whatever_the_region(feet):
+    """The capture region reaches r_max back toward the stance foot, past A's min_step_width
+    (walk_push.yaml with the estimator put the right foot 4 cm beside the left, on its sole):
+    a recovery step aimed at an ICP just beside the stance foot goes to the region's part at
+    least min_step_width to the swing side, and a region with no such part is an empty one
+    (the step goes toward the ICP, at that width)."""
+    params = WalkingStepParams(step_time_gain=1.0, step_width=0.2, region_margin=0.0, recovery_overshoot=0.0,
+                               disturbance_time=0.0)
+    calc = WalkingFootstepCalculator(0.001, params, 0.15, omega0=3.0)
+    ctx = stepping_on_the_left(calc, feet)
+    left = feet.reference[Side.LEFT, :2]
+    calc.GetInputPort("time_to_step").FixValue(ctx, [0.0])
+    sim = Simulator(calc, ctx)
+    out = lambda name: calc.GetOutputPort(name).Eval(sim.get_context())  # noqa: E731
+    sim.AdvanceTo(0.01)
+    # A region behind the stance foot and up to its reference point's line; the ICP behind
+    # the heel, 3 cm to the swing side: the planned step (0.3 m ahead) is out, the step moved.
+    icp = left + [-0.3, -0.03]
+    calc.GetInputPort("icp").FixValue(sim.get_context(), icp)
+    calc.GetInputPort("capture_region").FixValue(sim.get_context(), AbstractValue.Make(
+        box(left[0] - 0.6, left[1] - 0.4, left[0] + 0.1, left[1])))
+    sim.AdvanceTo(0.02)
+    ref = out("step_target")[:2] + [0.04, 0.0]
+    assert out("step_moved")[0] == 1.0
+    assert ref[1] - left[1] == pytest.approx(-0.15, abs=1e-9)     # not -0.03, on the stance sole
+    assert ref[0] == pytest.approx(predicted_icp(icp, feet.polygons[Side.LEFT], 3.0, 0.0)[0], abs=1e-9)
+    # A region wholly within min_step_width of the stance foot: nothing on the swing side,
+    # so the step goes toward the ICP (toward_icp), min_step_width to the side.
+    calc.GetInputPort("capture_region").FixValue(sim.get_context(), AbstractValue.Make(
+        box(left[0] - 0.6, left[1] - 0.1, left[0] + 0.1, left[1])))
+    sim.AdvanceTo(0.03)
+    ref = out("step_target")[:2] + [0.04, 0.0]
+    want = toward_icp(predicted_icp(icp, feet.polygons[Side.LEFT], 3.0, 0.0), left, 0.0, Side.RIGHT, 0.15,
+                      params.max_recovery_step)
+    assert ref == pytest.approx(want, abs=1e-9)
+    assert ref[1] - left[1] == pytest.approx(-0.15, abs=1e-9)
 
 
 def test_loading_steps_on_when_a_push_carries_the_icp_out_toward_the_rear_foot(feet):
