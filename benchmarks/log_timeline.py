@@ -5,7 +5,10 @@ desired and measured CoP and, where logged, the swing's expected time to touchdo
 the step has been moved, each stance leg's support fraction and virtual toe point in its true
 foot's frame (from the contact reference point, x toward the toe, y to the foot's left; the
 sole is +-0.110 x +-0.055 m), the body torque, W_comp's torque and the hip yaw torques asked
-of each leg; or, with --swings, one line per swing, and when the step was moved in it.
+of each leg and, on one foot, the yaw moment the sole must hold about the desired CoP and the
+sole's limit there (from the estimated state, as the stance controller sees it) and how close
+across the stance foot's heading the capture region comes to its reference point; or, with
+--swings, one line per swing, and when the step was moved in it.
 
     python benchmarks/log_timeline.py OUT_DIR --start T0 --end T1 [--every DT] [--detail]
     python benchmarks/log_timeline.py OUT_DIR --swings
@@ -17,7 +20,7 @@ controller plant's forward kinematics of the true state; the true ICP is com + v
 omega = sqrt(g / z_com). --swings lists each swing's start (a leg leaving stance while the
 other stands), the swing leg's knee angle then [rad] and how far its foot rose [m] over the
 next 0.5 s or until the next swing. --detail reads `step_target`, `swing_foot_desired`,
-`step_moved`, `leg_support_fractions`, `virtual_toe_points`, `body_torque`, `w_comp` and
+`step_moved`, `leg_support_fractions`, `virtual_toe_points`, `body_torque`, `w_comp`, `fz`, `estimated_state` and
 `desired_torque` too. The readings of falls in BUILD_NOTES.md (the walking
 Monte Carlo's cases, the stepping-stone courses) come from here.
 """
@@ -109,11 +112,20 @@ def main(argv=None) -> None:
             line += f" touchdown in {float(ttd[0][at(ttd[1], t)][0]):.3f} s"
         print(line)
         if args.detail:
-            print("        " + _detail(logs, at, t, feet_state(plant, ctx), legs[j], Side))
+            true_feet = feet_state(plant, ctx)
+            # The yaw moment about the CoP from what the controller saw: the estimated state.
+            plant.SetPositionsAndVelocities(ctx, logs["estimated_state"][at(logs.t("estimated_state"), t)])
+            seen = (feet_state(plant, ctx), plant.EvalBodyPoseInWorld(ctx, pelvis).translation())
+            print("        " + _detail(logs, at, t, true_feet, legs[j], Side, seen))
 
 
-def _detail(logs, at, t: float, feet, stance, Side) -> str:
-    """--detail's line at time t [s]; `feet` the FeetState of the true state then."""
+def _detail(logs, at, t: float, feet, stance, Side, seen) -> str:
+    """--detail's line at time t [s]; `feet` the FeetState of the true state then, `seen` the
+    estimated state's (FeetState, pelvis position): on one foot, the yaw moment the sole must
+    hold about the desired CoP's vertical (the leg wrench of Eqs. 7-10 for the logged f_z and
+    body torque, the CoP as its VTP) and the limit the sole's yaw friction puts on it."""
+    from m2v2.control.stance_controller import SOLE_YAW_FRICTION, leg_wrench_at, single_support_yaw_limit
+
     def row(name):
         return logs[name][at(logs.t(name), t)]
 
@@ -127,8 +139,28 @@ def _detail(logs, at, t: float, feet, stance, Side) -> str:
             u, v = R.T @ (vtp[2 * s:2 * s + 2] - o)
             line += f" {s.name[0]} support {fractions[s]:.2f} vtp in foot ({u:+.3f}, {v:+.3f})"
     body, comp, tau = row("body_torque"), row("w_comp"), row("desired_torque")
-    return (line + f" body torque ({body[0]:+.1f}, {body[1]:+.1f}, {body[2]:+.1f}) W_comp torque "
-            f"({comp[0]:+.1f}, {comp[1]:+.1f}, {comp[2]:+.1f}) hip yaw L {tau[0]:+.1f} R {tau[6]:+.1f} N m")
+    line += (f" body torque ({body[0]:+.1f}, {body[1]:+.1f}, {body[2]:+.1f}) W_comp torque "
+             f"({comp[0]:+.1f}, {comp[1]:+.1f}, {comp[2]:+.1f}) hip yaw L {tau[0]:+.1f} R {tau[6]:+.1f} N m")
+    if stance.sum() == 1 and "fz" in logs.data:
+        s = int(np.argmax(stance))
+        est, p_body = seen
+        cop, fz = row("desired_cop"), float(row("fz")[0])
+        sole = (float(cop[0]), float(cop[1]), float(est.reference[s, 2]))
+        W = leg_wrench_at(fz, body, est.rotation[s], sole, p_body)
+        moment = W[2] + (p_body[0] - sole[0]) * W[4] - (p_body[1] - sole[1]) * W[3]
+        limit = single_support_yaw_limit(fz, 0.025, SOLE_YAW_FRICTION, cop, est.reference[s], est.rotation[s])
+        line += f" yaw about the CoP {moment:+.1f} N m (sole limit {limit:.1f})"
+        if "capture_region_vertices" in logs.data:
+            # How close the capture region comes to the stance foot's reference point across
+            # its heading, to the swing side (a step's reference point may go no closer than
+            # min_step_width).
+            v = row("capture_region_vertices")[1:].reshape(-1, 2)
+            v = v[np.isfinite(v).all(axis=1)]
+            if len(v):
+                R = est.rotation[s]
+                across = (v - est.reference[s, :2]) @ R[:2, 1] * (1.0 if s == Side.RIGHT else -1.0)
+                line += f" region within {across.min():.3f} m of the stance foot across"
+    return line
 
 
 if __name__ == "__main__":
