@@ -7,10 +7,11 @@
 # a right touchdown (in loading), so the left step that takes each push is a recovery step
 # from double support. On the true state (`--set 'estimator: {use_ground_truth_state: true}'`)
 # it recovers all three pushes, each with one faster, moved left step, and walks on (19 steps
-# in 17 s). With the estimator in the loop it falls at 5.26 s, after the first push; with
-# `controller: !WalkingController {swing: {synchronized_axes: false}}` (the single-vector swing
-# profile) it recovers the first two and falls at 11.11 s, before the third (BUILD_NOTES.md,
-# "The least share from the time's turning point").
+# in 17 s). With the estimator in the loop the gait runs some 40 ms ahead, the first push
+# lands just after the left swing starts, and it falls at 6.40 s, three steps after it (noise
+# seed 1: 6.34 s; seed 2 recovers all three), the stance foot having spun 0.7 rad about its
+# toe corner in the pushed swing (BUILD_NOTES.md, "The step on its own side; the yaw moment
+# about the CoP").
 name: walk_push
 description: >
   Walk at 0.35 m/s from 1 s; 15 N s pushes to the left at the hips at 3.75, 8.73 and 13.71 s,
