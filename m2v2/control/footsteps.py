@@ -76,7 +76,7 @@ def on_own_side(region: BaseGeometry, stance_reference: np.ndarray, yaw: float, 
     r_max, which reaches r_max (0.12 m) back toward the stance foot: a step kept only in the
     region can come down 4 cm beside the stance foot's reference point, on its sole
     (walk_push.yaml with the estimator: the right foot landed on the left one and the robot
-    fell, BUILD_NOTES.md "The step on its own side")."""
+    fell; BUILD_NOTES.md, "The step on its own side; the yaw moment about the CoP")."""
     if region.is_empty:
         return region
     return region.intersection(no_cross_over_region(stance_reference, yaw, swing_side, min_width, 2.0))

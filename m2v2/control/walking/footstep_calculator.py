@@ -287,7 +287,8 @@ class WalkingFootstepCalculator(LeafSystem):
     Inputs: `feet` (abstract FeetState), `support_side` (1: Side value of the stance leg, -1
       none), `stepping` (1: > 0.5 while a swing is under way: mid or terminal swing),
       `walking_command` (2: speed [m/s], heading [rad]), `capture_region` (abstract shapely
-      geometry, already cut to the allowable CoP regions); optional `icp` (2) [m]: while the
+      geometry, already cut to the allowable CoP regions; on flat ground cut here to the swing
+      leg's own side at `min_step_width`, footsteps.on_own_side); optional `icp` (2) [m]: while the
       region is empty, the step goes toward it (toward_icp; unconnected: the step is held);
       optional `time_to_step` (1) [s] (the capture region's): with `icp` and omega0 given, a
       moved step is the region's point nearest to the ICP predicted for its landing; optional `foothold_regions`
