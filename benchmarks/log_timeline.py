@@ -41,6 +41,7 @@ def main(argv=None) -> None:
 
     from m2v2.analysis.signal_logs import SignalLogs
     from m2v2.control.support_geometry import controller_plant, feet_state
+    from m2v2.experiments.scenario import load_scenario
     from m2v2.model import FOOT_BODIES, GRAVITY, LEG_JOINTS, PELVIS, Side
 
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -52,6 +53,8 @@ def main(argv=None) -> None:
     parser.add_argument("--detail", action="store_true")
     args = parser.parse_args(argv)
     logs = SignalLogs.load(pathlib.Path(args.out) / "logs.npz")
+    # The yaw limit --detail prints is the run's own (its scenario's stance parameters).
+    stance_params = load_scenario(pathlib.Path(args.out) / "scenario.yaml").controller.stance if args.detail else None
     plant = controller_plant()
     ctx = plant.CreateDefaultContext()
     feet = [plant.GetBodyByName(FOOT_BODIES[s]) for s in Side]
@@ -115,16 +118,16 @@ def main(argv=None) -> None:
             true_feet = feet_state(plant, ctx)
             # The yaw moment about the CoP from what the controller saw: the estimated state.
             plant.SetPositionsAndVelocities(ctx, logs["estimated_state"][at(logs.t("estimated_state"), t)])
-            seen = (feet_state(plant, ctx), plant.EvalBodyPoseInWorld(ctx, pelvis).translation())
+            seen = (feet_state(plant, ctx), plant.EvalBodyPoseInWorld(ctx, pelvis).translation(), stance_params)
             print("        " + _detail(logs, at, t, true_feet, legs[j], Side, seen))
 
 
 def _detail(logs, at, t: float, feet, stance, Side, seen) -> str:
     """--detail's line at time t [s]; `feet` the FeetState of the true state then, `seen` the
-    estimated state's (FeetState, pelvis position): on one foot, the yaw moment the sole must
+    estimated state's (FeetState, pelvis position) and the run's StanceParams: on one foot, the yaw moment the sole must
     hold about the desired CoP's vertical (the leg wrench of Eqs. 7-10 for the logged f_z and
     body torque, the CoP as its VTP) and the limit the sole's yaw friction puts on it."""
-    from m2v2.control.stance_controller import SOLE_YAW_FRICTION, leg_wrench_at, single_support_yaw_limit
+    from m2v2.control.stance_controller import single_support_yaw_limit, sole_yaw_moment
 
     def row(name):
         return logs[name][at(logs.t(name), t)]
@@ -142,13 +145,13 @@ def _detail(logs, at, t: float, feet, stance, Side, seen) -> str:
     line += (f" body torque ({body[0]:+.1f}, {body[1]:+.1f}, {body[2]:+.1f}) W_comp torque "
              f"({comp[0]:+.1f}, {comp[1]:+.1f}, {comp[2]:+.1f}) hip yaw L {tau[0]:+.1f} R {tau[6]:+.1f} N m")
     if stance.sum() == 1 and "fz" in logs.data:
-        s = int(np.argmax(stance))
-        est, p_body = seen
+        s = Side(int(np.argmax(stance)))
+        est, p_body, params = seen
         cop, fz = row("desired_cop"), float(row("fz")[0])
         sole = (float(cop[0]), float(cop[1]), float(est.reference[s, 2]))
-        W = leg_wrench_at(fz, body, est.rotation[s], sole, p_body)
-        moment = W[2] + (p_body[0] - sole[0]) * W[4] - (p_body[1] - sole[1]) * W[3]
-        limit = single_support_yaw_limit(fz, 0.025, SOLE_YAW_FRICTION, cop, est.reference[s], est.rotation[s])
+        moment = sole_yaw_moment(fz, body, est.rotation[s], sole, p_body)
+        limit = single_support_yaw_limit(fz, params.single_support_yaw_arm, params.single_support_yaw_friction,
+                                         cop, est.reference[s], est.rotation[s])
         line += f" yaw about the CoP {moment:+.1f} N m (sole limit {limit:.1f})"
         if "capture_region_vertices" in logs.data:
             # How close the capture region comes to the stance foot's reference point across
@@ -158,7 +161,7 @@ def _detail(logs, at, t: float, feet, stance, Side, seen) -> str:
             v = v[np.isfinite(v).all(axis=1)]
             if len(v):
                 R = est.rotation[s]
-                across = (v - est.reference[s, :2]) @ R[:2, 1] * (1.0 if s == Side.RIGHT else -1.0)
+                across = (v - est.reference[s, :2]) @ R[:2, 1] * s.other.sign
                 line += f" region within {across.min():.3f} m of the stance foot across"
     return line
 

@@ -392,6 +392,19 @@ def single_support_yaw_limit(fz: float, fixed_arm: float, friction: float, cop, 
     return limit
 
 
+def sole_yaw_moment(fz: float, torque, R_foot: np.ndarray, cop, p_body) -> float:
+    """The yaw moment [N m] one stance sole must hold: the leg wrench of Eqs. 7-10 for f_z [N]
+    and the body torque `torque` (3) [N m, world] with the CoP (3,) [m, world] as its VTP
+    (leg_wrench_at; R_foot world-from-foot, p_body (3,) [m] the body origin), taken about
+    the vertical through the CoP: tau_z + ((p_body - cop) x f)_z. The horizontal force f,
+    which the roll and pitch torques set, adds its moment to the body's yaw torque; the
+    single-support yaw limit holds tau_z alone (BUILD_NOTES.md, "The step on its own side;
+    the yaw moment about the CoP")."""
+    W = leg_wrench_at(fz, torque, R_foot, cop, p_body)
+    rx, ry = float(p_body[0]) - float(cop[0]), float(p_body[1]) - float(cop[1])
+    return float(W[2]) + rx * float(W[4]) - ry * float(W[3])
+
+
 @dataclass
 class StanceParams:
     """Stance sub-controller gains (Sec. 4.5). Our values; the paper gives none.

@@ -27,6 +27,7 @@ from m2v2.control.stance_controller import (
     orientation_torque,
     single_support_yaw_limit,
     sole_yaw_arm,
+    sole_yaw_moment,
     virtual_toe_points,
     vtp_jacobian,
 )
@@ -381,3 +382,17 @@ def test_single_support_yaw_limit_takes_the_tighter_of_the_fixed_and_the_soles_a
     assert single_support_yaw_limit(400.0, 0.025, 0.35, [0.945, 2.11], ref, R) == pytest.approx(0.0, abs=1e-9)
     assert single_support_yaw_limit(400.0, 0.025, 0.0, [0.945, 2.11], ref, R) == pytest.approx(10.0)
     assert single_support_yaw_limit(-5.0, 0.025, 0.35, ref[:2], ref, R) == 0.0
+
+
+def test_sole_yaw_moment_by_hand():
+    """Body 1 m above and 0.13 m behind the CoP: r = p_body - cop = (-0.13, 0, 1). 100 N m of
+    roll needs f_y = 100 N (and f_z's lean f_x = -130 N), whose moment about the CoP's
+    vertical is r_x f_y = -13 N m: with tau_z = -9 the sole must hold -22 N m. Under the body
+    with no roll or pitch torque it is tau_z itself."""
+    p_body = np.array([0.0, 0.0, 1.0])
+    assert sole_yaw_moment(1000.0, [100.0, 0.0, -9.0], np.eye(3), [0.13, 0.0, 0.0], p_body) == pytest.approx(-22.0)
+    assert sole_yaw_moment(1000.0, [0.0, 0.0, -9.0], np.eye(3), [0.0, 0.0, 0.0], p_body) == pytest.approx(-9.0)
+    # The same from the wrench and its moment about the CoP, for a yawed foot.
+    R, cop, tau = RotationMatrix.MakeZRotation(0.7).matrix(), np.array([0.1, -0.05, 0.0]), np.array([30.0, -80.0, 4.0])
+    W = leg_wrench(900.0, tau, vtp_jacobian(cop, R, p_body))
+    assert sole_yaw_moment(900.0, tau, R, cop, p_body) == pytest.approx((W[:3] + np.cross(p_body - cop, W[3:]))[2])

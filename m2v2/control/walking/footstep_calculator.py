@@ -18,7 +18,7 @@ from shapely.geometry import Point, Polygon
 from shapely.ops import nearest_points
 
 from m2v2 import params as check
-from m2v2.angles import wrap_angle
+from m2v2.angles import wrap_angle, yaw_of
 from m2v2.control.footsteps import keep_in_region, on_own_side, reference_offset
 from m2v2.control.stones import (
     MAX_SWITCH,
@@ -418,8 +418,7 @@ class WalkingFootstepCalculator(LeafSystem):
         if math.isnan(x.init_x):
             feet = self._feet.Eval(context)
             speed, heading = self._command.Eval(context)
-            R = feet.rotation[stance]
-            stance_yaw = math.atan2(R[1, 0], R[0, 0])
+            stance_yaw = yaw_of(feet.rotation[stance])
             after = self._after_recovery.HasValue(context) and self._after_recovery.Eval(context)[0] > 0.5
             ref, x.yaw = walking_step(feet.reference[stance, :2], stance_yaw, stance.other, speed,
                                       heading, p, feet.reference[stance.other, :2] if after else None)
@@ -444,8 +443,7 @@ class WalkingFootstepCalculator(LeafSystem):
         # region reaches r_max back toward the stance foot, past A's min_step_width). On
         # stones the footholds are already cut so.
         feet = self._feet.Eval(context)
-        R = feet.rotation[stance]
-        yaw = math.atan2(R[1, 0], R[0, 0])
+        yaw = yaw_of(feet.rotation[stance])
         region = on_own_side(self._region.Eval(context), feet.reference[stance, :2], yaw, stance.other,
                              self._min_width)
         t = context.get_time()
