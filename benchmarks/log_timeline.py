@@ -151,7 +151,8 @@ def _detail(logs, at, t: float, feet, stance, Side, seen) -> str:
         sole = (float(cop[0]), float(cop[1]), float(est.reference[s, 2]))
         moment = sole_yaw_moment(fz, body, est.rotation[s], sole, p_body)
         limit = single_support_yaw_limit(fz, params.single_support_yaw_arm, params.single_support_yaw_friction,
-                                         cop, est.reference[s], est.rotation[s])
+                                         cop, est.reference[s], est.rotation[s], params.sole_yaw_capacity,
+                                         params.sole_cop_error)
         line += f" yaw about the CoP {moment:+.1f} N m (sole limit {limit:.1f})"
         if "capture_region_vertices" in logs.data:
             # How close the capture region comes to the stance foot's reference point across

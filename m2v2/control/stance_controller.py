@@ -353,6 +353,10 @@ def flat_foot_torque(R_foot: np.ndarray, w_foot, kp: float, kd: float) -> np.nda
 #: a corner than the desired one (arm 4.5 -> 2.7 cm) and the swing leg adds its own yaw; the
 #: stance foot spun at the friction limit itself (walk.yaml, noise seed 101; BUILD_NOTES.md).
 SOLE_YAW_FRICTION = 0.35
+#: How far the measured CoP sits beyond the desired one toward the sole's corner [m], for
+#: rigid_sole_yaw_arm (StanceParams.sole_cop_error of the walking task): about 1 cm where the
+#: stance foot spun (BUILD_NOTES.md, "The yaw moment about the CoP on a rigid sole").
+SOLE_COP_ERROR = 0.01
 
 
 def sole_yaw_arm(u: float, v: float, length: float = SOLE_X[1] - SOLE_X[0],
@@ -376,19 +380,58 @@ def sole_yaw_arm(u: float, v: float, length: float = SOLE_X[1] - SOLE_X[0],
     return arm
 
 
+def rigid_sole_yaw_arm(u: float, v: float, cop_error: float = 0.0, length: float = SOLE_X[1] - SOLE_X[0],
+                       width: float = 2.0 * SOLE_HALF_WIDTH) -> float:
+    """The yaw friction arm [m] of a rigid rectangular sole on four equal corner springs with
+    the CoP at (u, v) [m] from the sole's centre (the foot frame's x, y), moved cop_error [m]
+    further toward its corner along both axes: sum_i w_i |c_i - CoP| as in sole_yaw_arm, but
+    with the shares of a rigid plate, w_i = 1/4 + u x_i / (4 a^2) + v y_i / (4 b^2) (a, b the
+    half length and width), linear in the corners' coordinates. Once the far corner's share
+    would be negative (|u|/a + |v|/b > 1) it lifts and the other three carry the CoP by its
+    barycentric coordinates. Against sole_yaw_arm's bilinear shares it holds more inside the
+    sole and less near a corner, where the three-contact plate loads the near corner sooner;
+    cop_error is where the measured CoP sits against the desired one (about 1 cm toward the
+    corner on M2V2; BUILD_NOTES.md, "The yaw moment about the CoP on a rigid sole"). The
+    centre's arm is the half diagonal; a corner's is 0. A CoP outside the sole is taken at
+    the nearest point of the sole."""
+    a, b = 0.5 * length, 0.5 * width
+    # The arm is the same in every quadrant: work in the first, where the near corner is (a, b).
+    x = min(abs(u) + cop_error, a)
+    y = min(abs(v) + cop_error, b)
+    if x / a + y / b <= 1.0:
+        shares = ((0.25 * (1.0 + x / a + y / b), a, b), (0.25 * (1.0 + x / a - y / b), a, -b),
+                  (0.25 * (1.0 - x / a + y / b), -a, b), (0.25 * (1.0 - x / a - y / b), -a, -b))
+    else:
+        w_side, w_end = 0.5 * (1.0 - y / b), 0.5 * (1.0 - x / a)
+        shares = ((1.0 - w_side - w_end, a, b), (w_side, a, -b), (w_end, -a, b))
+    return sum(w * math.hypot(cx - x, cy - y) for w, cx, cy in shares)
+
+
+#: The sole yaw capacities of StanceParams.sole_yaw_capacity: the arm at the CoP.
+SOLE_YAW_CAPACITIES = ("bilinear", "rigid")
+
+
+def cop_in_sole(cop, sole_reference, R_foot: np.ndarray) -> tuple[float, float]:
+    """The CoP (2,) [m, world] in the sole's frame: (u, v) [m] from its reference point (3,)
+    [m, world], the sole centroid, along the foot's x and y (R_foot world-from-foot)."""
+    dx, dy = float(cop[0]) - float(sole_reference[0]), float(cop[1]) - float(sole_reference[1])
+    return (float(R_foot[0, 0]) * dx + float(R_foot[1, 0]) * dy,
+            float(R_foot[0, 1]) * dx + float(R_foot[1, 1]) * dy)
+
+
 def single_support_yaw_limit(fz: float, fixed_arm: float, friction: float, cop, sole_reference,
-                             R_foot: np.ndarray) -> float:
+                             R_foot: np.ndarray, capacity: str = "bilinear", cop_error: float = 0.0) -> float:
     """The largest yaw torque [N m] asked of one stance foot: fixed_arm [m] x f_z [N], and,
-    when friction > 0, also friction x sole_yaw_arm at the CoP (2,) [m, world] x f_z, the CoP
-    taken into the sole's frame from its reference point (3,) [m, world] and world-from-foot
-    rotation R_foot (StanceParams.single_support_yaw_arm / _friction)."""
+    when friction > 0, also friction x the sole's arm at the CoP (2,) [m, world] x f_z, the
+    CoP taken into the sole's frame from its reference point (3,) [m, world] and
+    world-from-foot rotation R_foot (StanceParams.single_support_yaw_arm / _friction). The arm
+    is sole_yaw_arm's ('bilinear') or rigid_sole_yaw_arm's with cop_error [m] ('rigid')."""
     fz = max(float(fz), 0.0)
     limit = fixed_arm * fz
     if friction > 0.0:
-        dx, dy = float(cop[0]) - float(sole_reference[0]), float(cop[1]) - float(sole_reference[1])
-        u = float(R_foot[0, 0]) * dx + float(R_foot[1, 0]) * dy
-        v = float(R_foot[0, 1]) * dx + float(R_foot[1, 1]) * dy
-        limit = min(limit, friction * sole_yaw_arm(u, v) * fz)
+        u, v = cop_in_sole(cop, sole_reference, R_foot)
+        arm = rigid_sole_yaw_arm(u, v, cop_error) if capacity == "rigid" else sole_yaw_arm(u, v)
+        limit = min(limit, friction * arm * fz)
     return limit
 
 
@@ -403,6 +446,22 @@ def sole_yaw_moment(fz: float, torque, R_foot: np.ndarray, cop, p_body) -> float
     W = leg_wrench_at(fz, torque, R_foot, cop, p_body)
     rx, ry = float(p_body[0]) - float(cop[0]), float(p_body[1]) - float(cop[1])
     return float(W[2]) + rx * float(W[4]) - ry * float(W[3])
+
+
+def yaw_torque_held_at_cop(fz: float, torque, R_foot: np.ndarray, cop, p_body, limit: float) -> float:
+    """The body yaw torque tau_z [N m] that keeps the sole's yaw moment about the CoP
+    (sole_yaw_moment, same arguments) within +-limit [N m]: torque's own tau_z when the
+    moment is within it, else the tau_z that puts the moment at the limit. The moment is
+    affine in tau_z (Eqs. 7-10 are linear in the torque), so two evaluations give it exactly.
+    """
+    tx, ty, tz = (float(t) for t in torque)
+    moment = sole_yaw_moment(fz, (tx, ty, tz), R_foot, cop, p_body)
+    held = min(max(moment, -limit), limit)
+    if held == moment:
+        return tz
+    m0 = sole_yaw_moment(fz, (tx, ty, 0.0), R_foot, cop, p_body)
+    slope = sole_yaw_moment(fz, (tx, ty, 1.0), R_foot, cop, p_body) - m0
+    return (held - m0) / slope
 
 
 @dataclass
@@ -442,6 +501,14 @@ class StanceParams:
     the foot: the rear foot of the wide stance after a sideways recovery step rolled onto
     its edge and rose (BUILD_NOTES.md, "Push recovery while walking"). 0 gains: off (the
     paper's).
+    sole_yaw_capacity: the sole's arm in single_support_yaw_friction's limit: 'bilinear'
+    (sole_yaw_arm, the default) or 'rigid' (rigid_sole_yaw_arm with sole_cop_error [m], the
+    measured CoP's offset toward the corner). yaw_limit_about_cop: hold the sole's yaw moment
+    about the CoP (sole_yaw_moment: tau_z and the moment of the leg's horizontal force) to the
+    limit by setting tau_z (yaw_torque_held_at_cop), not tau_z alone (False: tau_z alone).
+    After a push the roll and pitch torques' horizontal force at a toe CoP added 2-8 N m the
+    limit did not see and the stance foot spun about its corner (BUILD_NOTES.md, "The yaw
+    moment about the CoP on a rigid sole").
     single_support_arrival: on one foot, while the swing controller says when the step lands
     (the `time_to_touchdown` input), the CoP is icp_control_arrival's, Eq. 2 with the gain that
     brings the ICP to the desired ICP at the landing, in place of Eqs. 2 and 4 (False: the
@@ -459,6 +526,9 @@ class StanceParams:
     leg_gravity_compensation: bool = True
     single_support_yaw_arm: float = 0.025
     single_support_yaw_friction: float = 0.0
+    sole_yaw_capacity: str = "bilinear"
+    sole_cop_error: float = 0.0
+    yaw_limit_about_cop: bool = False
     outside_fallback: str = "line_vertex"
     double_support_edge_exit: bool = False
     flat_foot_fraction: float = 0.0
@@ -479,6 +549,11 @@ class StanceParams:
         check.nonnegative(where, "single_support_yaw_arm", self.single_support_yaw_arm)
         check.nonnegative(where, "single_support_yaw_friction", self.single_support_yaw_friction)
         check.choice(where, "outside_fallback", self.outside_fallback, OUTSIDE_FALLBACKS)
+        check.choice(where, "sole_yaw_capacity", self.sole_yaw_capacity, SOLE_YAW_CAPACITIES)
+        check.nonnegative(where, "sole_cop_error", self.sole_cop_error)
+        if not isinstance(self.yaw_limit_about_cop, bool):
+            raise ValueError(f"{where}.yaw_limit_about_cop: expected true or false, "
+                             f"got {self.yaw_limit_about_cop!r}")
         if not isinstance(self.single_support_arrival, bool):
             raise ValueError(f"{where}.single_support_arrival: expected true or false, "
                              f"got {self.single_support_arrival!r}")
@@ -652,10 +727,18 @@ class StanceController(LeafSystem):
                                              p.k_guide, shrunk, p.outside_fallback)
 
         if single:
-            # On one foot the yaw torque is held to what the sole holds at this CoP.
+            # On one foot the yaw torque is held to what the sole holds at this CoP: tau_z
+            # alone, or the whole moment about the CoP (yaw_limit_about_cop).
+            i = legs[0]
             limit = single_support_yaw_limit(result.fz, p.single_support_yaw_arm, p.single_support_yaw_friction,
-                                             result.cop, feet.reference[legs[0]], feet.rotation[legs[0]])
-            result.body_torque[2] = min(max(result.body_torque[2], -limit), limit)
+                                             result.cop, feet.reference[i], feet.rotation[i],
+                                             p.sole_yaw_capacity, p.sole_cop_error)
+            if p.yaw_limit_about_cop:
+                cop3 = (float(result.cop[0]), float(result.cop[1]), float(feet.reference[i, 2]))
+                result.body_torque[2] = yaw_torque_held_at_cop(result.fz, result.body_torque, feet.rotation[i],
+                                                               cop3, p_body, limit)
+            else:
+                result.body_torque[2] = min(max(result.body_torque[2], -limit), limit)
 
         # 4.5.4
         if single:

@@ -16,6 +16,7 @@ from pydrake.systems.framework import DiagramBuilder
 from shapely.geometry import Point, box
 
 from m2v2.control.stance_controller import (
+    StanceParams,
     arrival_gain,
     connecting_edges,
     flat_foot_torque,
@@ -25,11 +26,13 @@ from m2v2.control.stance_controller import (
     icp_control_outside,
     leg_wrench,
     orientation_torque,
+    rigid_sole_yaw_arm,
     single_support_yaw_limit,
     sole_yaw_arm,
     sole_yaw_moment,
     virtual_toe_points,
     vtp_jacobian,
+    yaw_torque_held_at_cop,
 )
 from m2v2.control.support_geometry import controller_plant
 from m2v2.model import Posture, add_m2v2, joint_velocity_indices, standing_state
@@ -382,6 +385,80 @@ def test_single_support_yaw_limit_takes_the_tighter_of_the_fixed_and_the_soles_a
     assert single_support_yaw_limit(400.0, 0.025, 0.35, [0.945, 2.11], ref, R) == pytest.approx(0.0, abs=1e-9)
     assert single_support_yaw_limit(400.0, 0.025, 0.0, [0.945, 2.11], ref, R) == pytest.approx(10.0)
     assert single_support_yaw_limit(-5.0, 0.025, 0.35, ref[:2], ref, R) == 0.0
+
+
+def test_rigid_sole_yaw_arm_by_hand():
+    """A rigid 0.22 x 0.11 m sole on four corner springs: the centre's arm is the half
+    diagonal and a corner's 0, as on sole_yaw_arm. Near the centre all four corners carry
+    shares linear in their coordinates; toward the toe-left corner, with the CoP 1 cm further
+    out, the heel-right corner has lifted and the other three carry the CoP by its
+    barycentric coordinates."""
+    a, b = 0.11, 0.055
+    assert rigid_sole_yaw_arm(0.0, 0.0) == pytest.approx(math.hypot(a, b))
+    assert rigid_sole_yaw_arm(-a, -b) == pytest.approx(0.0, abs=1e-12)
+    assert rigid_sole_yaw_arm(0.5, 0.0) == pytest.approx(b)        # outside: the nearest sole point
+    # Four contacts at (0.02, -0.01): shares 1/4 (1 + x_i u / a^2 + y_i v / b^2).
+    u, v = 0.02, -0.01
+    four = sum(0.25 * (1 + cx * u / a**2 + cy * v / b**2) * math.hypot(cx - u, cy - v)
+               for cx in (-a, a) for cy in (-b, b))
+    assert rigid_sole_yaw_arm(u, v) == pytest.approx(four)
+    # Three contacts at (0.055, 0.04) moved 1 cm: (0.065, 0.05), 0.065 / a + 0.05 / b > 1.
+    x, y = 0.065, 0.05
+    w_side, w_end = (b - y) / (2 * b), (a - x) / (2 * a)      # the toe-right and heel-left corners
+    three = ((1 - w_side - w_end) * math.hypot(a - x, b - y) + w_side * math.hypot(a - x, b + y)
+             + w_end * math.hypot(a + x, b - y))
+    assert rigid_sole_yaw_arm(0.055, 0.04, 0.01) == pytest.approx(three)
+    # The bilinear shares hold more there, and far more near the toe corner.
+    assert sole_yaw_arm(0.055, 0.04) > three + 0.01
+    assert rigid_sole_yaw_arm(0.093, 0.045, 0.01) < 0.5 * sole_yaw_arm(0.093, 0.045)
+
+
+@given(st.floats(-0.11, 0.11), st.floats(-0.055, 0.055), st.floats(0.0, 0.02))
+def test_rigid_sole_yaw_arm_is_symmetric_bounded_and_continuous_where_a_corner_lifts(u, v, e):
+    arm = rigid_sole_yaw_arm(u, v, e)
+    assert 0.0 <= arm <= math.hypot(0.11, 0.055) + 1e-12
+    for mirrored in (rigid_sole_yaw_arm(-u, v, e), rigid_sole_yaw_arm(u, -v, e), rigid_sole_yaw_arm(-u, -v, e)):
+        assert mirrored == pytest.approx(arm, abs=1e-12)
+    # Either side of the line |u|/a + |v|/b = 1 where the far corner lifts (at v's height).
+    y = min(abs(v), 0.055)
+    x = 0.11 * (1.0 - y / 0.055)
+    assert rigid_sole_yaw_arm(x - 1e-9, y) == pytest.approx(rigid_sole_yaw_arm(x + 1e-9, y), abs=1e-7)
+
+
+def test_single_support_yaw_limit_on_the_rigid_sole():
+    """The rigid capacity at the sole's centre is the half diagonal's (no CoP error, no fixed
+    arm); at
+    (0.055, 0.04) with the CoP's 1 cm it is rigid_sole_yaw_arm's there."""
+    R, ref = np.eye(3), np.array([1.0, 2.0, 0.0])
+    assert single_support_yaw_limit(400.0, 1.0, 0.35, ref[:2], ref, R, "rigid") == pytest.approx(
+        0.35 * 400.0 * math.hypot(0.11, 0.055))
+    assert single_support_yaw_limit(400.0, 1.0, 0.35, [1.055, 2.04], ref, R, "rigid", 0.01) == pytest.approx(
+        0.35 * 400.0 * rigid_sole_yaw_arm(0.055, 0.04, 0.01))
+    with pytest.raises(ValueError, match="stance.sole_yaw_capacity"):
+        StanceParams(sole_yaw_capacity="stiff").validate()
+    with pytest.raises(ValueError, match="stance.yaw_limit_about_cop"):
+        StanceParams(yaw_limit_about_cop="yes").validate()
+
+
+def test_yaw_torque_held_at_cop_by_hand():
+    """sole_yaw_moment_by_hand's case, -22 N m about the CoP for tau_z = -9: held to 10 N m,
+    tau_z becomes -9 + 12 = 3; within a 30 N m limit it stays -9."""
+    p_body, cop = np.array([0.0, 0.0, 1.0]), [0.13, 0.0, 0.0]
+    assert yaw_torque_held_at_cop(1000.0, [100.0, 0.0, -9.0], np.eye(3), cop, p_body, 10.0) == pytest.approx(3.0)
+    assert yaw_torque_held_at_cop(1000.0, [100.0, 0.0, -9.0], np.eye(3), cop, p_body, 30.0) == -9.0
+
+
+@given(st.floats(-0.3, 0.3), st.floats(-0.3, 0.3), st.floats(-3.0, 3.0), st.floats(-150.0, 150.0),
+       st.floats(-150.0, 150.0), st.floats(-60.0, 60.0), st.floats(0.0, 40.0))
+def test_yaw_torque_held_at_cop_puts_the_moment_within_the_limit(roll, pitch, yaw, tx, ty, tz, limit):
+    """On a tilted, yawed foot (tau_z then moves the leg force too) the returned tau_z's
+    moment about the CoP is within the limit, at it when the torque's own was over."""
+    R = RotationMatrix(RollPitchYaw(roll, pitch, yaw)).matrix()
+    p_body, cop = np.array([0.02, -0.01, 0.9]), np.array([0.12, 0.05, 0.01])
+    held = yaw_torque_held_at_cop(800.0, [tx, ty, tz], R, cop, p_body, limit)
+    before = sole_yaw_moment(800.0, [tx, ty, tz], R, cop, p_body)
+    after = sole_yaw_moment(800.0, [tx, ty, held], R, cop, p_body)
+    assert after == pytest.approx(min(max(before, -limit), limit), abs=1e-6)
 
 
 def test_sole_yaw_moment_by_hand():

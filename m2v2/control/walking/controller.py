@@ -13,7 +13,7 @@ from pydrake.systems.primitives import PassThrough, TrajectorySource
 
 from m2v2.capturability.capture_region import CaptureRegionParams, omega0_of
 from m2v2.control.capture_point_controller import add_capture_point_blocks, finish, with_model_z0
-from m2v2.control.stance_controller import SOLE_YAW_FRICTION, StanceParams
+from m2v2.control.stance_controller import SOLE_COP_ERROR, SOLE_YAW_FRICTION, StanceParams
 from m2v2.control.stones import StoneRegions, StoneSupport
 from m2v2.control.swing_controller import SwingParams
 from m2v2.control.walking.commands import WalkSchedule
@@ -60,8 +60,15 @@ def _walking_stance() -> StanceParams:
     # On one foot the CoP brings the ICP to the guide point when the swing lands, continuous
     # inside the foot and out (StanceParams.single_support_arrival; BUILD_NOTES.md, "A
     # single-support CoP timed to the landing").
+    # That limit is a rigid sole's on its corner contacts and holds the whole moment about the
+    # CoP, the leg force's with tau_z: after a push the roll and pitch torques' force at a toe
+    # CoP spun the stance foot about its corner under a limit on tau_z alone. The fixed arm is
+    # off (1 m never binds): inside the sole it held the body's yaw to less than the sole holds
+    # (BUILD_NOTES.md, "The yaw moment about the CoP on a rigid sole").
     return StanceParams(outside_fallback="nearest_to_icp", double_support_edge_exit=True,
-                        single_support_yaw_friction=SOLE_YAW_FRICTION, single_support_arrival=True)
+                        single_support_yaw_friction=SOLE_YAW_FRICTION, single_support_arrival=True,
+                        single_support_yaw_arm=1.0, sole_yaw_capacity="rigid", sole_cop_error=SOLE_COP_ERROR,
+                        yaw_limit_about_cop=True)
 
 
 @dataclass

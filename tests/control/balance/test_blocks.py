@@ -16,7 +16,9 @@ from m2v2.control.stance_controller import (
     StanceParams,
     icp_control_arrival,
     icp_control_inside,
+    rigid_sole_yaw_arm,
     sole_yaw_arm,
+    sole_yaw_moment,
 )
 from m2v2.control.support_geometry import SupportGeometry, controller_plant, feet_state
 from m2v2.control.swing_controller import SwingController
@@ -197,6 +199,35 @@ def test_stance_yaw_torque_is_held_to_what_the_sole_holds_at_the_cop(plant, x0):
     expected = 0.35 * sole_yaw_arm(float(u), float(v)) * fz
     assert expected < params.single_support_yaw_arm * fz
     assert tau == pytest.approx(expected)
+
+
+def test_stance_yaw_moment_about_the_cop_is_held_on_a_rigid_sole(plant, x0):
+    """The same heel corner CoP with yaw_limit_about_cop on the rigid sole's capacity: the
+    yaw torque is set so that the sole's whole moment about the CoP, the torque's and the
+    leg force's (sole_yaw_moment), sits at 0.35 f_z rigid_sole_yaw_arm there, not tau_z."""
+    params = StanceParams(single_support_yaw_friction=0.35, single_support_yaw_arm=1.0,
+                          sole_yaw_capacity="rigid", sole_cop_error=0.01, yaw_limit_about_cop=True)
+    stance = StanceController(plant, params)
+    feet = _feet(plant, x0)
+    centre = np.array(feet.polygons[0].centroid.coords[0])
+    ctx = _stance_context(stance, plant, x0, [1, 0], centre, centre + [0.38, -0.16])
+    # 0.1 rad of roll and pitch error besides the yaw: 40 N m each, whose leg force at the
+    # corner CoP has a moment about it.
+    stance.GetInputPort("desired_pelvis_rpy").FixValue(ctx, [0.1, 0.1, 0.3])
+    fz = stance.GetOutputPort("fz").Eval(ctx)[0]
+    torque = stance.GetOutputPort("body_torque").Eval(ctx)
+    cop = stance.GetOutputPort("desired_cop").Eval(ctx)
+    u, v = cop - centre
+    limit = 0.35 * rigid_sole_yaw_arm(float(u), float(v), 0.01) * fz
+    assert 0.0 < limit < 0.35 * sole_yaw_arm(float(u), float(v)) * fz   # the corner holds less
+    plant_ctx = plant.CreateDefaultContext()
+    plant.SetPositionsAndVelocities(plant_ctx, x0)
+    p_body = plant.EvalBodyPoseInWorld(plant_ctx, plant.GetBodyByName("pelvis")).translation()
+    cop3 = [cop[0], cop[1], feet.reference[0, 2]]
+    moment = sole_yaw_moment(fz, torque, feet.rotation[0], cop3, p_body)
+    assert moment == pytest.approx(limit, rel=1e-9)                  # the PD asks +45 N m
+    assert abs(torque[2] - moment) > 1.0                              # the force's part is real
+
 
 def test_state_machine_steps_when_the_icp_leaves_the_foot_and_stops_at_touchdown(plant, x0):
     """One-leg balance on the left: ICP out of the foot -> a step (mid swing, swing_mode STEP,
