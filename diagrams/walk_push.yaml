@@ -7,11 +7,11 @@
 # a right touchdown (in loading), so the left step that takes each push is a recovery step
 # from double support. On the true state (`--set 'estimator: {use_ground_truth_state: true}'`)
 # it recovers all three pushes, each with one faster, moved left step, and walks on (19 steps
-# in 17 s). With the estimator in the loop the gait runs some 40 ms ahead, the first push
-# lands just after the left swing starts, and it falls at 6.40 s, three steps after it (noise
-# seed 1: 6.34 s; seed 2 recovers all three), the stance foot having spun 0.7 rad about its
-# toe corner in the pushed swing (BUILD_NOTES.md, "The step on its own side; the yaw moment
-# about the CoP").
+# in 17 s). With the estimator in the loop the gait runs some 40 ms ahead and the first push
+# lands just after the left swing starts; on this noise seed it takes the first two pushes
+# and falls at 14.98 s, after the third. Over noise seeds 0-9 (`m2v2 sweep
+# sweeps/walk_push_seeds.yaml`) 5 of 10 recover all three and every seed takes the first two
+# (BUILD_NOTES.md, "The yaw moment about the CoP on a rigid sole").
 name: walk_push
 description: >
   Walk at 0.35 m/s from 1 s; 15 N s pushes to the left at the hips at 3.75, 8.73 and 13.71 s,

@@ -1,7 +1,7 @@
 """Closed loop, a push while walking (Sec. 5.2): 15 N s to the left at the hips early in a
 left swing (the paper's push), on the ground-truth state so that the controller's mechanism is
-pinned down apart from the estimator's (with the estimator in the loop the paper's run still
-falls after the recovery step: BUILD_NOTES.md, "Push recovery while walking")."""
+pinned down apart from the estimator's (with the estimator in the loop the paper's run
+recovers on half the noise seeds: BUILD_NOTES.md, "Push recovery while walking")."""
 
 import numpy as np
 
@@ -32,3 +32,17 @@ def test_a_sideways_push_in_swing_is_taken_by_one_moved_faster_step():
     assert left_foot[1] > logs["planned_step"][k_plan, 1] + 0.03
     # ... and it walks on: more steps after the push.
     assert result.steps_taken >= 5
+
+
+def test_the_papers_first_push_is_taken_with_the_estimator_in_the_loop():
+    """The paper's run with the estimator, to 3.25 s after its first push: still walking. With
+    the single-support yaw limit on tau_z alone the stance foot spun 0.7 rad about its toe
+    corner in the pushed swing and the robot fell at 6.40 s (BUILD_NOTES.md, "The yaw moment
+    about the CoP on a rigid sole")."""
+    result = run_scenario(load_scenario(DIAGRAMS / "walk_push.yaml", data=["duration: 7.0"]))
+    assert result.stood, result.summary()
+    logs = result.logs
+    t, state = logs.t("controller_state"), logs["controller_state"][:, 0]
+    loadings = (ControllerState.LEFT_LOADING_RIGHT_PRE_SWING, ControllerState.RIGHT_LOADING_LEFT_PRE_SWING)
+    landed = np.isin(state[1:], loadings) & ~np.isin(state[:-1], loadings)
+    assert landed[t[1:] > 3.75].sum() >= 3        # three steps since the push, walking on
