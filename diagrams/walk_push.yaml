@@ -9,8 +9,8 @@
 # it recovers all three pushes, each with one faster, moved left step, and walks on (19 steps
 # in 17 s). With the estimator in the loop the gait runs some 40 ms ahead and the first push
 # lands just after the left swing starts; on this noise seed it takes the first two pushes
-# and falls at 14.98 s, after the third. Over noise seeds 0-9 (`m2v2 sweep
-# sweeps/walk_push_seeds.yaml`) 5 of 10 recover all three and every seed takes the first two
+# and falls at 14.98 s, after the third. Over noise seeds 0-19 (`m2v2 sweep
+# sweeps/walk_push_seeds.yaml`) 8 of 20 recover all three and every seed takes the first two
 # (BUILD_NOTES.md, "The yaw moment about the CoP on a rigid sole").
 name: walk_push
 description: >

@@ -4,8 +4,8 @@
 # of milliseconds against the pushes, and single runs of this scenario recover or fall from
 # seed to seed, so a change to the walking controller is judged on the rate, not on one seed.
 #
-#     python -m m2v2 sweep sweeps/walk_push_seeds.yaml --workers 2
+#     python -m m2v2 sweep sweeps/walk_push_seeds.yaml --workers 2     # ~10 min on 2 cores
 name: walk_push_seeds
 base: ../diagrams/walk_push.yaml
 grid:
-  seed: [0, 1, 2, 3, 4, 5, 6, 7, 8, 9]
+  seed: [0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19]

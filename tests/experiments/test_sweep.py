@@ -256,6 +256,26 @@ def test_the_walking_monte_carlo_spec_pushes_in_the_left_swing_within_its_envelo
     assert len(seeds) == 8
 
 
+def test_the_pushed_walk_seed_spec_is_the_papers_run_on_twenty_noise_seeds():
+    """sweeps/walk_push_seeds.yaml: walk_push.yaml as it ships (the estimator in the loop, its
+    three pushes, 17 s), one case per noise seed 0-19 and nothing else changed; no simulation."""
+    import yaml
+
+    from m2v2.experiments.scenario import dump_scenario, load_scenario
+
+    from conftest import ROOT
+    data = yaml.safe_load((ROOT / "sweeps" / "walk_push_seeds.yaml").read_text())
+    spec = spec_from_dict(data, ROOT / "sweeps", "walk_push_seeds.yaml")
+    paper = load_scenario(DIAGRAMS / "walk_push.yaml")
+    cases = list(make_cases(spec))
+    assert [load_scenario(data=c.scenario).seed for c in cases] == list(range(20))
+    for case in cases:
+        s = load_scenario(data=case.scenario)
+        assert not s.estimator.use_ground_truth_state and len(s.pushes) == 3
+        s.seed = paper.seed
+        assert dump_scenario(s) == dump_scenario(paper)
+
+
 def test_the_all_round_balancing_spec_is_the_balancing_one_over_the_whole_circle():
     """sweeps/monte_carlo_balance_all_round.yaml: case i is monte_carlo_balance.yaml's case i
     (fraction, start, seeds, friction) but for its direction, drawn over 360 deg, and its

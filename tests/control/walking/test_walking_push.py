@@ -1,7 +1,7 @@
 """Closed loop, a push while walking (Sec. 5.2): 15 N s to the left at the hips early in a
 left swing (the paper's push), on the ground-truth state so that the controller's mechanism is
 pinned down apart from the estimator's (with the estimator in the loop the paper's run
-recovers on half the noise seeds: BUILD_NOTES.md, "Push recovery while walking")."""
+recovers on 8 of 20 noise seeds: BUILD_NOTES.md, "Push recovery while walking")."""
 
 import numpy as np
 
