@@ -427,8 +427,8 @@ def test_rigid_sole_yaw_arm_is_symmetric_bounded_and_continuous_where_a_corner_l
 
 def test_single_support_yaw_limit_on_the_rigid_sole():
     """The rigid capacity at the sole's centre is the half diagonal's (no CoP error, no fixed
-    arm); at
-    (0.055, 0.04) with the CoP's 1 cm it is rigid_sole_yaw_arm's there."""
+    arm); at (0.055, 0.04) with the CoP's 1 cm it is rigid_sole_yaw_arm's there. A capacity
+    or a flag of the wrong kind is refused by its YAML path."""
     R, ref = np.eye(3), np.array([1.0, 2.0, 0.0])
     assert single_support_yaw_limit(400.0, 1.0, 0.35, ref[:2], ref, R, "rigid") == pytest.approx(
         0.35 * 400.0 * math.hypot(0.11, 0.055))
