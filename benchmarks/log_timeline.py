@@ -127,7 +127,7 @@ def _detail(logs, at, t: float, feet, stance, Side, seen) -> str:
     estimated state's (FeetState, pelvis position) and the run's StanceParams: on one foot, the yaw moment the sole must
     hold about the desired CoP's vertical (the leg wrench of Eqs. 7-10 for the logged f_z and
     body torque, the CoP as its VTP) and the limit the sole's yaw friction puts on it."""
-    from m2v2.control.stance_controller import single_support_yaw_limit, sole_yaw_moment
+    from m2v2.control.stance_controller import sole_yaw_moment, stance_yaw_limit
 
     def row(name):
         return logs[name][at(logs.t(name), t)]
@@ -150,9 +150,7 @@ def _detail(logs, at, t: float, feet, stance, Side, seen) -> str:
         cop, fz = row("desired_cop"), float(row("fz")[0])
         sole = (float(cop[0]), float(cop[1]), float(est.reference[s, 2]))
         moment = sole_yaw_moment(fz, body, est.rotation[s], sole, p_body)
-        limit = single_support_yaw_limit(fz, params.single_support_yaw_arm, params.single_support_yaw_friction,
-                                         cop, est.reference[s], est.rotation[s], params.sole_yaw_capacity,
-                                         params.sole_cop_error)
+        limit = stance_yaw_limit(params, fz, cop, est.reference[s], est.rotation[s])
         line += f" yaw about the CoP {moment:+.1f} N m (sole limit {limit:.1f})"
         if "capture_region_vertices" in logs.data:
             # How close the capture region comes to the stance foot's reference point across

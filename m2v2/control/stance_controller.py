@@ -562,6 +562,25 @@ class StanceParams:
         check.nonnegative(where, "flat_foot_kd", self.flat_foot_kd)
 
 
+def stance_yaw_limit(p: StanceParams, fz: float, cop, sole_reference, R_foot: np.ndarray) -> float:
+    """single_support_yaw_limit [N m] with p's fixed arm, friction, capacity and CoP error:
+    what the stance controller holds one foot's yaw to (and what log_timeline.py prints)."""
+    return single_support_yaw_limit(fz, p.single_support_yaw_arm, p.single_support_yaw_friction, cop,
+                                    sole_reference, R_foot, p.sole_yaw_capacity, p.sole_cop_error)
+
+
+def single_support_yaw_torque(p: StanceParams, fz: float, torque, R_foot: np.ndarray, cop, sole_reference,
+                              p_body) -> float:
+    """The body yaw torque tau_z [N m] one stance foot is asked for, given the body torque
+    `torque` (3) [N m, world] the orientation PD and W_comp ask, the CoP (3,) [m, world, on the
+    sole] and the sole's reference point (3,) [m]: held to stance_yaw_limit, as tau_z alone or,
+    with p.yaw_limit_about_cop, as the whole moment about the CoP (yaw_torque_held_at_cop)."""
+    limit = stance_yaw_limit(p, fz, cop, sole_reference, R_foot)
+    if p.yaw_limit_about_cop:
+        return yaw_torque_held_at_cop(fz, torque, R_foot, cop, p_body, limit)
+    return min(max(float(torque[2]), -limit), limit)
+
+
 @dataclass
 class StanceOutput:
     """One tick's result (the cache entry): torques (12) and what Fig. 9 passes around."""
@@ -730,15 +749,9 @@ class StanceController(LeafSystem):
             # On one foot the yaw torque is held to what the sole holds at this CoP: tau_z
             # alone, or the whole moment about the CoP (yaw_limit_about_cop).
             i = legs[0]
-            limit = single_support_yaw_limit(result.fz, p.single_support_yaw_arm, p.single_support_yaw_friction,
-                                             result.cop, feet.reference[i], feet.rotation[i],
-                                             p.sole_yaw_capacity, p.sole_cop_error)
-            if p.yaw_limit_about_cop:
-                cop3 = (float(result.cop[0]), float(result.cop[1]), float(feet.reference[i, 2]))
-                result.body_torque[2] = yaw_torque_held_at_cop(result.fz, result.body_torque, feet.rotation[i],
-                                                               cop3, p_body, limit)
-            else:
-                result.body_torque[2] = min(max(result.body_torque[2], -limit), limit)
+            cop3 = (float(result.cop[0]), float(result.cop[1]), float(feet.reference[i, 2]))
+            result.body_torque[2] = single_support_yaw_torque(p, result.fz, result.body_torque, feet.rotation[i],
+                                                              cop3, feet.reference[i], p_body)
 
         # 4.5.4
         if single:

@@ -28,6 +28,7 @@ from m2v2.control.stance_controller import (
     orientation_torque,
     rigid_sole_yaw_arm,
     single_support_yaw_limit,
+    single_support_yaw_torque,
     sole_yaw_arm,
     sole_yaw_moment,
     virtual_toe_points,
@@ -446,6 +447,17 @@ def test_yaw_torque_held_at_cop_by_hand():
     p_body, cop = np.array([0.0, 0.0, 1.0]), [0.13, 0.0, 0.0]
     assert yaw_torque_held_at_cop(1000.0, [100.0, 0.0, -9.0], np.eye(3), cop, p_body, 10.0) == pytest.approx(3.0)
     assert yaw_torque_held_at_cop(1000.0, [100.0, 0.0, -9.0], np.eye(3), cop, p_body, 30.0) == -9.0
+
+
+def test_single_support_yaw_torque_holds_tau_z_or_the_moment_about_the_cop():
+    """The by-hand case above with a 0.01 m fixed arm (10 N m at 1000 N): tau_z = -9 is
+    within it alone, but its -22 N m about the CoP is not, and held there tau_z becomes 3."""
+    p_body, cop, torque = np.array([0.0, 0.0, 1.0]), [0.13, 0.0, 0.0], [100.0, 0.0, -9.0]
+    alone = StanceParams(single_support_yaw_arm=0.01)
+    about = StanceParams(single_support_yaw_arm=0.01, yaw_limit_about_cop=True)
+    assert single_support_yaw_torque(alone, 1000.0, torque, np.eye(3), cop, cop, p_body) == -9.0
+    assert single_support_yaw_torque(about, 1000.0, torque, np.eye(3), cop, cop, p_body) == pytest.approx(3.0)
+    assert single_support_yaw_torque(alone, 1000.0, [0.0, 0.0, 25.0], np.eye(3), cop, cop, p_body) == 10.0
 
 
 @given(st.floats(-0.3, 0.3), st.floats(-0.3, 0.3), st.floats(-3.0, 3.0), st.floats(-150.0, 150.0),
