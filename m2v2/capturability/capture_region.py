@@ -25,9 +25,11 @@ from shapely.ops import unary_union
 from m2v2.capturability.geometry import (
     MAX_LENGTH,
     REL_TOL,
+    PolygonError,
     _ring_tuples,
     as_convex_polygon,
     checked_polygon,
+    checked_polygon_with_ring,
     checked_polygons,
     clip_list_right_of,
     convex_clockwise,
@@ -775,6 +777,21 @@ class CaptureRegionResult:
 _NON_FINITE = "non-finite"  # marker: the allowable regions came from a failed estimate
 
 
+def _finite_ring(poly: Polygon) -> list[Point2] | str | None:
+    """The calculator's finiteness test of an input polygon (every coordinate, holes
+    included, within MAX_LENGTH; NaN fails; an empty polygon passes, to be refused by the
+    checks), reading its coordinates once: _NON_FINITE if it fails, else its exterior ring
+    as checked_polygon reads it (float tuples, no closing repeat), or None if it has holes
+    (then the checks read the ring themselves)."""
+    coords = shapely.get_coordinates(poly).tolist()
+    for x, y in coords:
+        if not (abs(x) <= MAX_LENGTH and abs(y) <= MAX_LENGTH):
+            return _NON_FINITE
+    if not coords or shapely.get_num_interior_rings(poly):
+        return None
+    return [tuple(v) for v in coords[:-1]]
+
+
 class CaptureRegionCalculator(LeafSystem):
     """Sec. 4.2: ICP, Algorithm 1 and the 1-step capture region, every evaluation.
 
@@ -872,6 +889,17 @@ class CaptureRegionCalculator(LeafSystem):
             value.set_value(None)
             return
         A = self._allowable.Eval(context)
+        if isinstance(A, list) and all(type(a) is Polygon for a in A):
+            # The usual input: each region's coordinates read once, for the finiteness test
+            # and (holes aside) as the ring the checks would read again.
+            rings = [_finite_ring(a) for a in A]
+            if any(r is _NON_FINITE for r in rings):
+                value.set_value(_NON_FINITE)
+                return
+            value.set_value([_Piece(*checked_polygon(a, f"allowable_cop_regions[{i}]") if r is None
+                                    else checked_polygon_with_ring(a, r, f"allowable_cop_regions[{i}]"))
+                             for i, (a, r) in enumerate(zip(A, rings))])
+            return
         if isinstance(A, list) and any(a is None or (isinstance(a, Polygon) and not a.is_empty and not (
                 np.abs(shapely.get_coordinates(a)) <= MAX_LENGTH).all()) for a in A):
             value.set_value(_NON_FINITE)
@@ -882,6 +910,17 @@ class CaptureRegionCalculator(LeafSystem):
         # (vertices, tolerance), or None if the polygon has non-finite vertices: that comes
         # from a failed state estimate, reported through estimate_valid rather than raised.
         S = self._support.Eval(context)
+        if type(S) is Polygon:
+            ring = _finite_ring(S)
+            if ring is _NON_FINITE:
+                value.set_value(None)
+                return
+            _, V = checked_polygon(S, "support_polygon") if ring is None else checked_polygon_with_ring(
+                S, ring, "support_polygon")
+            if V is None:
+                raise PolygonError("support_polygon must be convex (and without holes)")
+            value.set_value((V, length_tolerance(V)))
+            return
         if isinstance(S, Polygon) and not S.is_empty and not (
                 np.abs(shapely.get_coordinates(S)) <= MAX_LENGTH).all():  # NaN fails too
             value.set_value(None)

@@ -239,7 +239,23 @@ def checked_polygon(value, name: str = "polygon") -> tuple[Polygon, list[Point2]
     return _checked_polygon(value, name)
 
 
-def _checked_polygon(value, name: str) -> tuple[Polygon, list[Point2] | None]:
+def checked_polygon_with_ring(poly: Polygon, ring: list[Point2], name: str = "polygon"
+                              ) -> tuple[Polygon, list[Point2] | None]:
+    """checked_polygon(poly, name) for a Polygon whose exterior ring, without the closing
+    repeat, the caller has already read as float tuples (`ring`: _ring_tuples(poly), e.g.
+    from the coordinates it read to test them for finiteness), so the ring is not read again.
+    The same checks and the same result (and the same cache)."""
+    hit = _CHECKED.get(id(poly))
+    if hit is not None and hit[0]() is poly:
+        return hit[1]
+    result = _checked_polygon(poly, name, ring)
+    if len(_CHECKED) >= _CHECKED_SIZE:
+        _CHECKED.clear()
+    _CHECKED[id(poly)] = (weakref.ref(poly), result)
+    return result
+
+
+def _checked_polygon(value, name: str, ring: list[Point2] | None = None) -> tuple[Polygon, list[Point2] | None]:
     if isinstance(value, Polygon):
         poly = value
     elif isinstance(value, BaseGeometry):
@@ -256,7 +272,7 @@ def _checked_polygon(value, name: str) -> tuple[Polygon, list[Point2] | None]:
         poly = Polygon(pts)
     if poly.is_empty:
         raise PolygonError(f"{name}: empty polygon")
-    V = _ring_tuples(poly)
+    V = _ring_tuples(poly) if ring is None else ring
     if not all(math.isfinite(x) and math.isfinite(y) for x, y in V):
         raise PolygonError(f"{name}: vertices must be finite, got {V}")
     if any(0.0 < abs(x) < MIN_LENGTH or 0.0 < abs(y) < MIN_LENGTH for x, y in V):

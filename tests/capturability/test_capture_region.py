@@ -6,6 +6,7 @@ import warnings
 
 import numpy as np
 import pytest
+import shapely
 from pydrake.common.value import AbstractValue
 from shapely.geometry import Polygon, box
 from shapely.ops import unary_union
@@ -429,3 +430,42 @@ def test_calculator_reports_non_finite_allowable_regions_as_an_invalid_estimate(
         unbounded_ground([0.0, 0.0], -1.0)
     with pytest.raises(ValueError, match="^center"):
         unbounded_ground([NAN, 0.0], 1.0)
+
+
+def test_calculator_input_checks_read_each_polygon_once_with_the_same_answers():
+    # The calculator reads an input polygon's coordinates once (_finite_ring) for the
+    # finiteness test and as the ring the checks take: the same answer, error or refusal as
+    # the general path (the finiteness test on numpy, then checked_polygon) on every kind.
+    from m2v2.capturability import capture_region as cr
+    from m2v2.capturability import geometry as g
+
+    def general(S):
+        if not S.is_empty and not (np.abs(shapely.get_coordinates(S)) <= g.MAX_LENGTH).all():
+            return "non-finite"
+        return g._checked_polygon(S, "S")
+
+    def once(S):
+        ring = cr._finite_ring(S)
+        if ring is cr._NON_FINITE:
+            return "non-finite"
+        return g._checked_polygon(S, "S") if ring is None else g.checked_polygon_with_ring(S, ring, "S")
+
+    def answer(f, S):
+        g._CHECKED.clear()
+        try:
+            return f(S)
+        except ValueError as e:
+            return type(e), str(e)
+
+    rng = np.random.default_rng(3)
+    cases = [box(0, 0, 1, 1), Polygon(), Polygon([(0, 0), (1, 0), (1, 1), (0.5, 0.2), (0, 1)]),
+             Polygon([(0, 0), (2, 0), (2, 2), (0, 2)], [[(0.5, 0.5), (1, 0.5), (1, 1)]]),
+             Polygon([(0, 0), (2, 0), (2, 2), (0, 2)], [[(0.5, 0.5), (1, 0.5), (math.inf, 1)]]),
+             Polygon([(0, 0), (1, 0), (math.nan, 1)]), Polygon([(0, 0), (1.5e100, 0), (1.5e100, 1e99)]),
+             Polygon([(0, 0), (1, 1), (1, 0), (0, 1)]), Polygon([(0, 0), (1e-120, 0), (1, 1), (0, 1)]),
+             Polygon([(0, 0), (1, 0), (2, 0)])]
+    cases += [shapely.polygons(rng.normal(size=(int(rng.integers(3, 8)), 2))) for _ in range(100)]
+    cases += [shapely.convex_hull(shapely.multipoints(rng.normal(size=(8, 2)) * 10 ** rng.uniform(-8, 8)))
+              for _ in range(100)]
+    for S in cases:
+        assert answer(once, S) == answer(general, S), S
