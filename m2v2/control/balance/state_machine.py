@@ -109,23 +109,24 @@ def desired_icp_for_balancing(state: ControllerState, feet_polygons: list[Polygo
 
 
 def _support_of(state: ControllerState, feet: FeetState) -> Polygon:
-    """support_polygon_of from the feet's corners: in double support the hull is built from
-    the vertices in GEOS's own order (planar.geos_convex_hull), the same polygon to the bit
-    without the union."""
-    if feet.corners is None or state.single_support:
-        return support_polygon_of(state, feet.polygons)
-    return Polygon(planar.geos_convex_hull(feet.vertices(Side.LEFT) + feet.vertices(Side.RIGHT)))
+    """support_polygon_of the feet. In double support GEOS's union and hull of the two soles
+    (~5 us once the soles are built, which the single-support ticks and the footstep
+    calculator do anyway) is cheaper than the same hull from the corners in Python
+    (planar.geos_convex_hull, equal to it to the bit) and a Polygon built from a list (~60 us
+    together)."""
+    return support_polygon_of(state, feet.polygons)
 
 
-def _desired_icp_of(state: ControllerState, feet: FeetState) -> np.ndarray:
-    """desired_icp_for_balancing from the feet's corners, equal to it to the bit."""
+def _desired_icp_of(state: ControllerState, feet: FeetState, support: Polygon | None = None) -> np.ndarray:
+    """desired_icp_for_balancing, the stance foot's centroid from the feet's corners (equal to
+    it to the bit); in double support the centroid of `support` (the support polygon
+    _support_of gives, when the caller already has it)."""
     side = state.support_side
     if feet.corners is None:
         return desired_icp_for_balancing(state, feet.polygons)
     if side is not None:
         return np.array(feet.centroid(side))
-    return np.array(planar.geos_centroid(planar.geos_convex_hull(feet.vertices(Side.LEFT)
-                                                                  + feet.vertices(Side.RIGHT))))
+    return np.array((support if support is not None else _support_of(state, feet)).centroid.coords[0])
 
 
 def _distance_to_convex(V: planar.Vertices, x: float, y: float) -> float:
@@ -346,11 +347,18 @@ class StateMachine(LeafSystem):
         vec("time_to_step", 1, self._time_to_step, {self.xd_ticket(), self.time_ticket()})
         # These read the feet but never the ICP, which is computed from them downstream.
         feet_and_state = {self.xd_ticket(), self._feet.ticket()}
+        # The support polygon once per tick for its port and, in double support, desired_icp
+        # (the hull's centroid).
+        self._support = self.DeclareCacheEntry(
+            "support_polygon_of_state", ValueProducer(
+                allocate=lambda: AbstractValue.Make(None),
+                calc=lambda c, v: v.set_value(_support_of(self._state(c), self._feet.Eval(c)))),
+            feet_and_state)
         self.DeclareVectorOutputPort("desired_icp", 2, lambda c, o: o.SetFromVector(
-            _desired_icp_of(self._state(c), self._feet.Eval(c))), prerequisites_of_calc=feet_and_state)
+            self._desired_icp(c)), prerequisites_of_calc=feet_and_state)
         self.DeclareAbstractOutputPort("support_polygon", lambda: AbstractValue.Make(Polygon()),
-                                       lambda c, o: o.set_value(_support_of(self._state(c), self._feet.Eval(c))),
-                                       prerequisites_of_calc=feet_and_state)
+                                       lambda c, o: o.set_value(self._support.Eval(c)),
+                                       prerequisites_of_calc={self._support.ticket()})
         self.DeclareAbstractOutputPort("allowable_cop_regions", lambda: AbstractValue.Make([Polygon()]),
                                        lambda c, o: o.set_value(self._allowable(c)),
                                        prerequisites_of_calc=feet_and_state)
@@ -360,6 +368,12 @@ class StateMachine(LeafSystem):
     def _decode(self, context, value):
         x = MachineState(context.get_discrete_state(self._xd).value().copy())
         value.set_value((x, ControllerState(int(round(x.state)))))
+
+    def _desired_icp(self, context) -> np.ndarray:
+        state, feet = self._state(context), self._feet.Eval(context)
+        if feet.corners is None or state.support_side is not None:
+            return _desired_icp_of(state, feet)
+        return _desired_icp_of(state, feet, self._support.Eval(context))
 
     def _x(self, context) -> MachineState:
         return self._decoded.Eval(context)[0]
