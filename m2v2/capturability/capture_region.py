@@ -172,9 +172,16 @@ def _twice_area(W: list[Point2]) -> float:
     invariance."""
     x0, y0 = W[0]
     s = 0.0
-    for i in range(1, len(W) - 1):
-        (xa, ya), (xb, yb) = W[i], W[i + 1]
-        s += (xa - x0) * (yb - y0) - (xb - x0) * (ya - y0)
+    if len(W) < 3:
+        return s
+    # Each vertex's offsets from W[0] are computed once and carried to the next term (the
+    # same differences and products as term by term).
+    xa, ya = W[1]
+    ua, va = xa - x0, ya - y0
+    for xb, yb in W[2:]:
+        ub, vb = xb - x0, yb - y0
+        s += ua * vb - ub * va
+        ua, va = ub, vb
     return s
 
 
@@ -182,9 +189,11 @@ def _drop_near_duplicates(W: list[Point2], tol: float) -> list[Point2]:
     # A cut through a vertex leaves a twin a hair away; the offset would round it as a
     # second corner, so the same region would get a different polygonal outline.
     out = [W[0]]
+    lx, ly = W[0]
     for x, y in W[1:]:
-        if abs(x - out[-1][0]) > tol or abs(y - out[-1][1]) > tol:
+        if abs(x - lx) > tol or abs(y - ly) > tol:
             out.append((x, y))
+            lx, ly = x, y
     if len(out) > 1 and abs(out[0][0] - out[-1][0]) <= tol and abs(out[0][1] - out[-1][1]) <= tol:
         out.pop()
     return out
@@ -405,28 +414,27 @@ def _offset(V: list[Point2], r: float, quad_segs: int, c: Point2, l: float) -> l
     cx, cy = c
     far2 = (l + r) * (l + r)
     # Outward unit normals of the edges (clockwise polygon: outside is on the left).
+    hypot, atan2 = math.hypot, math.atan2
     normals = []
-    for i in range(n):
-        (x0, y0), (x1, y1) = V[i], V[i + 1 - n]
+    for (x0, y0), (x1, y1) in zip(V, V[1:] + V[:1]):
         ex, ey = x1 - x0, y1 - y0
-        e = math.hypot(ex, ey)
+        e = hypot(ex, ey)
         normals.append((-ey / e, ex / e) if e > 0 else None)
     out = []
+    append = out.append
     prev = normals[-1]
-    for i in range(n):
-        nrm = normals[i]
+    for (x, y), nrm in zip(V, normals):
         if nrm is None:
             continue
         if prev is None:
             prev = nrm
-        x, y = V[i]
         ax, ay = prev
         bx, by = nrm
         # Clockwise turn from the previous normal to this one, in [0, pi); a reflex or
         # straight corner (rounding) contributes a single point, never a full circle.
-        theta = math.atan2(ax * by - ay * bx, ax * bx + ay * by)
+        theta = atan2(ax * by - ay * bx, ax * bx + ay * by)
         theta = -theta if theta < 0 else 0.0
-        out.append((x + r * ax, y + r * ay))
+        append((x + r * ax, y + r * ay))
         dx, dy = x - cx, y - cy
         # GEOS joins offsets closer than 1e-3 r with a single point.
         if theta > 1e-3:
@@ -438,8 +446,8 @@ def _offset(V: list[Point2], r: float, quad_segs: int, c: Point2, l: float) -> l
                     ux, uy = r * ax, r * ay
                     for _ in range(segs - 1):
                         ux, uy = ux * cs + uy * sn, uy * cs - ux * sn
-                        out.append((x + ux, y + uy))
-            out.append((x + r * bx, y + r * by))
+                        append((x + ux, y + uy))
+            append((x + r * bx, y + r * by))
         prev = nrm
     return out
 
@@ -460,6 +468,7 @@ def _clip_to_disk(P: list[Point2], c: Point2, l: float, sides: int) -> list[Poin
     step = 2 * math.pi / sides
     n = len(P)
     h2 = h * h
+    floor, atan2 = math.floor, math.atan2
     rel = [(x - cx, y - cy) for x, y in P]
     ins = []
     for x, y in rel:
@@ -469,22 +478,21 @@ def _clip_to_disk(P: list[Point2], c: Point2, l: float, sides: int) -> list[Poin
         elif rho2 > l2:  # beyond the circumscribed one
             ins.append(False)
         else:  # in between: the edge of its own sector decides
-            nx, ny = normals[math.floor(math.atan2(y, x) / step) % sides]
+            nx, ny = normals[floor(atan2(y, x) / step) % sides]
             ins.append(nx * x + ny * y <= h)
     if all(ins):
         return P
     out: list[Point2] = []
+    append = out.append
     pending = None          # (edge, point) of the last exit from the disk
     first_entry = None      # (edge, point) if the first event met was an entry
     inconsistent = False
-    for i in range(n):
-        j = i + 1 - n
-        if ins[i] and ins[j]:
-            out.append(P[i])
+    for p_a, (ax, ay), in_a, (bx, by), in_b in zip(P, rel, ins, rel[1:] + rel[:1], ins[1:] + ins[:1]):
+        if in_a and in_b:
+            append(p_a)
             continue
-        (ax, ay), (bx, by) = rel[i], rel[j]
         dx, dy = bx - ax, by - ay
-        if not ins[i] and not ins[j]:
+        if not in_a and not in_b:
             # Both outside: nothing to do if the segment misses the circle through the
             # polygon's vertices.
             dd = dx * dx + dy * dy
@@ -492,8 +500,8 @@ def _clip_to_disk(P: list[Point2], c: Point2, l: float, sides: int) -> list[Poin
             mx, my = ax + t * dx, ay + t * dy
             if mx * mx + my * my >= l2:
                 continue
-        sa = math.floor(math.atan2(ay, ax) / step) % sides
-        sb = math.floor(math.atan2(by, bx) / step) % sides
+        sa = floor(atan2(ay, ax) / step) % sides
+        sb = floor(atan2(by, bx) / step) % sides
         turn = ax * by - ay * bx
         if turn > 0.0:
             K = [(sa + m) % sides for m in range((sb - sa) % sides + 1)]
@@ -529,12 +537,12 @@ def _clip_to_disk(P: list[Point2], c: Point2, l: float, sides: int) -> list[Poin
             else:
                 inconsistent = True
             pending = None
-            out.append(entry)
+            append(entry)
         else:
-            out.append(P[i])
+            append(p_a)
         if kout >= 0:
             point = (ax + t1 * dx + cx, ay + t1 * dy + cy)
-            out.append(point)
+            append(point)
             pending = (kout, point)
     if pending is not None and first_entry is not None:
         out += _disk_arc(pending, first_entry, verts, c, l, sides)

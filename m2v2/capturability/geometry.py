@@ -122,10 +122,10 @@ def finite_point(value, name: str, sizes: tuple[int, ...] = (2,)) -> Point2:
 
 def extent_and_floor(V: Sequence[Point2]) -> tuple[float, float]:
     """(the bounding-box extent of V, the rounding floor 8 ulp of its largest |coordinate|)."""
-    xs = [x for x, _ in V]
-    ys = [y for _, y in V]
-    hi = max(max(xs), max(ys), -min(xs), -min(ys))
-    return max(max(xs) - min(xs), max(ys) - min(ys)), 8.0 * math.ulp(hi)
+    xs, ys = zip(*V)
+    x_hi, x_lo, y_hi, y_lo = max(xs), min(xs), max(ys), min(ys)
+    hi = max(x_hi, y_hi, -x_lo, -y_lo)
+    return max(x_hi - x_lo, y_hi - y_lo), 8.0 * math.ulp(hi)
 
 
 def length_tolerance(V: Sequence[Point2]) -> float:
@@ -154,21 +154,24 @@ def convex_clockwise(V: list[Point2], tol: float | None = None) -> list[Point2] 
     W = V[::-1] if twice_area > 0 else list(V)
     # Drop vertices within tol of their predecessor (twins left by cuts and repeats).
     U = [W[0]]
+    lx, ly = W[0]
     for p in W[1:]:
-        if abs(p[0] - U[-1][0]) > tol or abs(p[1] - U[-1][1]) > tol:
+        px, py = p
+        if abs(px - lx) > tol or abs(py - ly) > tol:
             U.append(p)
+            lx, ly = px, py
     while len(U) > 1 and abs(U[0][0] - U[-1][0]) <= tol and abs(U[0][1] - U[-1][1]) <= tol:
         U.pop()
+    hypot = math.hypot
     while len(U) >= 3:
         n = len(U)
         # Clockwise and convex: every vertex is a right turn, farther than tol from the
         # line through its neighbours (else it is dropped as collinear and we look again).
         flat = None
-        for i in range(n):
-            (xa, ya), (xb, yb), (xc, yc) = U[i - 1], U[i], U[i + 1 - n]
+        for i, (xa, ya), (xb, yb), (xc, yc) in zip(range(n), U[-1:] + U[:-1], U, U[1:] + U[:1]):
             ex, ey = xc - xa, yc - ya
             turn = ex * (yb - ya) - ey * (xb - xa)  # > 0: b left of a -> c, a right turn
-            if abs(turn) <= tol * math.hypot(ex, ey):
+            if abs(turn) <= tol * hypot(ex, ey):
                 flat = i
                 break
             if turn < 0:
@@ -185,14 +188,17 @@ def convex_clockwise(V: list[Point2], tol: float | None = None) -> list[Point2] 
     # Right turns only can still wind twice (a pentagram): the edge directions then turn
     # through 4 pi, and the sign of their y component changes four times instead of two.
     changes, last = 0, 0.0
-    n = len(U)
-    for i in range(n):
-        dy = U[i + 1 - n][1] - U[i][1]
+    first = None
+    for (_, ya), (_, yb) in zip(U, U[1:] + U[:1]):
+        dy = yb - ya
         if dy != 0.0:
+            if first is None:
+                first = dy
             if last != 0.0 and (dy > 0) != (last > 0):
                 changes += 1
             last = dy
-    first = next((U[i + 1 - n][1] - U[i][1] for i in range(n) if U[i + 1 - n][1] != U[i][1]), 0.0)
+    if first is None:
+        first = 0.0
     if (first > 0) != (last > 0):
         changes += 1
     if changes != 2:
@@ -394,16 +400,14 @@ def clip_list_right_of(V: list[tuple[float, float]], r0: tuple[float, float],
     if min(s) > 0:
         return []
     out = []
-    n = len(V)
-    for i in range(n):
-        j = i + 1 if i + 1 < n else 0
-        si, sj = s[i], s[j]
+    append = out.append
+    for vi, vj, si, sj in zip(V, V[1:] + V[:1], s, s[1:] + s[:1]):
         if si <= 0:
-            out.append(V[i])
+            append(vi)
         if (si < 0 < sj) or (sj < 0 < si):
             t = si / (si - sj)
-            (xi, yi), (xj, yj) = V[i], V[j]
-            out.append((xi + t * (xj - xi), yi + t * (yj - yi)))
+            (xi, yi), (xj, yj) = vi, vj
+            append((xi + t * (xj - xi), yi + t * (yj - yi)))
     return out
 
 
