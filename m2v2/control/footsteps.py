@@ -5,6 +5,7 @@ capture region cut to the swing leg's own side."""
 import math
 
 import numpy as np
+import shapely
 from shapely.geometry import Point, Polygon
 from shapely.geometry.base import BaseGeometry
 from shapely.ops import nearest_points
@@ -49,9 +50,21 @@ def _z_rotation(yaw: float) -> np.ndarray:
     return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
 
 
+#: reference_offset's results by yaw (and the sign of a zero yaw): a step's yaw stays the same
+#: for the whole swing, and the footstep calculators ask for its offset several times a tick.
+_OFFSETS: dict[tuple[float, float], np.ndarray] = {}
+
+
 def reference_offset(yaw: float) -> np.ndarray:
     """World x-y offset from the ankle to the contact reference point of a level foot at yaw."""
-    return (_z_rotation(yaw) @ _REFERENCE)[:2]
+    yaw = float(yaw)
+    key = (yaw, math.copysign(1.0, yaw))
+    offset = _OFFSETS.get(key)
+    if offset is None:
+        if len(_OFFSETS) >= 64:
+            _OFFSETS.clear()
+        offset = _OFFSETS[key] = (_z_rotation(yaw) @ _REFERENCE)[:2]
+    return offset.copy()
 
 
 def no_cross_over_region(stance_reference: np.ndarray, yaw: float, swing_side: Side,
@@ -64,7 +77,8 @@ def no_cross_over_region(stance_reference: np.ndarray, yaw: float, swing_side: S
     sign = Side(swing_side).sign
     lo, hi = (min_width, size) if sign > 0 else (-size, -min_width)
     corners = np.array([[-size, lo], [size, lo], [size, hi], [-size, hi]])
-    return Polygon(stance_reference + corners @ R.T)
+    # shapely.polygons: Polygon() of an array without its per-call type dispatch (the same ring).
+    return shapely.polygons(stance_reference + corners @ R.T)
 
 
 def on_own_side(region: BaseGeometry, stance_reference: np.ndarray, yaw: float, swing_side: Side,

@@ -84,3 +84,31 @@ def test_reference_offset_and_no_cross_over_region_equal_the_rotation_matrix_ver
         expected = Polygon(ref + corners @ R[:2, :2].T)
         assert list(no_cross_over_region(ref, yaw, Side.LEFT, 0.12, 1.0).exterior.coords) == \
             list(expected.exterior.coords)
+
+
+def test_reference_offset_and_no_cross_over_region_equal_their_plain_forms_to_the_bit():
+    # reference_offset is kept by yaw (a swing asks for the same yaw every tick) and
+    # no_cross_over_region builds its polygon with shapely.polygons: the same numbers as
+    # the matrix product and Polygon() each time, and a fresh array per call.
+    import math
+
+    import shapely
+    from shapely.geometry import Polygon
+
+    from m2v2.control.footsteps import _REFERENCE, _z_rotation, no_cross_over_region, reference_offset
+    from m2v2.model import Side
+
+    rng = np.random.default_rng(4)
+    yaws = list(rng.uniform(-7.0, 7.0, 200)) + [0.0, -0.0, math.pi, 1e-300]
+    for yaw in yaws + yaws[::-1]:
+        for y in (yaw, np.float64(yaw)):
+            a = reference_offset(y)
+            assert a.tobytes() == (_z_rotation(y) @ _REFERENCE)[:2].tobytes()
+            assert a is not reference_offset(y)
+        side = Side(int(rng.integers(2)))
+        ref, w, size = rng.normal(size=2), float(rng.uniform(0.0, 0.3)), float(rng.uniform(0.5, 3.0))
+        R = _z_rotation(yaw)[:2, :2]
+        lo, hi = (w, size) if side.sign > 0 else (-size, -w)
+        plain = Polygon(ref + np.array([[-size, lo], [size, lo], [size, hi], [-size, hi]]) @ R.T)
+        ours = no_cross_over_region(ref, yaw, side, w, size)
+        assert shapely.get_coordinates(ours).tobytes() == shapely.get_coordinates(plain).tobytes()
