@@ -336,8 +336,10 @@ class StateMachine(LeafSystem):
             "decoded_state", ValueProducer(allocate=lambda: AbstractValue.Make(None), calc=self._decode),
             {self.xd_ticket()})
         state_only = {self.xd_ticket()}
+        # Scalar outputs set by index (no np.atleast_1d array per read).
         vec = lambda name, n, f, pre=state_only: self.DeclareVectorOutputPort(  # noqa: E731
-            name, n, lambda c, o: o.SetFromVector(np.atleast_1d(f(c))), prerequisites_of_calc=pre)
+            name, n, (lambda c, o: o.SetAtIndex(0, f(c))) if n == 1 else (lambda c, o: o.SetFromVector(f(c))),
+            prerequisites_of_calc=pre)
         self.DeclareStateOutputPort("controller_state", self._derived["controller_state"])
         vec("time_in_state", 1, lambda c: c.get_time() - self._x(c).entered, {self.xd_ticket(), self.time_ticket()})
         for name in ("legs_in_stance", "support_side", "swing_mode", "stepping"):

@@ -513,8 +513,11 @@ class WalkingStateMachine(LeafSystem):
         state_only = {self.xd_ticket()}
         timed = {self.xd_ticket(), self.time_ticket()}
         feet_and_state = {self.xd_ticket(), self._feet.ticket()}
+        # A scalar output is set by index (no np.atleast_1d array per read); the others are
+        # arrays already.
         vec = lambda name, n, f, pre=state_only: self.DeclareVectorOutputPort(  # noqa: E731
-            name, n, lambda c, o: o.SetFromVector(np.atleast_1d(f(c))), prerequisites_of_calc=pre)
+            name, n, (lambda c, o: o.SetAtIndex(0, f(c))) if n == 1 else (lambda c, o: o.SetFromVector(f(c))),
+            prerequisites_of_calc=pre)
         # Port order as before: controller_state, time_in_state, legs_in_stance, ...
         self.DeclareStateOutputPort("controller_state", self._derived["controller_state"])
         vec("time_in_state", 1, lambda c: c.get_time() - self._x(c).entered, timed)
@@ -546,12 +549,17 @@ class WalkingStateMachine(LeafSystem):
         # Everything the outputs read of the state, once per update: the named view, the
         # enum, the WalkingMemory (read-only: walking_transition copies it) and the legs in
         # stance.
-        x = WalkingMachineState(context.get_discrete_state(self._xd).value().copy())
-        state = ControllerState(int(round(x.state)))
-        memory = WalkingMemory(x.pre_swing_since, x.swing_since, bool(x.closing), int(x.steps_taken),
-                               bool(x.recovery), bool(x.holding), x.outside_since, bool(x.waited))
+        # The memory's fields from one tolist() of the state (the same numbers as the named
+        # view's, as Python floats), and the support side looked up once.
+        v = context.get_discrete_state(self._xd).value().copy()
+        x = WalkingMachineState(v)
+        (s, _, pre_swing_since, swing_since, closing, steps_taken, recovery, holding, outside_since,
+         waited) = v.tolist()
+        state = ControllerState(int(round(s)))
+        memory = WalkingMemory(pre_swing_since, swing_since, bool(closing), int(steps_taken),
+                               bool(recovery), bool(holding), outside_since, bool(waited))
         legs = legs_in_stance(state, memory)
-        value.set_value((x, state, memory, legs, bool(legs.sum() == 1)))
+        value.set_value((x, state, memory, legs, bool(legs.sum() == 1), state.support_side))
 
     def _x(self, context) -> WalkingMachineState:
         return self._decoded.Eval(context)[0]
@@ -581,8 +589,8 @@ class WalkingStateMachine(LeafSystem):
                                          target, self._swing_acceleration))
 
     def _support(self, context) -> tuple[ControllerState, Side | None, bool]:
-        _, state, _, _, single = self._decoded.Eval(context)
-        return state, state.support_side, single
+        _, state, _, _, single, side = self._decoded.Eval(context)
+        return state, side, single
 
     def _support_polygon(self, context) -> Polygon:
         legs = self._decoded.Eval(context)[3] > 0.5
@@ -644,7 +652,7 @@ class WalkingStateMachine(LeafSystem):
         return np.array([roll, 0.0, yaw])
 
     def _update(self, context, discrete_state):
-        x, state, memory, _, _ = self._decoded.Eval(context)
+        x, state, memory, _, _, _ = self._decoded.Eval(context)
         t = context.get_time()
         feet = self._feet.Eval(context)
         swing_height = math.inf
