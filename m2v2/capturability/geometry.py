@@ -279,9 +279,16 @@ def _checked_polygon(value, name: str, ring: list[Point2] | None = None) -> tupl
     if poly.is_empty:
         raise PolygonError(f"{name}: empty polygon")
     V = _ring_tuples(poly) if ring is None else ring
-    if not all(math.isfinite(x) and math.isfinite(y) for x, y in V):
-        raise PolygonError(f"{name}: vertices must be finite, got {V}")
-    if any(0.0 < abs(x) < MIN_LENGTH or 0.0 < abs(y) < MIN_LENGTH for x, y in V):
+    # One pass: any non-finite vertex is refused; nonzero |coordinates| below MIN_LENGTH
+    # are noted (abs(x) < inf is isfinite(x): NaN fails it).
+    tiny = False
+    for x, y in V:
+        ax, ay = abs(x), abs(y)
+        if not (ax < math.inf and ay < math.inf):
+            raise PolygonError(f"{name}: vertices must be finite, got {V}")
+        if 0.0 < ax < MIN_LENGTH or 0.0 < ay < MIN_LENGTH:
+            tiny = True
+    if tiny:
         # GEOS's overlay errs (by ~1e-6 m) or throws on coordinates whose products
         # underflow; below MIN_LENGTH they are zeros.
         poly = _flush_tiny(poly)
