@@ -403,8 +403,13 @@ class WalkingFootstepCalculator(LeafSystem):
 
     def _update(self, context, discrete_state):
         self._update_step(context, discrete_state)
-        # Written every tick (four small copies); the step state changes most ticks of a swing.
-        for name, value in self._derived_outputs(WalkingStepState(discrete_state.value(self._xd))).items():
+        # The update starts from the present state, and the four outputs follow from the step
+        # state alone: they are rewritten only when that changed, bit for bit (not in double
+        # support, nor once the step is committed).
+        x = discrete_state.value(self._xd)
+        if x.tobytes() == context.get_discrete_state(self._xd).value().tobytes():
+            return
+        for name, value in self._derived_outputs(WalkingStepState(x)).items():
             discrete_state.set_value(self._derived[name], value)
 
     def _update_step(self, context, discrete_state):
