@@ -18,6 +18,12 @@ from m2v2.model import Side, contact_reference_point_in_foot
 _DEEP_INSIDE = 1.1
 
 
+def _point(point) -> Point:
+    """Point(point) for a 2-vector, through shapely.points (Point()'s own last step, without
+    its argument dispatch: ~2.5 instead of ~6 us)."""
+    return shapely.points(np.asarray(point, dtype=float))
+
+
 def keep_in_region(point: np.ndarray, region: BaseGeometry, margin: float) -> np.ndarray:
     """Sec. 4.3: `point` itself if it lies at least `margin` [m] inside `region`, else the
     nearest point that does (or, if the region is thinner than 2 margins, the nearest point
@@ -29,12 +35,12 @@ def keep_in_region(point: np.ndarray, region: BaseGeometry, margin: float) -> np
         # and the (~60 us) inward buffer is not needed. "Well inside" leaves a tenth of the
         # margin for GEOS's buffer, which simplifies its input by ~1 % of the distance and
         # draws corners with chords (quad_segs 8: 0.5 %), so the answer is the same.
-        p = Point(point)
+        p = _point(point)
         if region.covers(p) and region.exterior.distance(p) >= _DEEP_INSIDE * margin:
             return np.asarray(point, dtype=float)
     inner = region.buffer(-margin) if margin > 0 else region
     target = inner if not inner.is_empty else region
-    p = Point(point)
+    p = _point(point)
     if target.covers(p):
         return np.asarray(point, dtype=float)
     return np.array(nearest_points(target, p)[0].coords[0])
