@@ -407,14 +407,16 @@ def clip_list_right_of(V: list[tuple[float, float]], r0: tuple[float, float],
     if min(s) > 0:
         return []
     out = []
-    append = out.append
-    for vi, vj, si, sj in zip(V, V[1:] + V[:1], s, s[1:] + s[:1]):
+    n = len(V)
+    for i in range(n):
+        j = i + 1 if i + 1 < n else 0
+        si, sj = s[i], s[j]
         if si <= 0:
-            append(vi)
+            out.append(V[i])
         if (si < 0 < sj) or (sj < 0 < si):
             t = si / (si - sj)
-            (xi, yi), (xj, yj) = vi, vj
-            append((xi + t * (xj - xi), yi + t * (yj - yi)))
+            (xi, yi), (xj, yj) = V[i], V[j]
+            out.append((xi + t * (xj - xi), yi + t * (yj - yi)))
     return out
 
 
