@@ -109,11 +109,10 @@ def desired_icp_for_balancing(state: ControllerState, feet_polygons: list[Polygo
 
 
 def _support_of(state: ControllerState, feet: FeetState) -> Polygon:
-    """support_polygon_of the feet. In double support GEOS's union and hull of the two soles
-    (~5 us once the soles are built, which the single-support ticks and the footstep
-    calculator do anyway) is cheaper than the same hull from the corners in Python
-    (planar.geos_convex_hull, equal to it to the bit) and a Polygon built from a list (~60 us
-    together)."""
+    """support_polygon_of the feet. In double support building the two soles (one shapely
+    call for both) and GEOS's union and hull of them (~5 us) is cheaper than the same hull
+    from the corners in Python (planar.geos_convex_hull, equal to it to the bit) and a
+    Polygon built from its list (~60 us together)."""
     return support_polygon_of(state, feet.polygons)
 
 
