@@ -25,9 +25,11 @@ from shapely.ops import unary_union
 from m2v2.capturability.geometry import (
     MAX_LENGTH,
     REL_TOL,
+    PolygonError,
     _ring_tuples,
     as_convex_polygon,
     checked_polygon,
+    checked_polygon_with_ring,
     checked_polygons,
     clip_list_right_of,
     convex_clockwise,
@@ -170,9 +172,16 @@ def _twice_area(W: list[Point2]) -> float:
     invariance."""
     x0, y0 = W[0]
     s = 0.0
-    for i in range(1, len(W) - 1):
-        (xa, ya), (xb, yb) = W[i], W[i + 1]
-        s += (xa - x0) * (yb - y0) - (xb - x0) * (ya - y0)
+    if len(W) < 3:
+        return s
+    # Each vertex's offsets from W[0] are computed once and carried to the next term (the
+    # same differences and products as term by term).
+    xa, ya = W[1]
+    ua, va = xa - x0, ya - y0
+    for xb, yb in W[2:]:
+        ub, vb = xb - x0, yb - y0
+        s += ua * vb - ub * va
+        ua, va = ub, vb
     return s
 
 
@@ -180,9 +189,11 @@ def _drop_near_duplicates(W: list[Point2], tol: float) -> list[Point2]:
     # A cut through a vertex leaves a twin a hair away; the offset would round it as a
     # second corner, so the same region would get a different polygonal outline.
     out = [W[0]]
+    lx, ly = W[0]
     for x, y in W[1:]:
-        if abs(x - out[-1][0]) > tol or abs(y - out[-1][1]) > tol:
+        if abs(x - lx) > tol or abs(y - ly) > tol:
             out.append((x, y))
+            lx, ly = x, y
     if len(out) > 1 and abs(out[0][0] - out[-1][0]) <= tol and abs(out[0][1] - out[-1][1]) <= tol:
         out.pop()
     return out
@@ -403,28 +414,27 @@ def _offset(V: list[Point2], r: float, quad_segs: int, c: Point2, l: float) -> l
     cx, cy = c
     far2 = (l + r) * (l + r)
     # Outward unit normals of the edges (clockwise polygon: outside is on the left).
+    hypot, atan2 = math.hypot, math.atan2
     normals = []
-    for i in range(n):
-        (x0, y0), (x1, y1) = V[i], V[i + 1 - n]
+    for (x0, y0), (x1, y1) in zip(V, V[1:] + V[:1]):
         ex, ey = x1 - x0, y1 - y0
-        e = math.hypot(ex, ey)
+        e = hypot(ex, ey)
         normals.append((-ey / e, ex / e) if e > 0 else None)
     out = []
+    append = out.append
     prev = normals[-1]
-    for i in range(n):
-        nrm = normals[i]
+    for (x, y), nrm in zip(V, normals):
         if nrm is None:
             continue
         if prev is None:
             prev = nrm
-        x, y = V[i]
         ax, ay = prev
         bx, by = nrm
         # Clockwise turn from the previous normal to this one, in [0, pi); a reflex or
         # straight corner (rounding) contributes a single point, never a full circle.
-        theta = math.atan2(ax * by - ay * bx, ax * bx + ay * by)
+        theta = atan2(ax * by - ay * bx, ax * bx + ay * by)
         theta = -theta if theta < 0 else 0.0
-        out.append((x + r * ax, y + r * ay))
+        append((x + r * ax, y + r * ay))
         dx, dy = x - cx, y - cy
         # GEOS joins offsets closer than 1e-3 r with a single point.
         if theta > 1e-3:
@@ -436,8 +446,8 @@ def _offset(V: list[Point2], r: float, quad_segs: int, c: Point2, l: float) -> l
                     ux, uy = r * ax, r * ay
                     for _ in range(segs - 1):
                         ux, uy = ux * cs + uy * sn, uy * cs - ux * sn
-                        out.append((x + ux, y + uy))
-            out.append((x + r * bx, y + r * by))
+                        append((x + ux, y + uy))
+            append((x + r * bx, y + r * by))
         prev = nrm
     return out
 
@@ -458,6 +468,7 @@ def _clip_to_disk(P: list[Point2], c: Point2, l: float, sides: int) -> list[Poin
     step = 2 * math.pi / sides
     n = len(P)
     h2 = h * h
+    floor, atan2 = math.floor, math.atan2
     rel = [(x - cx, y - cy) for x, y in P]
     ins = []
     for x, y in rel:
@@ -467,22 +478,21 @@ def _clip_to_disk(P: list[Point2], c: Point2, l: float, sides: int) -> list[Poin
         elif rho2 > l2:  # beyond the circumscribed one
             ins.append(False)
         else:  # in between: the edge of its own sector decides
-            nx, ny = normals[math.floor(math.atan2(y, x) / step) % sides]
+            nx, ny = normals[floor(atan2(y, x) / step) % sides]
             ins.append(nx * x + ny * y <= h)
     if all(ins):
         return P
     out: list[Point2] = []
+    append = out.append
     pending = None          # (edge, point) of the last exit from the disk
     first_entry = None      # (edge, point) if the first event met was an entry
     inconsistent = False
-    for i in range(n):
-        j = i + 1 - n
-        if ins[i] and ins[j]:
-            out.append(P[i])
+    for p_a, (ax, ay), in_a, (bx, by), in_b in zip(P, rel, ins, rel[1:] + rel[:1], ins[1:] + ins[:1]):
+        if in_a and in_b:
+            append(p_a)
             continue
-        (ax, ay), (bx, by) = rel[i], rel[j]
         dx, dy = bx - ax, by - ay
-        if not ins[i] and not ins[j]:
+        if not in_a and not in_b:
             # Both outside: nothing to do if the segment misses the circle through the
             # polygon's vertices.
             dd = dx * dx + dy * dy
@@ -490,8 +500,8 @@ def _clip_to_disk(P: list[Point2], c: Point2, l: float, sides: int) -> list[Poin
             mx, my = ax + t * dx, ay + t * dy
             if mx * mx + my * my >= l2:
                 continue
-        sa = math.floor(math.atan2(ay, ax) / step) % sides
-        sb = math.floor(math.atan2(by, bx) / step) % sides
+        sa = floor(atan2(ay, ax) / step) % sides
+        sb = floor(atan2(by, bx) / step) % sides
         turn = ax * by - ay * bx
         if turn > 0.0:
             K = [(sa + m) % sides for m in range((sb - sa) % sides + 1)]
@@ -527,12 +537,12 @@ def _clip_to_disk(P: list[Point2], c: Point2, l: float, sides: int) -> list[Poin
             else:
                 inconsistent = True
             pending = None
-            out.append(entry)
+            append(entry)
         else:
-            out.append(P[i])
+            append(p_a)
         if kout >= 0:
             point = (ax + t1 * dx + cx, ay + t1 * dy + cy)
-            out.append(point)
+            append(point)
             pending = (kout, point)
     if pending is not None and first_entry is not None:
         out += _disk_arc(pending, first_entry, verts, c, l, sides)
@@ -775,6 +785,21 @@ class CaptureRegionResult:
 _NON_FINITE = "non-finite"  # marker: the allowable regions came from a failed estimate
 
 
+def _finite_ring(poly: Polygon) -> list[Point2] | str | None:
+    """The calculator's finiteness test of an input polygon (every coordinate, holes
+    included, within MAX_LENGTH; NaN fails; an empty polygon passes, to be refused by the
+    checks), reading its coordinates once: _NON_FINITE if it fails, else its exterior ring
+    as checked_polygon reads it (float tuples, no closing repeat), or None if it has holes
+    (then the checks read the ring themselves)."""
+    coords = shapely.get_coordinates(poly).tolist()
+    for x, y in coords:
+        if not (abs(x) <= MAX_LENGTH and abs(y) <= MAX_LENGTH):
+            return _NON_FINITE
+    if not coords or shapely.get_num_interior_rings(poly):
+        return None
+    return [tuple(v) for v in coords[:-1]]
+
+
 class CaptureRegionCalculator(LeafSystem):
     """Sec. 4.2: ICP, Algorithm 1 and the 1-step capture region, every evaluation.
 
@@ -872,6 +897,17 @@ class CaptureRegionCalculator(LeafSystem):
             value.set_value(None)
             return
         A = self._allowable.Eval(context)
+        if isinstance(A, list) and all(type(a) is Polygon for a in A):
+            # The usual input: each region's coordinates read once, for the finiteness test
+            # and (holes aside) as the ring the checks would read again.
+            rings = [_finite_ring(a) for a in A]
+            if any(r is _NON_FINITE for r in rings):
+                value.set_value(_NON_FINITE)
+                return
+            value.set_value([_Piece(*checked_polygon(a, f"allowable_cop_regions[{i}]") if r is None
+                                    else checked_polygon_with_ring(a, r, f"allowable_cop_regions[{i}]"))
+                             for i, (a, r) in enumerate(zip(A, rings))])
+            return
         if isinstance(A, list) and any(a is None or (isinstance(a, Polygon) and not a.is_empty and not (
                 np.abs(shapely.get_coordinates(a)) <= MAX_LENGTH).all()) for a in A):
             value.set_value(_NON_FINITE)
@@ -882,6 +918,17 @@ class CaptureRegionCalculator(LeafSystem):
         # (vertices, tolerance), or None if the polygon has non-finite vertices: that comes
         # from a failed state estimate, reported through estimate_valid rather than raised.
         S = self._support.Eval(context)
+        if type(S) is Polygon:
+            ring = _finite_ring(S)
+            if ring is _NON_FINITE:
+                value.set_value(None)
+                return
+            _, V = checked_polygon(S, "support_polygon") if ring is None else checked_polygon_with_ring(
+                S, ring, "support_polygon")
+            if V is None:
+                raise PolygonError("support_polygon must be convex (and without holes)")
+            value.set_value((V, length_tolerance(V)))
+            return
         if isinstance(S, Polygon) and not S.is_empty and not (
                 np.abs(shapely.get_coordinates(S)) <= MAX_LENGTH).all():  # NaN fails too
             value.set_value(None)

@@ -122,10 +122,10 @@ def finite_point(value, name: str, sizes: tuple[int, ...] = (2,)) -> Point2:
 
 def extent_and_floor(V: Sequence[Point2]) -> tuple[float, float]:
     """(the bounding-box extent of V, the rounding floor 8 ulp of its largest |coordinate|)."""
-    xs = [x for x, _ in V]
-    ys = [y for _, y in V]
-    hi = max(max(xs), max(ys), -min(xs), -min(ys))
-    return max(max(xs) - min(xs), max(ys) - min(ys)), 8.0 * math.ulp(hi)
+    xs, ys = zip(*V)
+    x_hi, x_lo, y_hi, y_lo = max(xs), min(xs), max(ys), min(ys)
+    hi = max(x_hi, y_hi, -x_lo, -y_lo)
+    return max(x_hi - x_lo, y_hi - y_lo), 8.0 * math.ulp(hi)
 
 
 def length_tolerance(V: Sequence[Point2]) -> float:
@@ -154,21 +154,24 @@ def convex_clockwise(V: list[Point2], tol: float | None = None) -> list[Point2] 
     W = V[::-1] if twice_area > 0 else list(V)
     # Drop vertices within tol of their predecessor (twins left by cuts and repeats).
     U = [W[0]]
+    lx, ly = W[0]
     for p in W[1:]:
-        if abs(p[0] - U[-1][0]) > tol or abs(p[1] - U[-1][1]) > tol:
+        px, py = p
+        if abs(px - lx) > tol or abs(py - ly) > tol:
             U.append(p)
+            lx, ly = px, py
     while len(U) > 1 and abs(U[0][0] - U[-1][0]) <= tol and abs(U[0][1] - U[-1][1]) <= tol:
         U.pop()
+    hypot = math.hypot
     while len(U) >= 3:
         n = len(U)
         # Clockwise and convex: every vertex is a right turn, farther than tol from the
         # line through its neighbours (else it is dropped as collinear and we look again).
         flat = None
-        for i in range(n):
-            (xa, ya), (xb, yb), (xc, yc) = U[i - 1], U[i], U[i + 1 - n]
+        for i, (xa, ya), (xb, yb), (xc, yc) in zip(range(n), U[-1:] + U[:-1], U, U[1:] + U[:1]):
             ex, ey = xc - xa, yc - ya
             turn = ex * (yb - ya) - ey * (xb - xa)  # > 0: b left of a -> c, a right turn
-            if abs(turn) <= tol * math.hypot(ex, ey):
+            if abs(turn) <= tol * hypot(ex, ey):
                 flat = i
                 break
             if turn < 0:
@@ -185,14 +188,17 @@ def convex_clockwise(V: list[Point2], tol: float | None = None) -> list[Point2] 
     # Right turns only can still wind twice (a pentagram): the edge directions then turn
     # through 4 pi, and the sign of their y component changes four times instead of two.
     changes, last = 0, 0.0
-    n = len(U)
-    for i in range(n):
-        dy = U[i + 1 - n][1] - U[i][1]
+    first = None
+    for (_, ya), (_, yb) in zip(U, U[1:] + U[:1]):
+        dy = yb - ya
         if dy != 0.0:
+            if first is None:
+                first = dy
             if last != 0.0 and (dy > 0) != (last > 0):
                 changes += 1
             last = dy
-    first = next((U[i + 1 - n][1] - U[i][1] for i in range(n) if U[i + 1 - n][1] != U[i][1]), 0.0)
+    if first is None:
+        first = 0.0
     if (first > 0) != (last > 0):
         changes += 1
     if changes != 2:
@@ -239,7 +245,23 @@ def checked_polygon(value, name: str = "polygon") -> tuple[Polygon, list[Point2]
     return _checked_polygon(value, name)
 
 
-def _checked_polygon(value, name: str) -> tuple[Polygon, list[Point2] | None]:
+def checked_polygon_with_ring(poly: Polygon, ring: list[Point2], name: str = "polygon"
+                              ) -> tuple[Polygon, list[Point2] | None]:
+    """checked_polygon(poly, name) for a Polygon whose exterior ring, without the closing
+    repeat, the caller has already read as float tuples (`ring`: _ring_tuples(poly), e.g.
+    from the coordinates it read to test them for finiteness), so the ring is not read again.
+    The same checks and the same result (and the same cache)."""
+    hit = _CHECKED.get(id(poly))
+    if hit is not None and hit[0]() is poly:
+        return hit[1]
+    result = _checked_polygon(poly, name, ring)
+    if len(_CHECKED) >= _CHECKED_SIZE:
+        _CHECKED.clear()
+    _CHECKED[id(poly)] = (weakref.ref(poly), result)
+    return result
+
+
+def _checked_polygon(value, name: str, ring: list[Point2] | None = None) -> tuple[Polygon, list[Point2] | None]:
     if isinstance(value, Polygon):
         poly = value
     elif isinstance(value, BaseGeometry):
@@ -256,10 +278,17 @@ def _checked_polygon(value, name: str) -> tuple[Polygon, list[Point2] | None]:
         poly = Polygon(pts)
     if poly.is_empty:
         raise PolygonError(f"{name}: empty polygon")
-    V = _ring_tuples(poly)
-    if not all(math.isfinite(x) and math.isfinite(y) for x, y in V):
-        raise PolygonError(f"{name}: vertices must be finite, got {V}")
-    if any(0.0 < abs(x) < MIN_LENGTH or 0.0 < abs(y) < MIN_LENGTH for x, y in V):
+    V = _ring_tuples(poly) if ring is None else ring
+    # One pass: any non-finite vertex is refused; nonzero |coordinates| below MIN_LENGTH
+    # are noted (abs(x) < inf is isfinite(x): NaN fails it).
+    tiny = False
+    for x, y in V:
+        ax, ay = abs(x), abs(y)
+        if not (ax < math.inf and ay < math.inf):
+            raise PolygonError(f"{name}: vertices must be finite, got {V}")
+        if 0.0 < ax < MIN_LENGTH or 0.0 < ay < MIN_LENGTH:
+            tiny = True
+    if tiny:
         # GEOS's overlay errs (by ~1e-6 m) or throws on coordinates whose products
         # underflow; below MIN_LENGTH they are zeros.
         poly = _flush_tiny(poly)

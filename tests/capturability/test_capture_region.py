@@ -6,6 +6,7 @@ import warnings
 
 import numpy as np
 import pytest
+import shapely
 from pydrake.common.value import AbstractValue
 from shapely.geometry import Polygon, box
 from shapely.ops import unary_union
@@ -429,3 +430,86 @@ def test_calculator_reports_non_finite_allowable_regions_as_an_invalid_estimate(
         unbounded_ground([0.0, 0.0], -1.0)
     with pytest.raises(ValueError, match="^center"):
         unbounded_ground([NAN, 0.0], 1.0)
+
+
+def test_calculator_input_checks_read_each_polygon_once_with_the_same_answers():
+    # The calculator reads an input polygon's coordinates once (_finite_ring) for the
+    # finiteness test and as the ring the checks take: the same answer, error or refusal as
+    # the general path (the finiteness test on numpy, then checked_polygon) on every kind.
+    from m2v2.capturability import capture_region as cr
+    from m2v2.capturability import geometry as g
+
+    def general(S):
+        if not S.is_empty and not (np.abs(shapely.get_coordinates(S)) <= g.MAX_LENGTH).all():
+            return "non-finite"
+        return g._checked_polygon(S, "S")
+
+    def once(S):
+        ring = cr._finite_ring(S)
+        if ring is cr._NON_FINITE:
+            return "non-finite"
+        return g._checked_polygon(S, "S") if ring is None else g.checked_polygon_with_ring(S, ring, "S")
+
+    def answer(f, S):
+        g._CHECKED.clear()
+        try:
+            return f(S)
+        except ValueError as e:
+            return type(e), str(e)
+
+    rng = np.random.default_rng(3)
+    cases = [box(0, 0, 1, 1), Polygon(), Polygon([(0, 0), (1, 0), (1, 1), (0.5, 0.2), (0, 1)]),
+             Polygon([(0, 0), (2, 0), (2, 2), (0, 2)], [[(0.5, 0.5), (1, 0.5), (1, 1)]]),
+             Polygon([(0, 0), (2, 0), (2, 2), (0, 2)], [[(0.5, 0.5), (1, 0.5), (math.inf, 1)]]),
+             Polygon([(0, 0), (1, 0), (math.nan, 1)]), Polygon([(0, 0), (1.5e100, 0), (1.5e100, 1e99)]),
+             Polygon([(0, 0), (1, 1), (1, 0), (0, 1)]), Polygon([(0, 0), (1e-120, 0), (1, 1), (0, 1)]),
+             Polygon([(0, 0), (1, 0), (2, 0)])]
+    cases += [shapely.polygons(rng.normal(size=(int(rng.integers(3, 8)), 2))) for _ in range(100)]
+    cases += [shapely.convex_hull(shapely.multipoints(rng.normal(size=(8, 2)) * 10 ** rng.uniform(-8, 8)))
+              for _ in range(100)]
+    for S in cases:
+        assert answer(once, S) == answer(general, S), S
+
+
+def test_hot_loops_equal_their_plain_index_loops_to_the_bit():
+    # clip_list_right_of, extent_and_floor and _twice_area iterate with zip and carried
+    # differences; the same operations in the same order as these plain loops.
+    import random
+
+    from m2v2.capturability import capture_region as cr
+    from m2v2.capturability import geometry as g
+
+    def clip(V, r0, r1):
+        dx, dy = r1[0] - r0[0], r1[1] - r0[1]
+        s = [dx * (y - r0[1]) - dy * (x - r0[0]) for x, y in V]
+        if max(s) <= 0:
+            return V
+        if min(s) > 0:
+            return []
+        out = []
+        for i in range(len(V)):
+            j = (i + 1) % len(V)
+            if s[i] <= 0:
+                out.append(V[i])
+            if (s[i] < 0 < s[j]) or (s[j] < 0 < s[i]):
+                t = s[i] / (s[i] - s[j])
+                out.append((V[i][0] + t * (V[j][0] - V[i][0]), V[i][1] + t * (V[j][1] - V[i][1])))
+        return out
+
+    def twice_area(W):
+        s = 0.0
+        for i in range(1, len(W) - 1):
+            s += (W[i][0] - W[0][0]) * (W[i + 1][1] - W[0][1]) - (W[i + 1][0] - W[0][0]) * (W[i][1] - W[0][1])
+        return s
+
+    rng = random.Random(11)
+    for _ in range(3000):
+        scale, n = 10 ** rng.uniform(-4, 4), rng.randint(3, 30)
+        V = [(rng.gauss(0, scale), rng.gauss(0, scale)) for _ in range(n)]
+        r0 = (rng.gauss(0, scale), rng.gauss(0, scale))
+        r1 = (r0[0] + rng.gauss(0, 1), r0[1] + rng.choice([0.0, rng.gauss(0, 1)]))
+        assert repr(g.clip_list_right_of(V, r0, r1)) == repr(clip(V, r0, r1))
+        xs, ys = [x for x, _ in V], [y for _, y in V]
+        assert g.extent_and_floor(V) == (max(max(xs) - min(xs), max(ys) - min(ys)),
+                                         8.0 * math.ulp(max(max(xs), max(ys), -min(xs), -min(ys))))
+        assert repr(cr._twice_area(V)) == repr(twice_area(V))
