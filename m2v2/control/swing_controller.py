@@ -41,15 +41,20 @@ def bang_zero_bang_step(p: np.ndarray, v: np.ndarray, target: np.ndarray, dt: fl
     The speed along the line to the target never exceeds sqrt(2 a_max d) (what can still be
     stopped in the remaining distance d), so the reference does not overshoot a still target.
     """
+    x, y, nvx, nvy, ax, ay = _bang_zero_bang_step(float(p[0]), float(p[1]), float(v[0]), float(v[1]),
+                                                  float(target[0]), float(target[1]), dt, a_max, v_max)
+    return np.array([x, y]), np.array([nvx, nvy]), np.array([ax, ay])
+
+
+def _bang_zero_bang_step(px: float, py: float, vx: float, vy: float, tx: float, ty: float, dt: float,
+                         a_max: float, v_max: float) -> tuple[float, float, float, float, float, float]:
+    """bang_zero_bang_step on floats: (p_x, p_y, v_x, v_y, a_x, a_y) after dt."""
     # On floats: numpy's per-call overhead on 2-vectors cost more than the arithmetic. Each
     # norm is sqrt(x x + y y), numpy's 2-norm, so the results are numpy's to the bit.
-    px, py = float(p[0]), float(p[1])
-    vx, vy = float(v[0]), float(v[1])
-    tx, ty = float(target[0]), float(target[1])
     gx, gy = tx - px, ty - py
     d = math.sqrt(gx * gx + gy * gy)
     if d < 1e-9 and math.sqrt(vx * vx + vy * vy) < a_max * dt:
-        return np.array([tx, ty]), np.zeros(2), np.array([-vx / dt, -vy / dt])
+        return tx, ty, 0.0, 0.0, -vx / dt, -vy / dt
     ux, uy = (gx / d, gy / d) if d > 1e-12 else (0.0, 0.0)
     speed = min(v_max, math.sqrt(2.0 * a_max * d))
     ax, ay = (speed * ux - vx) / dt, (speed * uy - vy) / dt
@@ -62,8 +67,8 @@ def bang_zero_bang_step(p: np.ndarray, v: np.ndarray, target: np.ndarray, dt: fl
     # Do not step past a target we are already at (discrete-time overshoot guard).
     rx, ry = tx - npx, ty - npy
     if rx * ux + ry * uy < 0 and math.sqrt(rx * rx + ry * ry) < math.sqrt(nvx * nvx + nvy * nvy) * dt:
-        return np.array([tx, ty]), np.zeros(2), np.array([ax, ay])
-    return np.array([npx, npy]), np.array([nvx, nvy]), np.array([ax, ay])
+        return tx, ty, 0.0, 0.0, ax, ay
+    return npx, npy, nvx, nvy, ax, ay
 
 
 def _rest_to_rest_time(d: float, u: float, a: float, v_max: float) -> float:
@@ -241,13 +246,18 @@ def synchronized_step(p: np.ndarray, v: np.ndarray, target: np.ndarray, dt: floa
     profile rides its own braking curve, so a still target is reached without circling (in
     that case 314 ms instead of 439, x braking 1.0 cm through its coordinate). Every tick's
     rate change is the returned acceleration times dt: no velocity step for the joint PD."""
-    px, py = float(p[0]), float(p[1])
-    vx, vy = float(v[0]), float(v[1])
-    tx, ty = float(target[0]), float(target[1])
+    x, y, nvx, nvy, ax, ay, time_left = _synchronized_step(float(p[0]), float(p[1]), float(v[0]), float(v[1]),
+                                                           float(target[0]), float(target[1]), dt, a_max, v_max)
+    return np.array([x, y]), np.array([nvx, nvy]), np.array([ax, ay]), time_left
+
+
+def _synchronized_step(px: float, py: float, vx: float, vy: float, tx: float, ty: float, dt: float,
+                       a_max: float, v_max: float) -> tuple[float, float, float, float, float, float, float]:
+    """synchronized_step on floats: (p_x, p_y, v_x, v_y, a_x, a_y, time left)."""
     c, s, time_left = synchronized_split((tx - px, ty - py), (vx, vy), a_max, v_max)
     x, nvx, ax = _axis_step(px, vx, tx, dt, a_max * c, v_max * c)
     y, nvy, ay = _axis_step(py, vy, ty, dt, a_max * s, v_max * s)
-    return np.array([x, y]), np.array([nvx, nvy]), np.array([ax, ay]), max(time_left - dt, 0.0)
+    return x, y, nvx, nvy, ax, ay, max(time_left - dt, 0.0)
 
 
 def swing_height(start_xy: np.ndarray, p_xy: np.ndarray, target_xy: np.ndarray, start_z: float,
@@ -494,31 +504,63 @@ class SwingLegModel:
             straight, self.hips[s], self.foot_frames[s]).translation())) for s in Side]
         self._q_ik = plant.GetPositions(self.ik_context)
         self._origin = np.zeros(3)
+        self._A = np.empty((6, 6))   # the DLS's J J^T + lambda^2 I (_dls)
+        self._A_diagonal = self._A.reshape(36)[::7]
 
     def foot_in_pelvis(self, leg: int, q_leg: np.ndarray) -> tuple[RigidTransform, np.ndarray]:
         """(X_PF, J (6 x 6) of the foot frame in the pelvis frame w.r.t. the leg's joints).
         Only the leg's own angles matter, so they are set alone on `ik_context`."""
-        plant, ctx = self.plant, self.ik_context
+        X = self._set_leg(leg, q_leg)
+        return X, self._leg_jacobian(leg)
+
+    def _set_leg(self, leg: int, q_leg: np.ndarray) -> RigidTransform:
+        """Sets the leg's angles on `ik_context`; X_PF there."""
         self._q_ik[self.leg_q_slice[leg]] = q_leg
-        plant.SetPositions(ctx, self._q_ik)
+        self.plant.SetPositions(self.ik_context, self._q_ik)
+        return self.plant.CalcRelativeTransform(self.ik_context, self.pelvis_frame, self.foot_frames[leg])
+
+    def _leg_jacobian(self, leg: int) -> np.ndarray:
+        """J (6 x 6) of the foot frame in the pelvis frame at `ik_context`'s angles."""
         pelvis, foot = self.pelvis_frame, self.foot_frames[leg]
-        X = plant.CalcRelativeTransform(ctx, pelvis, foot)
-        J = plant.CalcJacobianSpatialVelocity(ctx, JacobianWrtVariable.kV, foot, self._origin, pelvis, pelvis)
-        return X, J[:, self.leg_v_slice[leg]]
+        J = self.plant.CalcJacobianSpatialVelocity(self.ik_context, JacobianWrtVariable.kV, foot, self._origin,
+                                                   pelvis, pelvis)
+        return J[:, self.leg_v_slice[leg]]
 
     def solve_ik(self, leg: int, X_PF_desired: RigidTransform, q_guess: np.ndarray, damping: float,
                  iterations: int) -> tuple[np.ndarray, np.ndarray]:
         """DLS IK for the foot pose in the pelvis frame; returns (q_leg, J at q_leg)."""
-        q = q_guess.copy()
-        R_desired, p_desired = X_PF_desired.rotation().matrix(), X_PF_desired.translation()
-        for _ in range(iterations):
-            X, J = self.foot_in_pelvis(leg, q)
-            e = _pose_error(X.rotation().matrix(), X.translation(), R_desired, p_desired)
-            # np.clip's own overhead is most of its cost on 6 values; the same bounds.
-            q = np.minimum(np.maximum(q + damped_least_squares(J, e, damping), self.lower[leg]), self.upper[leg])
-        _, J = self.foot_in_pelvis(leg, q)
-        return q, J
+        return self._solve_ik(leg, X_PF_desired.rotation().matrix(), X_PF_desired.translation().tolist(),
+                              q_guess, damping, iterations)
 
+    def _solve_ik(self, leg: int, R_desired: np.ndarray, p_desired: list[float], q_guess: np.ndarray,
+                  damping: float, iterations: int) -> tuple[np.ndarray, np.ndarray]:
+        """solve_ik on the desired pose's rotation matrix and translation (floats). The pose
+        and its Jacobian come from the same kinematics pass, and the last pass is for the
+        Jacobian alone: the same numbers as foot_in_pelvis's, fewer pybind calls."""
+        pdx, pdy, pdz = p_desired
+        lower, upper = self.lower[leg], self.upper[leg]
+        q = q_guess   # never written in place: each iteration makes a new q
+        for _ in range(iterations):
+            # One call for the pose: Drake's 3 x 4 is column-major, so its rotation block is
+            # the contiguous column-major 3 x 3 that matrix() gives (numpy's matmul takes
+            # another BLAS path, with other roundings, for another memory layout).
+            X = self._set_leg(leg, q).GetAsMatrix34()
+            J = self._leg_jacobian(leg)
+            rx, ry, rz = rotation_vector(R_desired @ X[:, :3].T)
+            px, py, pz = X[:, 3].tolist()
+            e = np.array((rx, ry, rz, pdx - px, pdy - py, pdz - pz))   # _pose_error's numbers
+            # np.clip's own overhead is most of its cost on 6 values; the same bounds.
+            q = np.minimum(np.maximum(q + self._dls(J, e, damping), lower), upper)
+        self._q_ik[self.leg_q_slice[leg]] = q
+        self.plant.SetPositions(self.ik_context, self._q_ik)
+        return q, self._leg_jacobian(leg)
+
+    def _dls(self, J: np.ndarray, e: np.ndarray, damping: float) -> np.ndarray:
+        """damped_least_squares into a kept 6 x 6 buffer: J J^T by the same matmul kernel,
+        lambda^2 added to its diagonal through a kept view, the same LAPACK solve."""
+        A = np.matmul(J, J.T, out=self._A)
+        self._A_diagonal += damping * damping
+        return J.T @ (_solve1(A, e) if e.ndim == 1 else _solve(A, e))
 
 def static_wrench_of(plant: MultibodyPlant, context, bodies, p_body: np.ndarray) -> np.ndarray:
     """The wrench (6, [tau; f] world, about p_body) that holds `bodies` up against gravity:
@@ -526,10 +568,16 @@ def static_wrench_of(plant: MultibodyPlant, context, bodies, p_body: np.ndarray)
     CalcSpatialInertia of the set, one call instead of a cross product per body)."""
     indexes = bodies if all(isinstance(b, BodyIndex) for b in bodies) else [
         b if isinstance(b, BodyIndex) else b.index() for b in bodies]
-    M = plant.CalcSpatialInertia(context, plant.world_frame(), indexes)
+    return _static_wrench(plant, context, plant.world_frame(), indexes, float(p_body[0]), float(p_body[1]))
+
+
+def _static_wrench(plant: MultibodyPlant, context, world_frame, indexes: list[BodyIndex], bx: float,
+                   by: float) -> np.ndarray:
+    """static_wrench_of for BodyIndex `indexes` about (bx, by, .) [m], the world frame given."""
+    M = plant.CalcSpatialInertia(context, world_frame, indexes)
     f = M.get_mass() * GRAVITY
-    c = M.get_com()
-    rx, ry = float(c[0]) - float(p_body[0]), float(c[1]) - float(p_body[1])
+    cx, cy, _ = M.get_com().tolist()
+    rx, ry = cx - bx, cy - by
     return np.array([ry * f, -rx * f, 0.0, 0.0, 0.0, f])
 
 
@@ -543,6 +591,13 @@ def swing_inverse_dynamics(model: SwingLegModel, swing: int, qdd_swing: np.ndarr
     body + both legs; the stance leg and body's own share (held static) is taken back out, so
     W_comp is what the swing leg's motion and weight demand of the body.
     """
+    p_body = model.plant.EvalBodyPoseInWorld(model.context, model.pelvis).translation()
+    return _swing_inverse_dynamics(model, swing, qdd_swing, forces, float(p_body[0]), float(p_body[1]))
+
+
+def _swing_inverse_dynamics(model: SwingLegModel, swing: int, qdd_swing: np.ndarray, forces: MultibodyForces,
+                            bx: float, by: float) -> tuple[np.ndarray, np.ndarray]:
+    """swing_inverse_dynamics with the pelvis origin's x, y [m] given (the update has them)."""
     plant, ctx = model.plant, model.context
     vdot = np.zeros(plant.num_velocities())
     vdot[model.leg_v_slice[swing]] = qdd_swing
@@ -550,8 +605,7 @@ def swing_inverse_dynamics(model: SwingLegModel, swing: int, qdd_swing: np.ndarr
     # the force elements.
     plant.CalcForceElementsContribution(ctx, forces)
     tau = plant.CalcInverseDynamics(ctx, vdot, forces)
-    p_body = plant.EvalBodyPoseInWorld(ctx, model.pelvis).translation()
-    own = static_wrench_of(plant, ctx, model.held_bodies[swing], p_body)
+    own = _static_wrench(plant, ctx, model.world_frame, model.held_bodies[swing], bx, by)
     return tau[model.leg_v_slice[swing]], tau[:6] - own
 
 
@@ -577,6 +631,14 @@ _MEMORY_SIZE = sum(n for _, n in _MEMORY)
 #: Where each memory quantity sits in the memory group.
 _SLICES = {name: slice(start - n, start) for (name, n), start in
            zip(_MEMORY, np.cumsum([n for _, n in _MEMORY]).tolist())}
+# _update writes the memory whole in this order.
+assert [name for name, _ in _MEMORY] == ["reference_position", "reference_velocity", "start_xy", "start_sole_height",
+                                         "phase_start_time", "start_rotation", "q_desired", "qd_desired",
+                                         "qdd_desired", "desired_vz", "leg", "mode"]
+#: The scalars' places in the memory, as plain ints (read on floats every tick).
+_REFERENCE, _START_XY, _START_Z, _START_T, _ROTATION, _Q, _VZ, _LEG, _MODE = (
+    _SLICES[name].start for name in ("reference_position", "start_xy", "start_sole_height", "phase_start_time",
+                                     "start_rotation", "q_desired", "desired_vz", "leg", "mode"))
 
 
 _SIDES = tuple(Side)   # (iterating the enum class itself costs ~1 us a time)
@@ -633,6 +695,9 @@ class SwingController(LeafSystem):
         memory[_SLICES["leg"]] = -1.0
         self._memory = self.DeclareDiscreteState(memory)
         self._outputs = {name: self.DeclareDiscreteState(np.zeros(n)) for name, n in _OUTPUTS}
+        self._groups = tuple(self._outputs[name] for name, _ in _OUTPUTS)   # in _OUTPUTS' order
+        # The leg's velocities within `estimated_state` ([q; v]), as slices where they can be.
+        self._est_v = [_as_slice(np.asarray(iv) + self._nq) for iv in self._model.leg_v]
         self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._update)
         for name, _ in _OUTPUTS:
             self.DeclareStateOutputPort(name, self._outputs[name])
@@ -649,7 +714,9 @@ class SwingController(LeafSystem):
         for name, value in values.items():
             where = _SLICES.get(name)
             if where is None:
-                discrete_state.set_value(self._outputs[name], value if isinstance(value, np.ndarray) else [value])
+                # (a scalar as a 1-vector: a list costs ~3 us more to convert)
+                discrete_state.set_value(self._outputs[name], value if isinstance(value, np.ndarray) else
+                                         np.array((value,)))
                 continue
             if memory is None:
                 memory = discrete_state.value(self._memory).copy()
@@ -663,15 +730,15 @@ class SwingController(LeafSystem):
         m = self._model
         plant, ctx = m.plant, m.context
         xd = context.get_discrete_state()
-        stance = self._stance.Eval(context) > 0.5
+        in_left, in_right = self._stance.Eval(context).tolist()
         mode = int(round(self._mode.Eval(context)[0]))
-        swing = [side for side in _SIDES if not stance[side]]
-        if not swing or mode == SwingMode.NONE:
+        # The first leg not in stance swings (on floats: as the comparison > 0.5, NaN swings).
+        leg = _SIDES[0] if not in_left > 0.5 else _SIDES[1] if not in_right > 0.5 else None
+        if leg is None or mode == SwingMode.NONE:
             self._write(discrete_state, swing_torque=np.zeros(NUM_JOINTS), w_comp=np.zeros(6),
                         leg=-1.0, mode=float(SwingMode.NONE), trajectory_done=0.0,
                         time_to_touchdown=math.nan)
             return
-        leg = swing[0]
         if mode == SwingMode.PRE_SWING:
             # Sec. 4.1.2: only a constant hip torque; the trajectory starts at mid swing.
             tau = np.zeros(NUM_JOINTS)
@@ -684,55 +751,61 @@ class SwingController(LeafSystem):
         est = self._state.Eval(context)
         plant.SetPositionsAndVelocities(ctx, est)
         X_WP = plant.EvalBodyPoseInWorld(ctx, m.pelvis)
-        X_WF = plant.EvalBodyPoseInWorld(ctx, m.feet[leg])
-        q_leg = est[m.leg_q[leg]]
-        v_leg = est[self._nq + m.leg_v[leg]]
+        M_WP = X_WP.GetAsMatrix34()   # one call for R_WP and p_WP
+        q_leg = est[m.leg_q_slice[leg]]
+        v_leg = est[self._est_v[leg]]
+        # The memory on floats, but for the two arrays the numerics take as arrays (views of
+        # one copy: R0 contiguous 3 x 3, as it was stored).
         memory = xd.value(self._memory).copy()
-        previous_mode = int(memory[_SLICES["mode"].start])
-        ref_p = memory[_SLICES["reference_position"]]
-        ref_v = memory[_SLICES["reference_velocity"]]
-        start_xy = memory[_SLICES["start_xy"]]
-        z0 = float(memory[_SLICES["start_sole_height"].start])
-        t0 = float(memory[_SLICES["phase_start_time"].start])
+        (ref_x, ref_y, ref_vx, ref_vy, start_x, start_y, z0, t0) = memory[:_ROTATION].tolist()
+        previous_mode, previous_leg = int(memory[_MODE]), int(memory[_LEG])
+        vz_prev = float(memory[_VZ])
         R0 = memory[_SLICES["start_rotation"]].reshape(3, 3)
         q_warm = memory[_SLICES["q_desired"]]
-        vz_prev = float(memory[_SLICES["desired_vz"].start])
-        desired_prev = xd.value(self._outputs["swing_foot_desired"])
-        if int(memory[_SLICES["leg"].start]) != leg or previous_mode == SwingMode.NONE:
+        start_xy = (start_x, start_y)
+        if previous_leg != leg or previous_mode == SwingMode.NONE:
             # A new swing leg: start from where its foot is.
-            ref_p = X_WF.translation()[:2].copy()
-            ref_v = np.zeros(2)
+            X_WF = plant.EvalBodyPoseInWorld(ctx, m.feet[leg])
+            foot_x, foot_y, foot_z = X_WF.translation().tolist()
+            ref_x, ref_y, ref_vx, ref_vy = foot_x, foot_y, 0.0, 0.0
             q_warm = q_leg.copy()
             vz_prev = 0.0
-            start_xy, z0, t0 = ref_p, X_WF.translation()[2] - SOLE_DEPTH, t
+            start_xy, z0, t0 = (foot_x, foot_y), foot_z - SOLE_DEPTH, t
             R0 = X_WF.rotation().matrix()
-            self._write(discrete_state, leg=float(leg))
         elif mode == SwingMode.STEP and previous_mode == SwingMode.HOLD:
             # The step starts from the held reference.
-            start_xy, z0, t0 = ref_p, desired_prev[2] - SOLE_DEPTH, t
-            R0 = X_WF.rotation().matrix()
+            z_held = float(xd.value(self._outputs["swing_foot_desired"])[2])
+            start_xy, z0, t0 = (ref_x, ref_y), z_held - SOLE_DEPTH, t
+            R0 = plant.EvalBodyPoseInWorld(ctx, m.feet[leg]).rotation().matrix()
         s = (t - t0) / p.orientation_time
 
         if mode == SwingMode.HOLD:
             target_xy, yaw = start_xy, math.atan2(R0[1, 0], R0[0, 0])   # RollPitchYaw's yaw
             ramp = quintic((t - t0) / max(p.orientation_time, 1e-9))
             z_sole = z0 + (p.cruise_height - z0) * ramp
-            pos, vel, acc = target_xy, np.zeros(2), np.zeros(2)
+            pos, vel, acc = target_xy, (0.0, 0.0), (0.0, 0.0)
             time_left = math.nan
         else:
-            target = self._target.Eval(context)
-            target_xy, yaw = target[:2], target[2]
+            target_x, target_y, yaw = self._target.Eval(context).tolist()
+            target_xy = (target_x, target_y)
             scale = self._step_speed_scale(context)
             a_max, v_max = scale * p.max_acceleration, scale * p.max_velocity
             if p.synchronized_axes:
-                pos, vel, acc, time_left = synchronized_step(ref_p, ref_v, target_xy, self._dt, a_max, v_max)
+                x, y, vx, vy, ax, ay, time_left = _synchronized_step(
+                    ref_x, ref_y, ref_vx, ref_vy, target_x, target_y, self._dt, a_max, v_max)
+                pos, vel, acc = (x, y), (vx, vy), (ax, ay)
             else:
-                pos, vel, acc = bang_zero_bang_step(ref_p, ref_v, target_xy, self._dt, a_max, v_max)
+                x, y, vx, vy, ax, ay = _bang_zero_bang_step(
+                    ref_x, ref_y, ref_vx, ref_vy, target_x, target_y, self._dt, a_max, v_max)
+                pos, vel, acc = (x, y), (vx, vy), (ax, ay)
                 time_left = bang_zero_bang_time(pos, vel, target_xy, a_max, v_max)
             z_sole = swing_height(start_xy, pos, target_xy, z0, p.cruise_height,
                                   p.takeoff_slope, p.landing_slope, p.landing_height)
         R_des = interpolate_orientation(R0, z_rotation(yaw), s)
-        z_prev = desired_prev[2] if previous_mode != SwingMode.NONE else z_sole + SOLE_DEPTH
+        if previous_mode != SwingMode.NONE:
+            z_prev = float(xd.value(self._outputs["swing_foot_desired"])[2])
+        else:
+            z_prev = z_sole + SOLE_DEPTH
         stretched = None
         if p.max_reach > 0.0:
             # At the leg's reach (the straight rear leg of a wide stance, the body moving away):
@@ -742,26 +815,29 @@ class SwingController(LeafSystem):
             reach = p.max_reach * m.leg_length[leg]
             if mode == SwingMode.HOLD:
                 reached, _ = within_reach(np.array([pos[0], pos[1], z_sole + SOLE_DEPTH]), hip, reach)
-                pos, z_sole = reached[:2], float(reached[2]) - SOLE_DEPTH
+                pos, z_sole = reached[:2].tolist(), float(reached[2]) - SOLE_DEPTH
             out = np.array([pos[0] - hip[0], pos[1] - hip[1], z_sole + SOLE_DEPTH - hip[2]])
             if float(np.linalg.norm(out)) >= reach:
                 stretched = out / np.linalg.norm(out)
+        pos_x, pos_y = float(pos[0]), float(pos[1])
         z_des = z_sole + SOLE_DEPTH
-        X_WF_des = RigidTransform(RotationMatrix(R_des), [pos[0], pos[1], z_des])
+        p_des = np.array((pos_x, pos_y, z_des))
+        X_WF_des = RigidTransform(RotationMatrix(R_des), p_des)
         vz = (z_des - z_prev) / self._dt
-        dx, dy = float(target_xy[0] - pos[0]), float(target_xy[1] - pos[1])
+        dx, dy = float(target_xy[0] - pos_x), float(target_xy[1] - pos_y)
         done = float(mode != SwingMode.HOLD and math.hypot(dx, dy) < 0.01
                      and z_sole <= p.landing_height + 0.02)
 
         # IK (warm-started at the last q_d), then rates by the same DLS map.
-        X_PF_des = X_WP.inverse().multiply(X_WF_des)
+        M_PF = X_WP.inverse().multiply(X_WF_des).GetAsMatrix34()
         if p.ik_knee_floor > 0.0 and q_warm[_KNEE] < p.ik_knee_floor:
             q_warm = q_warm.copy()
             q_warm[_KNEE] = p.ik_knee_floor
-        q_d, J = m.solve_ik(leg, X_PF_des, q_warm, p.ik_damping, p.ik_iterations)
+        # (M_PF[:, :3]: the rotation matrix() gives, in the same column-major layout)
+        q_d, J = m._solve_ik(leg, M_PF[:, :3], M_PF[:, 3].tolist(), q_warm, p.ik_damping, p.ik_iterations)
         # Rates and accelerations map through the same DLS inverse (J-dot q-dot neglected):
         # differencing q_d instead would feed the pelvis estimate's noise into the torques.
-        R_PW = X_WP.rotation().matrix().T
+        R_PW = M_WP[:, :3].T   # X_WP.rotation().matrix().T, the same layout
         # The height profile's kinks (take-off, cruise, landing) make its rate jump; the
         # feed-forward only takes what the foot can physically do.
         az = min(max((vz - vz_prev) / self._dt, -p.max_acceleration), p.max_acceleration)
@@ -769,17 +845,15 @@ class SwingController(LeafSystem):
         # (its velocity, and its rotation about it) comes out of the foot's world velocity.
         # Mapping the world velocity itself made the foot run ahead of its reference by the
         # pelvis's speed: 15-20 cm long at touchdown while walking (BUILD_NOTES.md).
-        V_WP = plant.EvalBodySpatialVelocityInWorld(ctx, m.pelvis)
-        w_P = V_WP.rotational()
-        wx, wy, wz = w_P.tolist()
-        px, py, pz = X_WP.translation().tolist()
-        rx, ry, rz = float(pos[0]) - px, float(pos[1]) - py, z_des - pz
-        vpx, vpy, vpz = V_WP.translational().tolist()
+        V_WP = plant.EvalBodySpatialVelocityInWorld(ctx, m.pelvis).get_coeffs()   # [w; v]
+        w_P = V_WP[:3]
+        wx, wy, wz, vpx, vpy, vpz = V_WP.tolist()
+        px, py, pz = M_WP[:, 3].tolist()
+        rx, ry, rz = pos_x - px, pos_y - py, z_des - pz
         # v_des - v_P - w_P x r, on floats (np.cross alone costs ~25 us on 3-vectors).
-        rhs = np.empty((3, 2))
-        rhs[:, 0] = (float(vel[0]) - vpx - (wy * rz - wz * ry), float(vel[1]) - vpy - (wz * rx - wx * rz),
-                     vz - vpz - (wx * ry - wy * rx))
-        rhs[:, 1] = (float(acc[0]), float(acc[1]), az)
+        rhs = np.array(((float(vel[0]) - vpx - (wy * rz - wz * ry), float(acc[0])),
+                        (float(vel[1]) - vpy - (wz * rx - wx * rz), float(acc[1])),
+                        (vz - vpz - (wx * ry - wy * rx), az)))
         if stretched is not None:
             # The foot's rate relative to the pelvis is its rate relative to the hip: drop what
             # points away from the hip (DLS at the straight knee turns it into large joint rates).
@@ -789,11 +863,11 @@ class SwingController(LeafSystem):
         rates = np.zeros((6, 2))
         rates[:3, 0] = R_PW @ -w_P                 # hold the foot's orientation in world
         rates[3:] = R_PW @ rhs
-        qd_d, qdd_d = damped_least_squares(J, rates, p.ik_damping).T
+        qd_d, qdd_d = m._dls(J, rates, p.ik_damping).T
 
-        tau_id, w_comp = swing_inverse_dynamics(m, leg, qdd_d, self._forces)
+        tau_id, w_comp = _swing_inverse_dynamics(m, leg, qdd_d, self._forces, px, py)
         if p.feasible_feedforward and np.any(np.abs(tau_id) > self._effort):
-            tau_0, w_0 = swing_inverse_dynamics(m, leg, np.zeros_like(qdd_d), self._forces)
+            tau_0, w_0 = _swing_inverse_dynamics(m, leg, np.zeros_like(qdd_d), self._forces, px, py)
             k = feasible_share(tau_0, tau_id - tau_0, self._effort)
             tau_id, w_comp = tau_0 + k * (tau_id - tau_0), w_0 + k * (w_comp - w_0)
         terminal = mode == SwingMode.TERMINAL
@@ -801,8 +875,14 @@ class SwingController(LeafSystem):
         kd = self._kd_terminal if terminal else self._kd
         tau = np.zeros(NUM_JOINTS)
         tau[6 * leg:6 * leg + 6] = tau_id + kp * (q_d - q_leg) + kd * (qd_d - v_leg)
-        self._write(discrete_state, reference_position=pos, reference_velocity=vel, start_xy=start_xy,
-                    start_sole_height=z0, phase_start_time=t0, start_rotation=R0.reshape(9),
-                    q_desired=q_d, qd_desired=qd_d, qdd_desired=qdd_d, desired_vz=vz,
-                    mode=float(mode), swing_foot_desired=X_WF_des.translation(),
-                    trajectory_done=done, swing_torque=tau, w_comp=w_comp, time_to_touchdown=time_left)
+        # The whole memory in _MEMORY's order, one array, one group write.
+        discrete_state.set_value(self._memory, np.array((
+            pos_x, pos_y, float(vel[0]), float(vel[1]), float(start_xy[0]), float(start_xy[1]), z0, t0,
+            *R0.reshape(9).tolist(), *q_d.tolist(), *qd_d.tolist(), *qdd_d.tolist(), vz, float(leg),
+            float(mode))))
+        torque_group, w_comp_group, desired_group, done_group, touchdown_group = self._groups
+        discrete_state.set_value(torque_group, tau)
+        discrete_state.set_value(w_comp_group, w_comp)
+        discrete_state.set_value(desired_group, p_des)
+        discrete_state.set_value(done_group, np.array((done,)))
+        discrete_state.set_value(touchdown_group, np.array((time_left,)))
