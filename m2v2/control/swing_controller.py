@@ -6,6 +6,7 @@ the swing leg's wrench on the body), then the SwingController LeafSystem.
 """
 
 import math
+import struct
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -179,19 +180,25 @@ def synchronized_split(g: tuple[float, float], v: tuple[float, float], a_max: fl
         lo, hi = math.asin(sy), math.acos(cx)
     else:   # faster than v_max (a step-speed scale just lowered): the whole quarter
         lo, hi = 0.0, 0.5 * math.pi
+    # Each end's split_time, kept once the end is a bisection point (the same two axis times
+    # the bisection compared there), so the ends are not timed again below.
+    lo_later = hi_later = None
     for _ in range(iterations):
         mid = 0.5 * (lo + hi)
         c, s = math.cos(mid), math.sin(mid)
-        if _axis_rest_time(gx, vx, a_max * c, v_max * c) < _axis_rest_time(gy, vy, a_max * s, v_max * s):
-            lo = mid   # x has time to spare: y gets more
+        x_time = _axis_rest_time(gx, vx, a_max * c, v_max * c)
+        y_time = _axis_rest_time(gy, vy, a_max * s, v_max * s)
+        if x_time < y_time:
+            lo, lo_later = mid, max(x_time, y_time)   # x has time to spare: y gets more
         else:
-            hi = mid
+            hi, hi_later = mid, max(x_time, y_time)
     # Of the bracket's two ends, the shares under which the later axis is sooner (an axis
     # with almost nothing to do needs a share finer than the bracket: at its lower end it
     # would be the slower one).
     best = None
-    for theta in (lo, hi):
-        later = split_time(g, v, a_max, v_max, theta)
+    for theta, later in ((lo, lo_later), (hi, hi_later)):
+        if later is None:
+            later = split_time(g, v, a_max, v_max, theta)
         if best is None or later < best[0]:
             best = (later, math.cos(theta), math.sin(theta))
     return best[1], best[2], best[0]
@@ -698,6 +705,7 @@ class SwingController(LeafSystem):
         self._groups = tuple(self._outputs[name] for name, _ in _OUTPUTS)   # in _OUTPUTS' order
         # The leg's velocities within `estimated_state` ([q; v]), as slices where they can be.
         self._est_v = [_as_slice(np.asarray(iv) + self._nq) for iv in self._model.leg_v]
+        self._pose_key, self._pose = None, None   # the last desired pose and its inputs (_update)
         self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._update)
         for name, _ in _OUTPUTS:
             self.DeclareStateOutputPort(name, self._outputs[name])
@@ -801,7 +809,6 @@ class SwingController(LeafSystem):
                 time_left = bang_zero_bang_time(pos, vel, target_xy, a_max, v_max)
             z_sole = swing_height(start_xy, pos, target_xy, z0, p.cruise_height,
                                   p.takeoff_slope, p.landing_slope, p.landing_height)
-        R_des = interpolate_orientation(R0, z_rotation(yaw), s)
         if previous_mode != SwingMode.NONE:
             z_prev = float(xd.value(self._outputs["swing_foot_desired"])[2])
         else:
@@ -822,7 +829,16 @@ class SwingController(LeafSystem):
         pos_x, pos_y = float(pos[0]), float(pos[1])
         z_des = z_sole + SOLE_DEPTH
         p_des = np.array((pos_x, pos_y, z_des))
-        X_WF_des = RigidTransform(RotationMatrix(R_des), p_des)
+        # The desired pose is a function of R0, the yaw, s within [0, 1] (quintic's clamp) and
+        # p_des alone: on the same bits it is the pose of the tick before (a held foot once its
+        # orientation and height have turned, every tick of a hold after the first 0.35 s).
+        pose_key = (R0.tobytes(), p_des.tobytes(), struct.pack("dd", yaw, min(1.0, max(0.0, s))))
+        if pose_key == self._pose_key:
+            X_WF_des = self._pose
+        else:
+            R_des = interpolate_orientation(R0, z_rotation(yaw), s)
+            X_WF_des = RigidTransform(RotationMatrix(R_des), p_des)
+            self._pose_key, self._pose = pose_key, X_WF_des
         vz = (z_des - z_prev) / self._dt
         dx, dy = float(target_xy[0] - pos_x), float(target_xy[1] - pos_y)
         done = float(mode != SwingMode.HOLD and math.hypot(dx, dy) < 0.01
