@@ -58,7 +58,8 @@ class ToeOffSupport(LeafSystem):
 
     def _calc(self, context, value):
         feet = self._feet.Eval(context)
-        side = int(self._side.Eval(context)[0])
-        if self._toe_off.Eval(context)[0] > 0.5 and side >= 0 and feet.corners is not None:
-            feet = with_toe_strip(feet, side, self._depth)
+        if self._toe_off.Eval(context)[0] > 0.5:   # the side read only when it matters
+            side = int(self._side.Eval(context)[0])
+            if side >= 0 and feet.corners is not None:
+                feet = with_toe_strip(feet, side, self._depth)
         value.set_value(feet)
