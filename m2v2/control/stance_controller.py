@@ -68,12 +68,18 @@ def orientation_torque(R_actual: np.ndarray, R_desired: np.ndarray, w_actual: np
     The angles are Drake's RollPitchYaw of the error (to ~3e-15), on floats: the pydrake
     RotationMatrix/RollPitchYaw objects cost ~20 us a tick here.
     """
+    return _orientation_torque(R_actual, R_desired, w_actual, np.asarray(kp).tolist(), np.asarray(kd).tolist(),
+                               compensation_torque)
+
+
+def _orientation_torque(R_actual: np.ndarray, R_desired: np.ndarray, w_actual: np.ndarray,
+                        kp: list[float], kd: list[float], compensation_torque: np.ndarray) -> np.ndarray:
+    """orientation_torque with the gains as float lists (the stance controller's, made once)."""
     E = R_desired.T @ R_actual
     (e00, _, _), (e10, _, _), (e20, e21, e22) = E.tolist()
-    rpy = (math.atan2(e21, e22), math.atan2(-e20, math.hypot(e00, e10)), math.atan2(e10, e00))
-    w_des_frame = (R_desired.T @ w_actual).tolist()
-    kp, kd = np.asarray(kp).tolist(), np.asarray(kd).tolist()
-    local = np.array([-kp[k] * rpy[k] - kd[k] * w_des_frame[k] for k in range(3)])
+    r, p, y = math.atan2(e21, e22), math.atan2(-e20, math.hypot(e00, e10)), math.atan2(e10, e00)
+    wx, wy, wz = (R_desired.T @ w_actual).tolist()
+    local = np.array([-kp[0] * r - kd[0] * wx, -kp[1] * p - kd[1] * wy, -kp[2] * y - kd[2] * wz])
     return R_desired @ local + compensation_torque
 
 
@@ -595,6 +601,7 @@ class StanceOutput:
 
 _SIDES = tuple(Side)   # (iterating the enum class itself costs ~1 us a time)
 _NONE = np.empty(0)
+_ZERO3 = np.zeros(3)   # read only (double support's W_comp torque)
 
 
 def _as_slice(indices: np.ndarray) -> slice | np.ndarray:
@@ -647,10 +654,17 @@ class StanceController(LeafSystem):
         leg = sum(plant.GetJointByName(f"{Side.LEFT.prefix}_{j}").child_body().get_mass(ctx) for j in LEG_JOINTS)
         self._weight_double = total * GRAVITY
         self._weight_single = (total - leg) * GRAVITY  # body and stance leg (Sec. 4.5.1)
-        self._kp_rpy = np.asarray(params.orientation_kp, dtype=float)
-        self._kd_rpy = np.asarray(params.orientation_kd, dtype=float)
+        self._kp_list = np.asarray(params.orientation_kp, dtype=float).tolist()
+        self._kd_list = np.asarray(params.orientation_kd, dtype=float).tolist()
         self._origin = np.zeros(3)
         self._world = plant.world_frame()
+        self._nq = plant.num_positions()
+        # The pelvis's spatial velocity in world is the floating joint's generalized velocity
+        # [w; v] (both in world, about the pelvis origin) to the bit: read from the state, it
+        # saves the plant's velocity kinematics of every body (~9 us a tick). Any other base
+        # falls back to the plant's.
+        self._v_pelvis = (self._pelvis_body.floating_velocities_start_in_v()
+                          if self._pelvis_body.is_floating_base_body() else None)
 
         self._zero_hold = np.zeros(plant.num_velocities())
 
@@ -693,25 +707,33 @@ class StanceController(LeafSystem):
         p = self._params
         plant, ctx = self._plant, self._context
         feet = self._feet_in.Eval(context)
-        stance = self._stance_in.Eval(context) > 0.5
-        legs = [side for side in _SIDES if stance[side]]
+        in_stance = self._stance_in.Eval(context).tolist()
+        legs = [side for side in (0, 1) if in_stance[side] > 0.5]
         if not legs:
             value.set_value(StanceOutput())
             return
         # Filled in below (no default arrays made only to be replaced).
         result = StanceOutput(_NONE, _NONE, _NONE, _NONE, 0.0, _NONE)
-        plant.SetPositionsAndVelocities(ctx, self._state.Eval(context))
+        x = self._state.Eval(context)   # once: read again below for the joint rates
+        plant.SetPositionsAndVelocities(ctx, x)
         icp = self._icp.Eval(context)
         w_comp = self._w_comp.Eval(context)
-        X_WB = plant.EvalBodyPoseInWorld(ctx, self._pelvis_body)
-        p_body = X_WB.translation()
-        V_WB = plant.EvalBodySpatialVelocityInWorld(ctx, self._pelvis_body)
+        # One pybind call for R and p (GetAsMatrix34's [:, :3] has rotation().matrix()'s
+        # values and column-major layout, so the matrix products below see the same operand).
+        X_WB = plant.EvalBodyPoseInWorld(ctx, self._pelvis_body).GetAsMatrix34()
+        R_WB, p_body = X_WB[:, :3], X_WB[:, 3]
+        if self._v_pelvis is None:
+            V_WB = plant.EvalBodySpatialVelocityInWorld(ctx, self._pelvis_body)
+            w_body, vz_body = V_WB.rotational(), V_WB.translational()[2]
+        else:
+            k = self._nq + self._v_pelvis
+            w_body, vz_body = x[k:k + 3].copy(), x[k + 5]   # a fresh aligned 3-vector, as the plant's
         single = len(legs) == 1
 
         # 4.5.1 and 4.5.2
         weight = self._weight_single if single else self._weight_double
         result.fz = height_force(weight, 1.0 if single else p.weight_overcompensation, p_body[2],
-                                 V_WB.translational()[2], float(self._height.Eval(context)[0]),
+                                 vz_body, float(self._height.Eval(context)[0]),
                                  p.height_kp, p.height_kd, w_comp[5] if single else 0.0)
         rpy = self._rpy.Eval(context).copy()
         if not single:
@@ -721,9 +743,8 @@ class StanceController(LeafSystem):
             yaws = [math.atan2(feet.rotation[i][1, 0], feet.rotation[i][0, 0]) for i in legs]
             rpy[2] += math.atan2(sum(map(math.sin, yaws)) / len(yaws), sum(map(math.cos, yaws)) / len(yaws))
         R_des = rotation_from_rpy(*rpy.tolist())
-        result.body_torque = orientation_torque(X_WB.rotation().matrix(), R_des, V_WB.rotational(),
-                                                self._kp_rpy, self._kd_rpy,
-                                                w_comp[:3] if single else np.zeros(3))
+        result.body_torque = _orientation_torque(R_WB, R_des, w_body, self._kp_list, self._kd_list,
+                                                 w_comp[:3] if single else _ZERO3)
 
         # 4.5.3: desired CoP, on vertex lists (planar.py) rather than shapely: the same
         # polygons, a tenth of the cost.
@@ -770,7 +791,7 @@ class StanceController(LeafSystem):
                       else self._zero_hold)
         hold_flat = p.flat_foot_fraction if not single and (
             not self._hold_flat.HasValue(context) or self._hold_flat.Eval(context)[0] > 0.5) else 0.0
-        rates = self._state.Eval(context)[plant.num_positions():] if hold_flat > 0.0 else _NONE
+        rates = x[self._nq:] if hold_flat > 0.0 else _NONE
         for i in legs:
             sole_z = feet.reference[i, 2]
             W = leg_wrench_at(fractions[i] * result.fz, fractions[i] * result.body_torque,
@@ -783,7 +804,7 @@ class StanceController(LeafSystem):
                 # J_leg is the pelvis's velocity relative to the foot: its angular rows for
                 # the ankle joints are minus their axes, and minus J_leg v_leg the foot's
                 # angular velocity relative to the pelvis.
-                w_foot = V_WB.rotational() - J_leg[:3, iv] @ rates[iv]
+                w_foot = w_body - J_leg[:3, iv] @ rates[iv]
                 Ja = J_leg[:3, iv][:, 4:]
                 scale = 1.0 - fractions[i] / hold_flat
                 tau_foot = flat_foot_torque(feet.rotation[i], w_foot, p.flat_foot_kp, p.flat_foot_kd)
