@@ -324,20 +324,25 @@ def leg_wrench(fz: float, torque: np.ndarray, J_vtp: np.ndarray) -> np.ndarray:
 def leg_wrench_at(fz: float, torque, R_foot: np.ndarray, p_vtp, p_body) -> np.ndarray:
     """leg_wrench(fz, torque, vtp_jacobian(p_vtp, R_foot, p_body)) in one pass on floats
     (the stance controller's per-leg call; the two above stay as the paper's steps)."""
-    R = R_foot.tolist()
-    r = [float(p_body[k]) - float(p_vtp[k]) for k in range(3)]
     tx, ty, tz = (float(t) for t in torque)
-    fz = float(fz)
-    rows = []
-    for k in range(2):   # virtual pin joint k: axis = foot frame axis k
-        ax, ay, az = R[0][k], R[1][k], R[2][k]
-        # J_vtp column: [axis; axis x r]; rows 3, 4 multiply f_x, f_y; 5, 0-2 f_z and tau.
-        cx, cy, cz = ay * r[2] - az * r[1], az * r[0] - ax * r[2], ax * r[1] - ay * r[0]
-        rows.append((cx, cy, cz * fz + ax * tx + ay * ty + az * tz))
-    (a, c, b0), (b, d, b1) = rows
-    # Solve [[a, c], [b, d]] (f_x, f_y) = -(b0, b1): J_2x2^T f = -J_4x2^T (f_z, tau).
-    det = a * d - c * b
-    return np.array([tx, ty, tz, -(b0 * d - c * b1) / det, -(a * b1 - b * b0) / det, fz])
+    return np.array(_leg_wrench(float(fz), tx, ty, tz, R_foot.tolist(), [float(x) for x in p_vtp],
+                                [float(x) for x in p_body]))
+
+
+def _leg_wrench(fz: float, tx: float, ty: float, tz: float, R: list, p_vtp, p_body) -> tuple:
+    """leg_wrench_at on floats: R world-from-foot as nested lists, p_vtp and p_body float
+    triples; the wrench as a 6-tuple."""
+    r0, r1, r2 = p_body[0] - p_vtp[0], p_body[1] - p_vtp[1], p_body[2] - p_vtp[2]
+    (ax0, ax1, _), (ay0, ay1, _), (az0, az1, _) = R
+    # Virtual pin joint k's axis is foot frame axis k (column k of R). Its J_vtp column is
+    # [axis; axis x r]; rows 3, 4 multiply f_x, f_y; 5, 0-2 f_z and tau.
+    a, b = ay0 * r2 - az0 * r1, az0 * r0 - ax0 * r2
+    b0 = (ax0 * r1 - ay0 * r0) * fz + ax0 * tx + ay0 * ty + az0 * tz
+    c, d = ay1 * r2 - az1 * r1, az1 * r0 - ax1 * r2
+    b1 = (ax1 * r1 - ay1 * r0) * fz + ax1 * tx + ay1 * ty + az1 * tz
+    # J_2x2^T f = -J_4x2^T (f_z, tau): a f_x + b f_y = -b0, c f_x + d f_y = -b1 (Cramer).
+    det = a * d - b * c
+    return (tx, ty, tz, -(b0 * d - b * b1) / det, -(a * b1 - c * b0) / det, fz)
 
 
 def flat_foot_torque(R_foot: np.ndarray, w_foot, kp: float, kd: float) -> np.ndarray:
@@ -420,9 +425,14 @@ SOLE_YAW_CAPACITIES = ("bilinear", "rigid")
 def cop_in_sole(cop, sole_reference, R_foot: np.ndarray) -> tuple[float, float]:
     """The CoP (2,) [m, world] in the sole's frame: (u, v) [m] from its reference point (3,)
     [m, world], the sole centroid, along the foot's x and y (R_foot world-from-foot)."""
-    dx, dy = float(cop[0]) - float(sole_reference[0]), float(cop[1]) - float(sole_reference[1])
-    return (float(R_foot[0, 0]) * dx + float(R_foot[1, 0]) * dy,
-            float(R_foot[0, 1]) * dx + float(R_foot[1, 1]) * dy)
+    return _cop_in_sole(float(cop[0]), float(cop[1]), float(sole_reference[0]), float(sole_reference[1]),
+                        R_foot.tolist())
+
+
+def _cop_in_sole(x: float, y: float, ref_x: float, ref_y: float, R: list) -> tuple[float, float]:
+    """cop_in_sole on floats, R as nested lists."""
+    dx, dy = x - ref_x, y - ref_y
+    return R[0][0] * dx + R[1][0] * dy, R[0][1] * dx + R[1][1] * dy
 
 
 def single_support_yaw_limit(fz: float, fixed_arm: float, friction: float, cop, sole_reference,
@@ -432,10 +442,18 @@ def single_support_yaw_limit(fz: float, fixed_arm: float, friction: float, cop, 
     CoP taken into the sole's frame from its reference point (3,) [m, world] and
     world-from-foot rotation R_foot (StanceParams.single_support_yaw_arm / _friction). The arm
     is sole_yaw_arm's ('bilinear') or rigid_sole_yaw_arm's with cop_error [m] ('rigid')."""
-    fz = max(float(fz), 0.0)
+    return _yaw_limit(float(fz), fixed_arm, friction, float(cop[0]), float(cop[1]), float(sole_reference[0]),
+                      float(sole_reference[1]), R_foot.tolist(), capacity, cop_error)
+
+
+def _yaw_limit(fz: float, fixed_arm: float, friction: float, x: float, y: float, ref_x: float, ref_y: float,
+               R: list, capacity: str, cop_error: float) -> float:
+    """single_support_yaw_limit on floats: the CoP (x, y), the sole reference (ref_x, ref_y),
+    R as nested lists."""
+    fz = max(fz, 0.0)
     limit = fixed_arm * fz
     if friction > 0.0:
-        u, v = cop_in_sole(cop, sole_reference, R_foot)
+        u, v = _cop_in_sole(x, y, ref_x, ref_y, R)
         arm = rigid_sole_yaw_arm(u, v, cop_error) if capacity == "rigid" else sole_yaw_arm(u, v)
         limit = min(limit, friction * arm * fz)
     return limit
@@ -449,9 +467,16 @@ def sole_yaw_moment(fz: float, torque, R_foot: np.ndarray, cop, p_body) -> float
     which the roll and pitch torques set, adds its moment to the body's yaw torque; the
     single-support yaw limit holds tau_z alone (BUILD_NOTES.md, "The step on its own side;
     the yaw moment about the CoP")."""
-    W = leg_wrench_at(fz, torque, R_foot, cop, p_body)
-    rx, ry = float(p_body[0]) - float(cop[0]), float(p_body[1]) - float(cop[1])
-    return float(W[2]) + rx * float(W[4]) - ry * float(W[3])
+    tx, ty, tz = (float(t) for t in torque)
+    return _sole_yaw_moment(float(fz), tx, ty, tz, R_foot.tolist(), [float(c) for c in cop],
+                            [float(x) for x in p_body])
+
+
+def _sole_yaw_moment(fz: float, tx: float, ty: float, tz: float, R: list, cop, p_body) -> float:
+    """sole_yaw_moment on floats: R as nested lists, cop and p_body float triples."""
+    _, _, wz, fx, fy, _ = _leg_wrench(fz, tx, ty, tz, R, cop, p_body)
+    rx, ry = p_body[0] - cop[0], p_body[1] - cop[1]
+    return wz + rx * fy - ry * fx
 
 
 def yaw_torque_held_at_cop(fz: float, torque, R_foot: np.ndarray, cop, p_body, limit: float) -> float:
@@ -461,12 +486,18 @@ def yaw_torque_held_at_cop(fz: float, torque, R_foot: np.ndarray, cop, p_body, l
     affine in tau_z (Eqs. 7-10 are linear in the torque), so two evaluations give it exactly.
     """
     tx, ty, tz = (float(t) for t in torque)
-    moment = sole_yaw_moment(fz, (tx, ty, tz), R_foot, cop, p_body)
+    return _yaw_held_at_cop(float(fz), tx, ty, tz, R_foot.tolist(), [float(c) for c in cop],
+                            [float(x) for x in p_body], limit)
+
+
+def _yaw_held_at_cop(fz: float, tx: float, ty: float, tz: float, R: list, cop, p_body, limit: float) -> float:
+    """yaw_torque_held_at_cop on floats: R as nested lists, cop and p_body float triples."""
+    moment = _sole_yaw_moment(fz, tx, ty, tz, R, cop, p_body)
     held = min(max(moment, -limit), limit)
     if held == moment:
         return tz
-    m0 = sole_yaw_moment(fz, (tx, ty, 0.0), R_foot, cop, p_body)
-    slope = sole_yaw_moment(fz, (tx, ty, 1.0), R_foot, cop, p_body) - m0
+    m0 = _sole_yaw_moment(fz, tx, ty, 0.0, R, cop, p_body)
+    slope = _sole_yaw_moment(fz, tx, ty, 1.0, R, cop, p_body) - m0
     return (held - m0) / slope
 
 
@@ -585,6 +616,17 @@ def single_support_yaw_torque(p: StanceParams, fz: float, torque, R_foot: np.nda
     if p.yaw_limit_about_cop:
         return yaw_torque_held_at_cop(fz, torque, R_foot, cop, p_body, limit)
     return min(max(float(torque[2]), -limit), limit)
+
+
+def _single_support_yaw_torque(p: StanceParams, fz: float, tx: float, ty: float, tz: float, R: list, cop,
+                               sole_reference, p_body) -> float:
+    """single_support_yaw_torque on floats: the torque as (tx, ty, tz), R as nested lists,
+    cop, sole_reference and p_body float triples (the stance controller's per-tick call)."""
+    limit = _yaw_limit(fz, p.single_support_yaw_arm, p.single_support_yaw_friction, cop[0], cop[1],
+                       sole_reference[0], sole_reference[1], R, p.sole_yaw_capacity, p.sole_cop_error)
+    if p.yaw_limit_about_cop:
+        return _yaw_held_at_cop(fz, tx, ty, tz, R, cop, p_body, limit)
+    return min(max(tz, -limit), limit)
 
 
 @dataclass
@@ -766,13 +808,17 @@ class StanceController(LeafSystem):
             result.cop = icp_control_outside(icp, ref, icp if np.isnan(guide).any() else guide,
                                              p.k_guide, shrunk, p.outside_fallback)
 
+        rotations, references = feet.rotation.tolist(), feet.reference.tolist()
+        body = p_body.tolist()
+        fz = float(result.fz)
         if single:
             # On one foot the yaw torque is held to what the sole holds at this CoP: tau_z
             # alone, or the whole moment about the CoP (yaw_limit_about_cop).
             i = legs[0]
-            cop3 = (float(result.cop[0]), float(result.cop[1]), float(feet.reference[i, 2]))
-            result.body_torque[2] = single_support_yaw_torque(p, result.fz, result.body_torque, feet.rotation[i],
-                                                              cop3, feet.reference[i], p_body)
+            cx, cy = result.cop.tolist()
+            tx, ty, tz = result.body_torque.tolist()
+            result.body_torque[2] = _single_support_yaw_torque(p, fz, tx, ty, tz, rotations[i],
+                                                               (cx, cy, references[i][2]), references[i], body)
 
         # 4.5.4
         if single:
@@ -792,21 +838,24 @@ class StanceController(LeafSystem):
         hold_flat = p.flat_foot_fraction if not single and (
             not self._hold_flat.HasValue(context) or self._hold_flat.Eval(context)[0] > 0.5) else 0.0
         rates = x[self._nq:] if hold_flat > 0.0 else _NONE
+        points, shares = vtps.tolist(), fractions.tolist()
+        tx, ty, tz = result.body_torque.tolist()
         for i in legs:
-            sole_z = feet.reference[i, 2]
-            W = leg_wrench_at(fractions[i] * result.fz, fractions[i] * result.body_torque,
-                              feet.rotation[i], (vtps[i, 0], vtps[i, 1], sole_z), p_body)
+            # The leg's share of f_z and of the body torque, as numpy's elementwise products.
+            f = shares[i]
+            W = np.array(_leg_wrench(f * fz, f * tx, f * ty, f * tz, rotations[i],
+                                     (points[i][0], points[i][1], references[i][2]), body))
             J_leg = plant.CalcJacobianSpatialVelocity(ctx, JacobianWrtVariable.kV, self._pelvis,
                                                       self._origin, self._feet[i], self._world)
             iv = self._leg_v[i]
             torque[6 * i:6 * i + 6] = J_leg[:, iv].T @ W + hold_links[iv]
-            if fractions[i] < hold_flat:
+            if f < hold_flat:
                 # J_leg is the pelvis's velocity relative to the foot: its angular rows for
                 # the ankle joints are minus their axes, and minus J_leg v_leg the foot's
                 # angular velocity relative to the pelvis.
                 w_foot = w_body - J_leg[:3, iv] @ rates[iv]
                 Ja = J_leg[:3, iv][:, 4:]
-                scale = 1.0 - fractions[i] / hold_flat
+                scale = 1.0 - f / hold_flat
                 tau_foot = flat_foot_torque(feet.rotation[i], w_foot, p.flat_foot_kp, p.flat_foot_kd)
                 torque[6 * i + 4:6 * i + 6] -= scale * (Ja.T @ tau_foot)
         result.torque = torque
