@@ -196,6 +196,56 @@ def icp_control_outside(icp: np.ndarray, guide_from: np.ndarray, guide_to: np.nd
     return np.array(min(ends, key=lambda p: (p[0] - ix) ** 2 + (p[1] - iy) ** 2))
 
 
+def _convex_hull(points: list[Point2]) -> Vertices:
+    """planar.convex_hull(points), the same list: the same monotone chain and cross products,
+    with the chain's last two points kept in locals (the stance controller's per-tick hull)."""
+    P = sorted(set(points))
+    if len(P) <= 2:
+        return list(P)
+
+    def half(seq):
+        out: Vertices = []
+        for p in seq:
+            px, py = p
+            while len(out) >= 2:
+                (x2, y2), (x1, y1) = out[-2], out[-1]
+                if not (x1 - x2) * (py - y2) - (y1 - y2) * (px - x2) <= 0:
+                    break
+                out.pop()
+            out.append(p)
+        return out
+    lower, upper = half(P), half(reversed(P))
+    return lower[:-1] + upper[:-1]
+
+
+def _shrink(V: Vertices, d: float) -> Vertices | None:
+    """planar.shrink(V, d), the same vertices: the same operations per vertex in one pass
+    over zipped neighbours (the stance controller's per-tick shrink); planar.shrink itself
+    for fewer than three vertices or where an edge turns over."""
+    if len(V) < 3:
+        return planar.shrink(V, d)
+    units = []
+    for (ax, ay), (bx, by) in zip(V, V[1:] + V[:1]):
+        length = math.hypot(bx - ax, by - ay)
+        units.append(((bx - ax) / length, (by - ay) / length))
+    out = []
+    ux0, uy0 = units[-1]
+    for (ax, ay), (ux1, uy1) in zip(V, units):
+        # Vertex i joins edge i-1 and edge i (inward normals (-u_y, u_x)): where their
+        # offset lines n.(p - a) = d meet.
+        nx0, ny0, nx1, ny1 = -uy0, ux0, -uy1, ux1
+        det = nx0 * ny1 - ny0 * nx1
+        if abs(det) < 1e-12:
+            out.append((ax + d * nx1, ay + d * ny1))
+        else:
+            out.append((ax + d * (ny1 - ny0) / det, ay + d * (nx0 - nx1) / det))
+        ux0, uy0 = ux1, uy1
+    for (x0, y0), (x1, y1), (ux, uy) in zip(out, out[1:] + out[:1], units):
+        if (x1 - x0) * ux + (y1 - y0) * uy <= 0.0:
+            return planar.shrink(V, d)
+    return out
+
+
 # ------------------------------------------------------------ 4.5.4 virtual toe points
 @dataclass
 class VirtualToePoints:
@@ -218,7 +268,20 @@ def _chord_midpoint(V: Vertices, point: Point2, direction: Point2) -> Point2:
 def _connecting_edges(V0: Vertices, V1: Vertices, hull: Vertices | None = None
                       ) -> list[tuple[Point2, Point2]]:
     hull = hull or planar.convex_hull(V0 + V1)
-    on0 = [planar.covers(V0, x, y, tol=1e-9) for x, y in hull]
+    # planar.covers(V0, x, y, tol=1e-9) for each hull vertex, with V0's edges and their
+    # tolerances worked out once instead of once per vertex (the same operations).
+    edges = []
+    for (ax, ay), (bx, by) in zip(V0, V0[1:] + V0[:1]):
+        ex, ey = bx - ax, by - ay
+        edges.append((ax, ay, ex, ey, -1e-9 * math.hypot(ex, ey)))
+    on0 = []
+    for x, y in hull:
+        inside = True
+        for ax, ay, ex, ey, limit in edges:
+            if ex * (y - ay) - ey * (x - ax) < limit:
+                inside = False
+                break
+        on0.append(inside)
     n = len(hull)
     return [(hull[i], hull[(i + 1) % n]) for i in range(n) if on0[i] != on0[(i + 1) % n]]
 
@@ -777,24 +840,28 @@ class StanceController(LeafSystem):
         result.fz = height_force(weight, 1.0 if single else p.weight_overcompensation, p_body[2],
                                  vz_body, float(self._height.Eval(context)[0]),
                                  p.height_kp, p.height_kd, w_comp[5] if single else 0.0)
-        rpy = self._rpy.Eval(context).copy()
+        rotations, references = feet.rotation.tolist(), feet.reference.tolist()
+        roll, pitch, yaw = self._rpy.Eval(context).tolist()
         if not single:
             # Double support: yaw relative to the feet's mean heading (Sec. 4.5.2: the yaw
             # depends on the support), so a recovery step that landed turned is not fought
             # against with the hip yaw joints.
-            yaws = [math.atan2(feet.rotation[i][1, 0], feet.rotation[i][0, 0]) for i in legs]
-            rpy[2] += math.atan2(sum(map(math.sin, yaws)) / len(yaws), sum(map(math.cos, yaws)) / len(yaws))
-        R_des = rotation_from_rpy(*rpy.tolist())
+            yaws = [math.atan2(rotations[i][1][0], rotations[i][0][0]) for i in legs]
+            yaw += math.atan2(sum(map(math.sin, yaws)) / len(yaws), sum(map(math.cos, yaws)) / len(yaws))
+        R_des = rotation_from_rpy(roll, pitch, yaw)
         result.body_torque = _orientation_torque(R_WB, R_des, w_body, self._kp_list, self._kd_list,
                                                  w_comp[:3] if single else _ZERO3)
 
         # 4.5.3: desired CoP, on vertex lists (planar.py) rather than shapely: the same
         # polygons, a tenth of the cost.
-        soles = [feet.vertices(side) for side in _SIDES]
-        support = soles[legs[0]] if single else planar.convex_hull(soles[0] + soles[1])
+        if feet.corners is None:
+            soles = [feet.vertices(side) for side in _SIDES]
+        else:   # feet.vertices(side) of both feet from one read of the corners
+            soles = [list(map(tuple, corners)) for corners in feet.corners.tolist()]
+        support = soles[legs[0]] if single else _convex_hull(soles[0] + soles[1])
         # The CoP is kept off the very edge in both modes (the paper's note): at the edge the
         # foot tips onto it, and leg kinematics then loses the pelvis.
-        shrunk = planar.shrink(support, p.polygon_shrink) or support
+        shrunk = _shrink(support, p.polygon_shrink) or support
         arrival = self._time_to_touchdown(context) if single else math.nan
         if math.isfinite(arrival):
             result.cop = icp_control_arrival(icp, self._desired_icp.Eval(context), arrival, self._omega0, p.k_ic,
@@ -808,7 +875,6 @@ class StanceController(LeafSystem):
             result.cop = icp_control_outside(icp, ref, icp if np.isnan(guide).any() else guide,
                                              p.k_guide, shrunk, p.outside_fallback)
 
-        rotations, references = feet.rotation.tolist(), feet.reference.tolist()
         body = p_body.tolist()
         fz = float(result.fz)
         if single:

@@ -15,6 +15,7 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 from shapely.geometry import Point, box
 
+from m2v2.control import planar
 from m2v2.control.stance_controller import (
     StanceParams,
     arrival_gain,
@@ -485,3 +486,36 @@ def test_sole_yaw_moment_by_hand():
     R, cop, tau = RotationMatrix.MakeZRotation(0.7).matrix(), np.array([0.1, -0.05, 0.0]), np.array([30.0, -80.0, 4.0])
     W = leg_wrench(900.0, tau, vtp_jacobian(cop, R, p_body))
     assert sole_yaw_moment(900.0, tau, R, cop, p_body) == pytest.approx((W[:3] + np.cross(p_body - cop, W[3:]))[2])
+
+
+# ------------------------------------------- the controller's per-tick geometry, to the bit
+@st.composite
+def _two_soles(draw):
+    """Two M2V2 soles as planar.py vertex lists, each moved and turned; sometimes overlapping."""
+    sole = [(-0.07, -0.055), (0.15, -0.055), (0.15, 0.055), (-0.07, 0.055)]
+    out = []
+    for side in (1, -1):
+        x, y, yaw = draw(st.floats(-0.25, 0.25)), side * draw(st.floats(0.0, 0.2)), draw(st.floats(-0.6, 0.6))
+        c, s = math.cos(yaw), math.sin(yaw)
+        out.append([(x + c * u - s * v, y + s * u + c * v) for u, v in sole])
+    return out
+
+
+def _connecting_edges_by_covers(V0, V1, hull):
+    """_connecting_edges as first written: planar.covers per hull vertex."""
+    on0 = [planar.covers(V0, x, y, tol=1e-9) for x, y in hull]
+    n = len(hull)
+    return [(hull[i], hull[(i + 1) % n]) for i in range(n) if on0[i] != on0[(i + 1) % n]]
+
+
+@given(_two_soles(), st.floats(1e-4, 0.04))
+def test_the_controllers_hull_shrink_and_connecting_edges_equal_planars_to_the_bit(soles, margin):
+    """The stance controller's own hull, shrink and connecting edges (written for its tick)
+    return exactly what planar.convex_hull, planar.shrink and the covers test return."""
+    from m2v2.control.stance_controller import _connecting_edges, _convex_hull, _shrink
+    V0, V1 = soles
+    hull = _convex_hull(V0 + V1)
+    assert hull == planar.convex_hull(V0 + V1)
+    for V in (V0, V1, hull):
+        assert _shrink(V, margin) == planar.shrink(V, margin)
+    assert _connecting_edges(V0, V1, hull) == _connecting_edges_by_covers(V0, V1, hull)
