@@ -218,34 +218,6 @@ def _convex_hull(points: list[Point2]) -> Vertices:
     return lower[:-1] + upper[:-1]
 
 
-def _shrink(V: Vertices, d: float) -> Vertices | None:
-    """planar.shrink(V, d), the same vertices: the same operations per vertex in one pass
-    over zipped neighbours (the stance controller's per-tick shrink); planar.shrink itself
-    for fewer than three vertices or where an edge turns over."""
-    if len(V) < 3:
-        return planar.shrink(V, d)
-    units = []
-    for (ax, ay), (bx, by) in zip(V, V[1:] + V[:1]):
-        length = math.hypot(bx - ax, by - ay)
-        units.append(((bx - ax) / length, (by - ay) / length))
-    out = []
-    ux0, uy0 = units[-1]
-    for (ax, ay), (ux1, uy1) in zip(V, units):
-        # Vertex i joins edge i-1 and edge i (inward normals (-u_y, u_x)): where their
-        # offset lines n.(p - a) = d meet.
-        nx0, ny0, nx1, ny1 = -uy0, ux0, -uy1, ux1
-        det = nx0 * ny1 - ny0 * nx1
-        if abs(det) < 1e-12:
-            out.append((ax + d * nx1, ay + d * ny1))
-        else:
-            out.append((ax + d * (ny1 - ny0) / det, ay + d * (nx0 - nx1) / det))
-        ux0, uy0 = ux1, uy1
-    for (x0, y0), (x1, y1), (ux, uy) in zip(out, out[1:] + out[:1], units):
-        if (x1 - x0) * ux + (y1 - y0) * uy <= 0.0:
-            return planar.shrink(V, d)
-    return out
-
-
 # ------------------------------------------------------------ 4.5.4 virtual toe points
 @dataclass
 class VirtualToePoints:
@@ -861,7 +833,7 @@ class StanceController(LeafSystem):
         support = soles[legs[0]] if single else _convex_hull(soles[0] + soles[1])
         # The CoP is kept off the very edge in both modes (the paper's note): at the edge the
         # foot tips onto it, and leg kinematics then loses the pelvis.
-        shrunk = _shrink(support, p.polygon_shrink) or support
+        shrunk = planar.shrink(support, p.polygon_shrink) or support
         arrival = self._time_to_touchdown(context) if single else math.nan
         if math.isfinite(arrival):
             result.cop = icp_control_arrival(icp, self._desired_icp.Eval(context), arrival, self._omega0, p.k_ic,

@@ -508,14 +508,12 @@ def _connecting_edges_by_covers(V0, V1, hull):
     return [(hull[i], hull[(i + 1) % n]) for i in range(n) if on0[i] != on0[(i + 1) % n]]
 
 
-@given(_two_soles(), st.floats(1e-4, 0.04))
-def test_the_controllers_hull_shrink_and_connecting_edges_equal_planars_to_the_bit(soles, margin):
-    """The stance controller's own hull, shrink and connecting edges (written for its tick)
-    return exactly what planar.convex_hull, planar.shrink and the covers test return."""
-    from m2v2.control.stance_controller import _connecting_edges, _convex_hull, _shrink
+@given(_two_soles())
+def test_the_controllers_hull_and_connecting_edges_equal_planars_to_the_bit(soles):
+    """The stance controller's own hull and connecting edges (written for its tick) return
+    exactly what planar.convex_hull and the covers test return."""
+    from m2v2.control.stance_controller import _connecting_edges, _convex_hull
     V0, V1 = soles
     hull = _convex_hull(V0 + V1)
     assert hull == planar.convex_hull(V0 + V1)
-    for V in (V0, V1, hull):
-        assert _shrink(V, margin) == planar.shrink(V, margin)
     assert _connecting_edges(V0, V1, hull) == _connecting_edges_by_covers(V0, V1, hull)
