@@ -306,9 +306,45 @@ def rolling_contact_point(R_world_foot: np.ndarray, scale: float) -> np.ndarray:
     the points of the edge it rolls on are the ones that stay put."""
     if scale <= 0:
         return contact_reference_point_in_foot()
-    z = SOLE_CORNERS @ R_world_foot[2]
-    w = np.exp(-(z - z.min()) / scale)
-    return w @ SOLE_CORNERS / w.sum()
+    return np.array(_rolling_point(R_world_foot, scale))
+
+
+def _rolling_point(R_world_foot: np.ndarray, scale: float) -> list[float]:
+    """rolling_contact_point (scale > 0) as a list of floats. The two products stay numpy's
+    (BLAS's summation order), the exponential numpy's (its SIMD exp, not libm's); the
+    elementwise steps are the same IEEE operations on floats, and numpy sums 4 elements in
+    order, so this equals w @ SOLE_CORNERS / w.sum() to the bit at a third of the cost."""
+    z = (SOLE_CORNERS @ R_world_foot[2]).tolist()
+    low = min(z)
+    w = np.exp([-(h - low) / scale for h in z])
+    cx, cy, cz = (w @ SOLE_CORNERS).tolist()
+    w0, w1, w2, w3 = w.tolist()
+    total = ((w0 + w1) + w2) + w3
+    return [cx / total, cy / total, cz / total]
+
+
+def _feet_kinematics(plant: MultibodyPlant, context, feet, points: np.ndarray, rolling_scale: float
+                     ) -> tuple[list[list[float]], list[list[float]], list[np.ndarray]]:
+    """leg_kinematics' feet on Python floats: the standing points' positions and velocities
+    relative to the pelvis (two [x, y, z] lists each) and the feet's world orientations (the
+    plant's own (3, 3) arrays). With rolling_scale > 0 the rolling contact points are
+    written into `points` (2, 3) [m, foot frame]; otherwise it is only read. R @ point stays
+    numpy's (on the plant's array, whose layout picks BLAS's kernel); the sums are
+    elementwise, so the same bits as on arrays."""
+    rel_p, rel_v, rotations = [], [], []
+    for i, body in enumerate(feet):
+        X = plant.EvalBodyPoseInWorld(context, body)
+        V = plant.EvalBodySpatialVelocityInWorld(context, body)
+        R = X.rotation().matrix()
+        if rolling_scale > 0:
+            points[i] = _rolling_point(R, rolling_scale)
+        rx, ry, rz = (R @ points[i]).tolist()
+        px, py, pz = X.translation().tolist()
+        (wx, wy, wz), (vx, vy, vz) = V.rotational().tolist(), V.translational().tolist()
+        rel_p.append([px + rx, py + ry, pz + rz])
+        rel_v.append([vx + (wy * rz - wz * ry), vy + (wz * rx - wx * rz), vz + (wx * ry - wy * rx)])
+        rotations.append(R)
+    return rel_p, rel_v, rotations
 
 
 def leg_kinematics(plant: MultibodyPlant, context, feet, points: np.ndarray | None = None,
@@ -321,20 +357,40 @@ def leg_kinematics(plant: MultibodyPlant, context, feet, points: np.ndarray | No
     velocity (3) [m/s] likewise. One kinematics pass: the feet from the plant's cached body
     poses and spatial velocities (v_F + w_F x r equals the translational Jacobian times v to
     rounding)."""
-    rel_p, rel_v, R_feet = np.empty((2, 3)), np.empty((2, 3)), np.empty((2, 3, 3))
     points = np.empty((2, 3)) if points is None else points   # given points are only read
-    for i, body in enumerate(feet):
-        X = plant.EvalBodyPoseInWorld(context, body)
-        V = plant.EvalBodySpatialVelocityInWorld(context, body)
-        R = R_feet[i] = X.rotation().matrix()
-        if rolling_scale > 0:
-            points[i] = rolling_contact_point(R, rolling_scale)
-        r = R @ points[i]
-        rel_p[i] = X.translation() + r
-        (wx, wy, wz), (rx, ry, rz) = V.rotational().tolist(), r.tolist()
-        rel_v[i] = V.translational() + (wy * rz - wz * ry, wz * rx - wx * rz, wx * ry - wy * rx)
-    return (points, rel_p, rel_v, R_feet, plant.CalcCenterOfMassPositionInWorld(context),
+    rel_p, rel_v, rotations = _feet_kinematics(plant, context, feet, points, rolling_scale)
+    return (points, np.array(rel_p), np.array(rel_v), np.array(rotations),
+            plant.CalcCenterOfMassPositionInWorld(context),
             plant.CalcCenterOfMassTranslationalVelocityInWorld(context))
+
+
+def _rotate_shift(R: list[list[float]], d: list[float]) -> list[float]:
+    """R (3 x 3 nested lists) times d (3) as np.einsum("fij,fj->fi") computes each foot's row:
+    (r0 d0 + r2 d2) + r1 d1 (its reduction order for this layout; a test holds the two equal
+    to the bit)."""
+    d0, d1, d2 = d
+    return [(r0 * d0 + r2 * d2) + r1 * d1 for r0, r1, r2 in R]
+
+
+def _ramp(a: float) -> float:
+    """np.clip(a, 0, 1) on a float."""
+    return 0.0 if a < 0.0 else 1.0 if a > 1.0 else a
+
+
+def _as_slice(indices: np.ndarray):
+    """`indices` as a slice when they run contiguously upward (the same elements), else as given."""
+    i = [int(k) for k in indices]
+    if i and i == list(range(i[0], i[0] + len(i))):
+        return slice(i[0], i[0] + len(i))
+    return indices
+
+
+_SIDES = tuple(Side)   # (iterating the enum class itself costs ~1 us a time)
+
+
+def _all_finite(*vectors) -> bool:
+    """Every element of every vector (float lists) is finite."""
+    return all(math.isfinite(c) for v in vectors for c in v)
 
 
 class StateEstimator(LeafSystem):
@@ -394,6 +450,15 @@ class StateEstimator(LeafSystem):
         self._max_roll = params.max_anchor_roll if params.rolling_contact > 0 else 0.0
         self._slip = params.new_foot_slip
         self._nq, self._nv = plant.num_positions(), plant.num_velocities()
+        # The same indices as slices where they are contiguous (they are: one slice assignment
+        # instead of fancy indexing), and the velocity ones shifted into x = [q; v].
+        nq = self._nq
+        self._iq = _as_slice(self._iq)
+        self._iv_x = _as_slice(self._iv + nq)
+        self._angular_x = slice(nq + self._angular.start, nq + self._angular.stop)
+        self._linear_x = slice(nq + self._linear.start, nq + self._linear.stop)
+        self._alpha = float(self._alpha)
+        self._blend_scale = max(params.touchdown_blend_time, 1e-9)
 
         self._orientation_in = self.DeclareVectorInputPort("pelvis_orientation", 4)
         self._angular_velocity_in = self.DeclareVectorInputPort("pelvis_angular_velocity", 3)
@@ -464,14 +529,17 @@ class StateEstimator(LeafSystem):
         return foothold_correction(points, holds)
 
     def _update(self, context, discrete_state):
+        # On Python floats: the arrays here are 2 x 3 and numpy's per-call overhead was most of
+        # the cost. Every step is the same IEEE operation in the same order as the array
+        # arithmetic it replaced (elementwise, sums of two in order); the products that are
+        # not elementwise (R @ point, the rolling point's) stay numpy's.
         xd = context.get_discrete_state()
-        previous = xd.value(self._state)
         quat = self._orientation_in.Eval(context)
         w_world = self._angular_velocity_in.Eval(context)
         joints = self._joints_in.Eval(context)
-        contact = self._contact_in.Eval(context) > 0.5
-        if xd.value(self._valid)[0] < 0.5 or not (np.all(np.isfinite(quat)) and np.all(np.isfinite(w_world))
-                                                  and np.all(np.isfinite(joints))):
+        flags = self._contact_in.Eval(context).tolist()
+        contact = [flags[0] > 0.5, flags[1] > 0.5]
+        if xd.value(self._valid)[0] < 0.5 or not _all_finite(quat.tolist(), w_world.tolist(), joints.tolist()):
             discrete_state.set_value(self._valid, np.zeros(1))
             return
         if self._heading:
@@ -481,62 +549,79 @@ class StateEstimator(LeafSystem):
             # The gyro's z bias learnt (-ki integral) out of the yaw rate, too (turn_about_z's
             # array is a new one: changed in place).
             w_world[2] += self._heading_ki * yaw_integral
-        anchors = xd.value(self._anchors).reshape(2, 3).copy()
-        previous_contact = xd.value(self._contact) > 0.5
-        previous_pelvis = previous[self._position]
-        previous_pelvis_v = previous[self._nq:][self._linear]
+        flat = xd.value(self._anchors).tolist()
+        anchors = [flat[:3], flat[3:]]
+        previous_contact = [c > 0.5 for c in xd.value(self._contact).tolist()]
+        previous = xd.value(self._state)
+        previous_pelvis = previous[self._position].tolist()
+        previous_pelvis_v = previous[self._linear_x].tolist()
 
         # Kinematics with the pelvis at the origin and not translating.
-        q = np.zeros(self._nq)
-        q[self._quaternion] = quat
-        q[self._iq] = joints[:NUM_JOINTS]
-        v = np.zeros(self._nv)
-        v[self._angular] = w_world
-        v[self._iv] = joints[NUM_JOINTS:]
+        x = np.zeros(self._nq + self._nv)
+        x[self._quaternion] = quat
+        x[self._iq] = joints[:NUM_JOINTS]
+        x[self._angular_x] = w_world
+        x[self._iv_x] = joints[NUM_JOINTS:]
         plant, ctx = self._plant, self._context
-        x = np.concatenate([q, v])
         plant.SetPositionsAndVelocities(ctx, x)
         if self._rolling > 0:
-            pivots, rel_p, rel_v, R_feet, com_rel, com_v_rel = leg_kinematics(
-                plant, ctx, self._feet, rolling_scale=self._rolling)
+            pivots = np.empty((2, 3))
+            rel_p, rel_v, rotations = _feet_kinematics(plant, ctx, self._feet, pivots, self._rolling)
             # A foot standing still that rolls onto another point of its sole: the new point
             # is where the old one is plus the sole between them (the foot has not moved).
-            shift = np.einsum("fij,fj->fi", R_feet, pivots - xd.value(self._pivots).reshape(2, 3))
-            anchors += np.where((contact & previous_contact)[:, None], shift, 0.0)
+            now, before = pivots.tolist(), xd.value(self._pivots).tolist()
+            for i in _SIDES:
+                if contact[i] and previous_contact[i]:
+                    d = [a - b for a, b in zip(now[i], before[3 * i:3 * i + 3])]
+                    anchors[i] = [a + s for a, s in zip(anchors[i], _rotate_shift(rotations[i].tolist(), d))]
+                else:
+                    anchors[i] = [a + 0.0 for a in anchors[i]]
         else:
-            pivots, rel_p, rel_v, R_feet, com_rel, com_v_rel = leg_kinematics(
-                plant, ctx, self._feet, self._fixed_points)
+            pivots = self._fixed_points
+            rel_p, rel_v, rotations = _feet_kinematics(plant, ctx, self._feet, pivots, 0.0)
+        com_rel = plant.CalcCenterOfMassPositionInWorld(ctx).tolist()
+        com_v_rel = plant.CalcCenterOfMassTranslationalVelocityInWorld(ctx).tolist()
         t = context.get_time()
-        since = xd.value(self._since).copy()
+        since = xd.value(self._since).tolist()
+        touchdown = False
         correction = xd.value(self._correction) if self._stones is not None else None
         if self._heading:
-            yaws = np.array([yaw_of(R) for R in R_feet])
-        for i in Side:
+            yaws = np.array([yaw_of(R) for R in rotations])
+        for i in _SIDES:
             if contact[i] and not previous_contact[i]:
-                anchors[i] = previous_pelvis + rel_p[i]   # touchdown: the foot is here now
+                anchors[i] = [p + r for p, r in zip(previous_pelvis, rel_p[i])]   # touchdown: the foot is here now
                 since[i] = t
+                touchdown = True
                 if self._heading:
                     yaw_anchors[i] = yaws[i]
         if self._on_ground:
-            anchors[:, 2] = 0.0
-        anchors = absorb_new_foot_slip(anchors, rel_p, since, contact, self._slip)
-        if contact.any():
+            anchors[0][2] = anchors[1][2] = 0.0
+        if self._slip > 0 and contact[0] and contact[1]:
+            anchors = absorb_new_foot_slip(np.array(anchors), np.array(rel_p), np.array(since), contact,
+                                           self._slip).tolist()
+        if contact[0] or contact[1]:
             # Each contact foot's weight: 0 while it settles, then ramping to 1.
-            age = t - since - self._settle
-            weight = np.where(contact, np.clip(age / max(self._blend, 1e-9), 0.0, 1.0), 0.0)
-            if weight.sum() == 0:
-                weight = contact.astype(float)            # every foot is new (after a flight)
+            age = [(t - s) - self._settle for s in since]
+            weight = [_ramp(a / self._blend_scale) if c else 0.0 for a, c in zip(age, contact)]
+            if weight[0] + weight[1] == 0:
+                weight = [float(c) for c in contact]      # every foot is new (after a flight)
             if self._lift_tolerance > 0:
                 # Heights above each foot's anchor: on the ground both are the anchors'.
-                weight = grounded_weights(weight, rel_p - anchors, contact, self._lift_tolerance)
+                heights = [[r - a for r, a in zip(rp, an)] for rp, an in zip(rel_p, anchors)]
+                weight = grounded_weights(weight, heights, contact, self._lift_tolerance)
             if self._max_roll > 0:
-                weight = upright_weights(weight, R_feet, contact, self._max_roll)
-            weight = weight / weight.sum()
-            pelvis_p = sum(weight[i] * (anchors[i] - rel_p[i]) for i in Side if contact[i])
-            pelvis_v_raw = sum(weight[i] * -rel_v[i] for i in Side if contact[i])
-            for i in Side:
+                weight = upright_weights(weight, rotations, contact, self._max_roll)
+            total = weight[0] + weight[1]
+            weight = [weight[0] / total, weight[1] / total]
+            pelvis_p, pelvis_v_raw = [0.0, 0.0, 0.0], [0.0, 0.0, 0.0]
+            for i in _SIDES:
+                if contact[i]:
+                    w = weight[i]
+                    pelvis_p = [s + w * (a - r) for s, a, r in zip(pelvis_p, anchors[i], rel_p[i])]
+                    pelvis_v_raw = [s + w * -v for s, v in zip(pelvis_v_raw, rel_v[i])]
+            for i in _SIDES:
                 if contact[i] and age[i] < 0 and weight[i] == 0:
-                    anchors[i] = pelvis_p + rel_p[i]      # settling: it goes where the pelvis says
+                    anchors[i] = [p + r for p, r in zip(pelvis_p, rel_p[i])]   # settling: it goes where the pelvis says
                     if self._heading:
                         yaw_anchors[i] = yaws[i]
             if self._heading:
@@ -545,11 +630,13 @@ class StateEstimator(LeafSystem):
                 # (the landing foot as its heel comes down, the other at the impact and as the
                 # weight shifts). Without it every contact foot's yaw goes where the estimate
                 # puts it.
-                reference = not (contact.all() or t - max(since[i] for i in Side if contact[i]) < self._heading_settle)
-                error = heading_error(yaws, yaw_anchors, contact.astype(float)) if reference else 0.0
+                reference = not ((contact[0] and contact[1])
+                                 or t - max(since[i] for i in _SIDES if contact[i]) < self._heading_settle)
+                error = heading_error(yaws, yaw_anchors, np.array(contact, dtype=float)) if reference else 0.0
                 if not reference or abs(error) > self._heading_turn:
                     # (More than heading_turn off its anchor, the foot itself has turned.)
-                    yaw_anchors[contact] = yaws[contact]
+                    mask = np.array(contact)
+                    yaw_anchors[mask] = yaws[mask]
                     error = 0.0
                 # Applied from the next tick (this one's kinematics used the correction so far).
                 yaw_correction, yaw_integral = heading_step(yaw_correction, yaw_integral, error, self._dt,
@@ -558,31 +645,44 @@ class StateEstimator(LeafSystem):
                 # The tick a foot finishes settling (it is flat and still by now): the known
                 # stone under it corrects the whole estimate, all anchors and the pelvis alike
                 # (the error is the estimate's drift, common to both feet).
-                for i in Side:
+                for i in _SIDES:
                     if contact[i] and abs(age[i]) < 0.5 * self._dt:
-                        d = self._on_stones(pelvis_p, rel_p, pivots, R_feet, contact, i)
+                        d = self._on_stones(np.array(pelvis_p), np.array(rel_p), pivots, np.array(rotations),
+                                            contact, i)
                         if d.any():
-                            anchors[contact, :2] += d
-                            pelvis_p = pelvis_p + np.array([d[0], d[1], 0.0])
+                            dx, dy = d.tolist()
+                            for j in _SIDES:
+                                if contact[j]:
+                                    anchors[j][0] += dx
+                                    anchors[j][1] += dy
+                            pelvis_p = [pelvis_p[0] + dx, pelvis_p[1] + dy, pelvis_p[2] + 0.0]
                             correction = correction + d
         else:  # flight: coast on the last velocity
             pelvis_v_raw = previous_pelvis_v
-            pelvis_p = previous_pelvis + pelvis_v_raw * self._dt
-        pelvis_v = previous_pelvis_v + self._alpha * (pelvis_v_raw - previous_pelvis_v)
-        x[self._position] = pelvis_p
-        x[self._nq:][self._linear] = pelvis_v
-        if not (np.all(np.isfinite(x)) and np.all(np.isfinite(com_rel)) and np.all(np.isfinite(com_v_rel))):
+            pelvis_p = [p + v * self._dt for p, v in zip(previous_pelvis, pelvis_v_raw)]
+        alpha = self._alpha
+        pelvis_v = [p + alpha * (r - p) for p, r in zip(previous_pelvis_v, pelvis_v_raw)]
+        # The inputs were checked finite; the heading turn and the estimate may not be.
+        if not (_all_finite(pelvis_p, pelvis_v, com_rel, com_v_rel)
+                and (not self._heading or _all_finite(quat.tolist(), w_world.tolist()))):
             discrete_state.set_value(self._valid, np.zeros(1))
             return
+        x[self._position] = pelvis_p
+        x[self._linear_x] = pelvis_v
         discrete_state.set_value(self._state, x)
         # Moving the floating base by p (at velocity v) moves every body, so the CoM, by p (v):
         # no second kinematics pass.
-        discrete_state.set_value(self._com, com_rel + pelvis_p)
-        discrete_state.set_value(self._com_velocity, com_v_rel + pelvis_v)
-        discrete_state.set_value(self._anchors, anchors.reshape(6))
-        discrete_state.set_value(self._pivots, pivots.reshape(6))
-        discrete_state.set_value(self._contact, contact.astype(float))
-        discrete_state.set_value(self._since, since)
+        discrete_state.set_value(self._com, np.array([c + p for c, p in zip(com_rel, pelvis_p)]))
+        discrete_state.set_value(self._com_velocity, np.array([c + v for c, v in zip(com_v_rel, pelvis_v)]))
+        discrete_state.set_value(self._anchors, np.array(anchors[0] + anchors[1]))
+        # (Groups left unwritten keep their values: the fixed points never change, the contact
+        # flags and start times only at a touchdown or lift-off.)
+        if self._rolling > 0:
+            discrete_state.set_value(self._pivots, pivots.reshape(6))
+        if contact != previous_contact:
+            discrete_state.set_value(self._contact, np.array(contact, dtype=float))
+        if touchdown:
+            discrete_state.set_value(self._since, np.array(since))
         if self._stones is not None:
             discrete_state.set_value(self._correction, correction)
         if self._heading:

@@ -419,3 +419,21 @@ def test_a_drifting_imu_yaw_is_held_to_the_single_stance_foot_and_not_in_double_
             for k in range(n + 300, n + 550):
                 yaw = tick(est, ctx, k, (0, 1), jump=jump)
             assert yaw == pytest.approx(held, abs=3e-4)
+
+
+def test_the_float_steps_of_the_update_equal_the_array_arithmetic_to_the_bit():
+    """The update's rolling contact point and its roll shift on floats: the same bits as the
+    array expressions they replaced (w @ SOLE_CORNERS / w.sum(), and np.einsum over both feet),
+    on the plant's own rotation arrays (their layout picks BLAS's kernel)."""
+    from m2v2.estimation.state_estimator import _rolling_point, _rotate_shift
+
+    rng = np.random.default_rng(7)
+    for _ in range(2000):
+        Rs = [RollPitchYaw(*rng.uniform(-0.6, 0.6, 3)).ToRotationMatrix().matrix() for _ in range(2)]
+        for R in Rs:
+            z = SOLE_CORNERS @ R[2]
+            w = np.exp(-(z - z.min()) / 0.0002)
+            assert _rolling_point(R, 0.0002) == (w @ SOLE_CORNERS / w.sum()).tolist()
+        d = rng.normal(0.0, 10.0 ** rng.integers(-6, -1), (2, 3))
+        shift = np.einsum("fij,fj->fi", np.array(Rs), d)
+        assert [_rotate_shift(R.tolist(), list(di)) for R, di in zip(Rs, d.tolist())] == shift.tolist()
