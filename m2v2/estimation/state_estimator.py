@@ -390,7 +390,7 @@ _SIDES = tuple(Side)   # (iterating the enum class itself costs ~1 us a time)
 
 def _all_finite(*vectors) -> bool:
     """Every element of every vector (float lists) is finite."""
-    return all(math.isfinite(c) for v in vectors for c in v)
+    return all([all(map(math.isfinite, v)) for v in vectors])
 
 
 class StateEstimator(LeafSystem):
@@ -407,7 +407,7 @@ class StateEstimator(LeafSystem):
              velocity of estimated_state). All are discrete state updated every `period` s
              (state output ports of their own groups; the foot anchors (2 x 3) [m, world],
              the points of the feet they anchor (2 x 3) [m, foot frames], the last contact
-             flags (2) and the contact start times (2) [s] are four more).
+             flags (2) and the contact start times (2) [s] are one more).
     `initial_state` ([q; v]): the known starting configuration, which defines the world frame
     (where the feet are anchored) and is the output until the first update. Updates run at
     `offset` [s] within each period.
@@ -444,6 +444,7 @@ class StateEstimator(LeafSystem):
         self._feet = [plant.GetBodyByName(FOOT_BODIES[s], instance) for s in Side]
         self._point = contact_reference_point_in_foot()
         self._fixed_points = np.tile(self._point, (2, 1))   # both feet on it (rolling off)
+        self._fixed_list = self._fixed_points.reshape(6).tolist()
         self._rolling = params.rolling_contact
         self._on_ground = params.feet_on_ground
         self._lift_tolerance = params.lift_tolerance
@@ -471,10 +472,11 @@ class StateEstimator(LeafSystem):
         self._state = self.DeclareDiscreteState(initial_state)
         self._com = self.DeclareDiscreteState(plant.CalcCenterOfMassPositionInWorld(ctx))
         self._com_velocity = self.DeclareDiscreteState(plant.CalcCenterOfMassTranslationalVelocityInWorld(ctx))
-        self._anchors = self.DeclareDiscreteState(anchors.reshape(6))
-        self._pivots = self.DeclareDiscreteState(np.tile(self._point, 2))   # standing flat
-        self._contact = self.DeclareDiscreteState(np.ones(2))
-        self._since = self.DeclareDiscreteState(np.full(2, -np.inf))   # standing since forever: settled
+        # The update's memory, one group (one read and one write a tick instead of four): the
+        # feet's anchors (6), the points of the feet they anchor (6, standing flat), the last
+        # contact flags (2) and the contact start times (2, standing since forever: settled).
+        self._memory = self.DeclareDiscreteState(np.concatenate(
+            [anchors.reshape(6), np.tile(self._point, 2), np.ones(2), np.full(2, -np.inf)]))
         self._settle, self._blend = params.touchdown_settle_time, params.touchdown_blend_time
         self.DeclarePeriodicDiscreteUpdateEvent(period, offset, self._update)
         self.DeclareStateOutputPort("estimated_state", self._state)
@@ -549,9 +551,9 @@ class StateEstimator(LeafSystem):
             # The gyro's z bias learnt (-ki integral) out of the yaw rate, too (turn_about_z's
             # array is a new one: changed in place).
             w_world[2] += self._heading_ki * yaw_integral
-        flat = xd.value(self._anchors).tolist()
-        anchors = [flat[:3], flat[3:]]
-        previous_contact = [c > 0.5 for c in xd.value(self._contact).tolist()]
+        memory = xd.value(self._memory).tolist()
+        anchors = [memory[0:3], memory[3:6]]
+        previous_contact = [memory[12] > 0.5, memory[13] > 0.5]
         previous = xd.value(self._state)
         previous_pelvis = previous[self._position].tolist()
         previous_pelvis_v = previous[self._linear_x].tolist()
@@ -569,10 +571,10 @@ class StateEstimator(LeafSystem):
             rel_p, rel_v, rotations = _feet_kinematics(plant, ctx, self._feet, pivots, self._rolling)
             # A foot standing still that rolls onto another point of its sole: the new point
             # is where the old one is plus the sole between them (the foot has not moved).
-            now, before = pivots.tolist(), xd.value(self._pivots).tolist()
+            now = pivots.tolist()
             for i in _SIDES:
                 if contact[i] and previous_contact[i]:
-                    d = [a - b for a, b in zip(now[i], before[3 * i:3 * i + 3])]
+                    d = [a - b for a, b in zip(now[i], memory[6 + 3 * i:9 + 3 * i])]
                     anchors[i] = [a + s for a, s in zip(anchors[i], _rotate_shift(rotations[i].tolist(), d))]
                 else:
                     anchors[i] = [a + 0.0 for a in anchors[i]]
@@ -582,8 +584,7 @@ class StateEstimator(LeafSystem):
         com_rel = plant.CalcCenterOfMassPositionInWorld(ctx).tolist()
         com_v_rel = plant.CalcCenterOfMassTranslationalVelocityInWorld(ctx).tolist()
         t = context.get_time()
-        since = xd.value(self._since).tolist()
-        touchdown = False
+        since = memory[14:16]
         correction = xd.value(self._correction) if self._stones is not None else None
         if self._heading:
             yaws = np.array([yaw_of(R) for R in rotations])
@@ -591,7 +592,6 @@ class StateEstimator(LeafSystem):
             if contact[i] and not previous_contact[i]:
                 anchors[i] = [p + r for p, r in zip(previous_pelvis, rel_p[i])]   # touchdown: the foot is here now
                 since[i] = t
-                touchdown = True
                 if self._heading:
                     yaw_anchors[i] = yaws[i]
         if self._on_ground:
@@ -674,15 +674,9 @@ class StateEstimator(LeafSystem):
         # no second kinematics pass.
         discrete_state.set_value(self._com, np.array([c + p for c, p in zip(com_rel, pelvis_p)]))
         discrete_state.set_value(self._com_velocity, np.array([c + v for c, v in zip(com_v_rel, pelvis_v)]))
-        discrete_state.set_value(self._anchors, np.array(anchors[0] + anchors[1]))
-        # (Groups left unwritten keep their values: the fixed points never change, the contact
-        # flags and start times only at a touchdown or lift-off.)
-        if self._rolling > 0:
-            discrete_state.set_value(self._pivots, pivots.reshape(6))
-        if contact != previous_contact:
-            discrete_state.set_value(self._contact, np.array(contact, dtype=float))
-        if touchdown:
-            discrete_state.set_value(self._since, np.array(since))
+        discrete_state.set_value(self._memory, np.array(
+            anchors[0] + anchors[1] + (now[0] + now[1] if self._rolling > 0 else self._fixed_list)
+            + [float(contact[0]), float(contact[1])] + since))
         if self._stones is not None:
             discrete_state.set_value(self._correction, correction)
         if self._heading:
