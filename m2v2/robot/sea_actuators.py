@@ -79,6 +79,8 @@ class SeaActuators(LeafSystem):
         self._steps = params.torque_steps() if params.quantize else np.zeros(NUM_JOINTS)
         # Quantization precomputed: every joint quantized (arms > 0) or none.
         self._quantized = bool(np.all(self._steps > 0))
+        # sea_step's constants, made once.
+        self._lower, self._b = -self._limits, 1.0 - self._a
         self._desired = self.DeclareVectorInputPort("desired_torque", NUM_JOINTS)
         # The lag's state and its quantized value: the update writes both, so the output is a
         # state output port (one Python call per tick, not two).
@@ -88,9 +90,13 @@ class SeaActuators(LeafSystem):
         self.DeclareStateOutputPort("applied_torque", self._applied)
 
     def _update(self, context, discrete_state):
-        tau = sea_step(context.get_discrete_state(self._state).value(), self._desired.Eval(context),
-                       self._a, self._limits)
+        # sea_step's arithmetic with its constants made once, and np.clip as the maximum and
+        # minimum it is (each picks one of its operands: the same bits, without np.clip's
+        # Python layers; the limits are never 0, so no signed-zero tie).
+        command = np.minimum(np.maximum(self._desired.Eval(context), self._lower), self._limits)
+        tau = self._a * context.get_discrete_state(self._state).value() + self._b * command
         discrete_state.set_value(self._state, tau)
-        # The same arithmetic as quantize() without its two np.where per call.
-        discrete_state.set_value(self._applied, np.round(tau / self._steps) * self._steps
+        # The same arithmetic as quantize() without its two np.where per call (np.round to
+        # 0 decimals is np.rint).
+        discrete_state.set_value(self._applied, np.rint(tau / self._steps) * self._steps
                                  if self._quantized else quantize(tau, self._steps))
