@@ -97,13 +97,22 @@ class SensorNoise(LeafSystem):
         self._rounded = self._quantum > 0
         self._any_rounded = bool(self._rounded.any())
         self._safe = np.where(self._rounded, self._quantum, 1.0)
+        # The quantized channels as one slice where they are a contiguous block (the encoders:
+        # the 12 positions): rounding them alone gives the same elements as np.where over all.
+        i = np.flatnonzero(self._rounded)
+        self._block = (slice(int(i[0]), int(i[-1]) + 1) if i.size and np.all(np.diff(i) == 1) else None)
+        if self._block is not None:
+            self._block_quantum = self._quantum[self._block].copy()
         self._signal = self.DeclareVectorInputPort("signal", n)
         self._noise = self.DeclareVectorInputPort("noise", n)
         self.DeclareVectorOutputPort("measurement", n, self._calc, {self.all_input_ports_ticket()})
 
     def _calc(self, context, output: BasicVector):
         y = self._signal.Eval(context) + self._bias + self._sigma * self._noise.Eval(context)
-        if self._any_rounded:   # the same arithmetic as corrupt()
+        if self._block is not None:   # the same arithmetic as corrupt() (np.round to 0 decimals is np.rint)
+            q = self._block_quantum
+            y[self._block] = np.rint(y[self._block] / q) * q
+        elif self._any_rounded:
             y = np.where(self._rounded, np.round(y / self._safe) * self._safe, y)
         output.SetFromVector(y)
 
