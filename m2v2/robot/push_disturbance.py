@@ -78,6 +78,9 @@ class PushDisturbance(LeafSystem):
         for i, p in enumerate(pushes):
             p.validate(f"pushes[{i}]")
         self._pushes = list(pushes)
+        # push_force_at's schedule made once: each push's interval [start, start + duration)
+        # and force (the same numbers it computes per call), in the same order.
+        self._schedule = [(p.start, p.start + p.duration, p.force_vector()) for p in self._pushes]
         self._body_index = body_index
         self._point = np.asarray(point_in_body, dtype=float)
         self._state = self.DeclareDiscreteState(3)
@@ -95,7 +98,11 @@ class PushDisturbance(LeafSystem):
 
     def _update(self, context, discrete_state):
         # Evaluated at event time t: the force that holds over [t, t + period).
-        force = push_force_at(self._pushes, context.get_time() + 1e-9)
+        t = context.get_time() + 1e-9
+        force = np.zeros(3)   # push_force_at(self._pushes, t), summed in the same order
+        for start, end, f in self._schedule:
+            if start <= t < end:
+                force += f
         if self._commanded.HasValue(context):
             force += self._commanded.Eval(context)
         discrete_state.set_value(self._state, force)
