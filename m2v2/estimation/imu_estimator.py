@@ -87,9 +87,9 @@ def _integrate(q, wx, wy, wz, dt):
     if angle < 1e-12:
         return q
     s = math.sin(angle / 2) / rate
-    out = _qmul(*q, math.cos(angle / 2), s * wx, s * wy, s * wz)
-    norm = math.sqrt(sum(c * c for c in out))
-    return tuple(c / norm for c in out)
+    w, x, y, z = _qmul(*q, math.cos(angle / 2), s * wx, s * wy, s * wz)
+    norm = math.sqrt(w * w + x * x + y * y + z * z)   # sum()'s order, without its generator
+    return (w / norm, x / norm, y / norm, z / norm)
 
 
 def integrate_body_rate(q: np.ndarray, w_body: np.ndarray, dt: float) -> np.ndarray:
@@ -107,24 +107,30 @@ def mahony_update(q: np.ndarray, bias_integral: np.ndarray, gyro: np.ndarray, ac
     gyro [rad/s] and accel (proper acceleration, m/s^2) in the pelvis frame.
     Returns (q_next, bias_integral_next, angular velocity in world [rad/s]).
     """
-    q = tuple(map(float, q))
-    bx, by, bz = map(float, bias_integral)
-    ax, ay, az = map(float, accel)
+    q = _floats(q)
+    bx, by, bz = _floats(bias_integral)
+    ax, ay, az = _floats(accel)
     norm_a = math.sqrt(ax * ax + ay * ay + az * az)
     ex = ey = ez = 0.0
     if norm_a > 0 and abs(norm_a - g) < params.accel_gate * g:
         scale = g if params.linear_tilt_error else norm_a
         ux, uy, uz = ax / scale, ay / scale, az / scale               # up, measured
-        vx, vy, vz = _rotation(*q)[2]                                  # world z in pelvis coordinates
+        w, x, y, z = q                                                 # world z in pelvis coordinates:
+        vx, vy, vz = 2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)   # _rotation's row 2
         ex, ey, ez = uy * vz - uz * vy, uz * vx - ux * vz, ux * vy - uy * vx   # up_measured x up_estimated
         bx, by, bz = bx + ex * dt, by + ey * dt, bz + ez * dt
-    gx, gy, gz = map(float, gyro)
+    gx, gy, gz = _floats(gyro)
     ki, kp = params.ki, params.kp
     wx, wy, wz = gx + ki * bx, gy + ki * by, gz + ki * bz
     q_next = _integrate(q, wx + kp * ex, wy + kp * ey, wz + kp * ez, dt)
     R = _rotation(*q_next)
     w_world = [r[0] * wx + r[1] * wy + r[2] * wz for r in R]
     return np.array(q_next), np.array([bx, by, bz]), np.array(w_world)
+
+
+def _floats(v) -> list[float]:
+    """A vector as Python floats (an array's tolist(), one call instead of a float() each)."""
+    return v.tolist() if isinstance(v, np.ndarray) else [float(c) for c in v]
 
 
 def compensation_step(a_filtered: np.ndarray, v_previous: np.ndarray, v: np.ndarray, dt: float,
