@@ -76,7 +76,11 @@ class LazyPolygons(Sequence):
 
     def _built(self) -> list[Polygon]:
         if self._polygons is None:
-            self._polygons = list(shapely.polygons(self._soles))
+            # shapely.polygons(self._soles) without its Python wrappers: the same two GEOS
+            # calls (rings from the coordinates, NaN allowed as by default; polygons without
+            # holes), half the cost.
+            self._polygons = list(shapely.lib.polygons(shapely.lib.linearrings(self._soles, _NAN_ALLOWED),
+                                                       _NO_HOLES))
         return self._polygons
 
     def __getitem__(self, index):
@@ -93,6 +97,8 @@ class LazyPolygons(Sequence):
 
 
 _SIDES = tuple(Side)   # (iterating the enum class itself costs ~1 us a time)
+_NAN_ALLOWED = np.intc(0)                  # shapely.HandleNaN.allow, linearrings' default
+_NO_HOLES = np.empty((2, 0), dtype=object)   # what shapely.polygons passes for two shells
 _SOLE_CORNERS = np.column_stack([sole_polygon_in_foot(), -SOLE_DEPTH * np.ones(4)])
 _REFERENCE = contact_reference_point_in_foot()
 
@@ -113,24 +119,25 @@ def feet_state(plant: MultibodyPlant, context, bodies: FeetBodies | None = None)
     translational Jacobian times v to rounding.
     """
     bodies = bodies or FeetBodies(plant)
-    soles, refs, vels, rots = np.empty((2, 4, 2)), np.empty((2, 3)), np.empty((2, 3)), np.empty((2, 3, 3))
-    for side, body in zip(_SIDES, bodies.bodies):
+    soles, corners, refs, vels, rots = [], [], [], [], []
+    for body in bodies.bodies:
         X = plant.EvalBodyPoseInWorld(context, body)
         V = plant.EvalBodySpatialVelocityInWorld(context, body)
         R = X.rotation().matrix()
-        p = X.translation()
-        soles[side] = (_SOLE_CORNERS @ R.T + p)[:, :2]
-        r = R @ _REFERENCE
-        refs[side] = p + r
-        # On Python floats (numpy scalars cost ~10 x as much per operation; the same bits).
-        (wx, wy, wz), (vx, vy, vz), (rx, ry, rz) = V.rotational().tolist(), V.translational().tolist(), r.tolist()
-        vels[side] = (vx + wy * rz - wz * ry, vy + wz * rx - wx * rz, vz + wx * ry - wy * rx)
-        rots[side] = R
-    corners = soles.copy()
-    for side in _SIDES:
-        if rots[side][2, 2] < 0:   # an upside-down foot projects clockwise: keep CCW
-            corners[side] = corners[side][::-1]
-    return FeetState(LazyPolygons(soles), refs, vels, rots, corners)
+        px, py, pz = X.translation().tolist()
+        # The products stay numpy's (BLAS's summation order); the sums are elementwise, so on
+        # Python floats they are the same bits as on the arrays, at a fraction of the cost.
+        sole = [[cx + px, cy + py] for cx, cy, _ in (_SOLE_CORNERS @ R.T).tolist()]
+        soles.append(sole)
+        # An upside-down foot projects clockwise: keep CCW.
+        corners.append(sole[::-1] if R[2, 2] < 0 else sole)
+        rx, ry, rz = (R @ _REFERENCE).tolist()
+        refs.append([px + rx, py + ry, pz + rz])
+        (wx, wy, wz), (vx, vy, vz) = V.rotational().tolist(), V.translational().tolist()
+        vels.append([vx + wy * rz - wz * ry, vy + wz * rx - wx * rz, vz + wx * ry - wy * rx])
+        rots.append(R)
+    return FeetState(LazyPolygons(np.array(soles)), np.array(refs), np.array(vels), np.array(rots),
+                     np.array(corners))
 
 
 def support_polygon(feet_polygons: list[Polygon], legs_in_stance, allowable: list[Polygon] | None = None) -> Polygon:
