@@ -326,20 +326,23 @@ def _rolling_point(R_world_foot: np.ndarray, scale: float) -> list[float]:
 def _feet_kinematics(plant: MultibodyPlant, context, feet, points: np.ndarray, rolling_scale: float
                      ) -> tuple[list[list[float]], list[list[float]], list[np.ndarray]]:
     """leg_kinematics' feet on Python floats: the standing points' positions and velocities
-    relative to the pelvis (two [x, y, z] lists each) and the feet's world orientations (the
-    plant's own (3, 3) arrays). With rolling_scale > 0 the rolling contact points are
+    relative to the pelvis (two [x, y, z] lists each) and the feet's world orientations ((3, 3)
+    views of the plant's 4 x 4 poses). With rolling_scale > 0 the rolling contact points are
     written into `points` (2, 3) [m, foot frame]; otherwise it is only read. R @ point stays
-    numpy's (on the plant's array, whose layout picks BLAS's kernel); the sums are
-    elementwise, so the same bits as on arrays."""
+    numpy's (on the plant's column-major array, whose layout picks BLAS's kernel); the sums
+    are elementwise, so the same bits as on arrays."""
     rel_p, rel_v, rotations = [], [], []
     for i, body in enumerate(feet):
         X = plant.EvalBodyPoseInWorld(context, body)
         V = plant.EvalBodySpatialVelocityInWorld(context, body)
-        R = X.rotation().matrix()
+        # The pose as one 4 x 4 array (one pybind call instead of three): R is a view of it,
+        # the same numbers, and BLAS reads it with its leading dimension (the same products).
+        M = X.GetAsMatrix4()
+        R = M[:3, :3]
         if rolling_scale > 0:
             points[i] = _rolling_point(R, rolling_scale)
         rx, ry, rz = (R @ points[i]).tolist()
-        px, py, pz = X.translation().tolist()
+        px, py, pz = M[:3, 3].tolist()
         (wx, wy, wz), (vx, vy, vz) = V.rotational().tolist(), V.translational().tolist()
         rel_p.append([px + rx, py + ry, pz + rz])
         rel_v.append([vx + (wy * rz - wz * ry), vy + (wz * rx - wx * rz), vz + (wx * ry - wy * rx)])

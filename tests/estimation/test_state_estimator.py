@@ -433,7 +433,12 @@ def test_the_float_steps_of_the_update_equal_the_array_arithmetic_to_the_bit():
         for R in Rs:
             z = SOLE_CORNERS @ R[2]
             w = np.exp(-(z - z.min()) / 0.0002)
-            assert _rolling_point(R, 0.0002) == (w @ SOLE_CORNERS / w.sum()).tolist()
+            expected = (w @ SOLE_CORNERS / w.sum()).tolist()
+            assert _rolling_point(R, 0.0002) == expected
+            # On the rotation as the update reads it, a view of the pose's 4 x 4 array.
+            M = np.asfortranarray(np.eye(4))
+            M[:3, :3] = R
+            assert _rolling_point(M[:3, :3], 0.0002) == expected
         d = rng.normal(0.0, 10.0 ** rng.integers(-6, -1), (2, 3))
         shift = np.einsum("fij,fj->fi", np.array(Rs), d)
         assert [_rotate_shift(R.tolist(), list(di)) for R, di in zip(Rs, d.tolist())] == shift.tolist()
