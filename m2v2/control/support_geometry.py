@@ -2,7 +2,7 @@
 heights and velocities from the estimated state (Sec. 4: the controller's view)."""
 
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 import shapely
@@ -42,6 +42,10 @@ class FeetState:
     points (2, 3) [m]; reference_velocity (2, 3) [m/s]; rotation (2, 3, 3): world-from-foot;
     corners: the same sole polygons as (2, 4, 2) vertex arrays, counter-clockwise (for the
     closed forms of m2v2.control.planar; None if only `polygons` were given).
+    corner_tuples (not a constructor argument): the same corners as two lists of (x, y)
+    tuples, set by feet_state, which makes them anyway; None (a FeetState built otherwise,
+    or by dataclasses.replace, which does not carry it over to new corners): made from
+    `corners` at each call.
     """
 
     polygons: Sequence[Polygon]
@@ -49,9 +53,13 @@ class FeetState:
     reference_velocity: np.ndarray
     rotation: np.ndarray
     corners: np.ndarray | None = None
+    corner_tuples: list[list[tuple[float, float]]] | None = field(default=None, init=False, repr=False,
+                                                                 compare=False)
 
     def vertices(self, side: int) -> list[tuple[float, float]]:
         """Foot `side`'s sole as planar.py's counter-clockwise (x, y) tuple list."""
+        if self.corner_tuples is not None:
+            return list(self.corner_tuples[side])   # a new list, as before: callers may extend it
         if self.corners is None:
             return ccw(self.polygons[side])
         return [tuple(c) for c in self.corners[side].tolist()]
@@ -62,7 +70,7 @@ class FeetState:
         those corners in that order: an upright foot's)."""
         if self.corners is None or self.rotation[side][2, 2] < 0:
             return self.polygons[side].centroid.coords[0]
-        return geos_centroid([tuple(c) for c in self.corners[side].tolist()])
+        return geos_centroid(self.vertices(side))
 
 
 class LazyPolygons(Sequence):
@@ -123,11 +131,14 @@ def feet_state(plant: MultibodyPlant, context, bodies: FeetBodies | None = None)
     for body in bodies.bodies:
         X = plant.EvalBodyPoseInWorld(context, body)
         V = plant.EvalBodySpatialVelocityInWorld(context, body)
-        R = X.rotation().matrix()
-        px, py, pz = X.translation().tolist()
+        # The pose as one 4 x 4 array (one pybind call instead of three): R is a view of it,
+        # the same numbers, and BLAS reads it with its leading dimension (the same products).
+        M = X.GetAsMatrix4()
+        R = M[:3, :3]
+        px, py, pz = M[:3, 3].tolist()
         # The products stay numpy's (BLAS's summation order); the sums are elementwise, so on
         # Python floats they are the same bits as on the arrays, at a fraction of the cost.
-        sole = [[cx + px, cy + py] for cx, cy, _ in (_SOLE_CORNERS @ R.T).tolist()]
+        sole = [(cx + px, cy + py) for cx, cy, _ in (_SOLE_CORNERS @ R.T).tolist()]
         soles.append(sole)
         # An upside-down foot projects clockwise: keep CCW.
         corners.append(sole[::-1] if R[2, 2] < 0 else sole)
@@ -136,8 +147,10 @@ def feet_state(plant: MultibodyPlant, context, bodies: FeetBodies | None = None)
         (wx, wy, wz), (vx, vy, vz) = V.rotational().tolist(), V.translational().tolist()
         vels.append([vx + wy * rz - wz * ry, vy + wz * rx - wx * rz, vz + wx * ry - wy * rx])
         rots.append(R)
-    return FeetState(LazyPolygons(np.array(soles)), np.array(refs), np.array(vels), np.array(rots),
+    feet = FeetState(LazyPolygons(np.array(soles)), np.array(refs), np.array(vels), np.array(rots),
                      np.array(corners))
+    feet.corner_tuples = corners
+    return feet
 
 
 def support_polygon(feet_polygons: list[Polygon], legs_in_stance, allowable: list[Polygon] | None = None) -> Polygon:
