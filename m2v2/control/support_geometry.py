@@ -2,7 +2,7 @@
 heights and velocities from the estimated state (Sec. 4: the controller's view)."""
 
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 import shapely
@@ -42,6 +42,10 @@ class FeetState:
     points (2, 3) [m]; reference_velocity (2, 3) [m/s]; rotation (2, 3, 3): world-from-foot;
     corners: the same sole polygons as (2, 4, 2) vertex arrays, counter-clockwise (for the
     closed forms of m2v2.control.planar; None if only `polygons` were given).
+    corner_tuples (not a constructor argument): the same corners as two lists of (x, y)
+    tuples, set by feet_state, which makes them anyway; None (a FeetState built otherwise,
+    or by dataclasses.replace, which does not carry it over to new corners): made from
+    `corners` at each call.
     """
 
     polygons: Sequence[Polygon]
@@ -49,9 +53,13 @@ class FeetState:
     reference_velocity: np.ndarray
     rotation: np.ndarray
     corners: np.ndarray | None = None
+    corner_tuples: list[list[tuple[float, float]]] | None = field(default=None, init=False, repr=False,
+                                                                 compare=False)
 
     def vertices(self, side: int) -> list[tuple[float, float]]:
         """Foot `side`'s sole as planar.py's counter-clockwise (x, y) tuple list."""
+        if self.corner_tuples is not None:
+            return list(self.corner_tuples[side])   # a new list, as before: callers may extend it
         if self.corners is None:
             return ccw(self.polygons[side])
         return [tuple(c) for c in self.corners[side].tolist()]
@@ -62,7 +70,7 @@ class FeetState:
         those corners in that order: an upright foot's)."""
         if self.corners is None or self.rotation[side][2, 2] < 0:
             return self.polygons[side].centroid.coords[0]
-        return geos_centroid([tuple(c) for c in self.corners[side].tolist()])
+        return geos_centroid(self.vertices(side))
 
 
 class LazyPolygons(Sequence):
@@ -76,7 +84,11 @@ class LazyPolygons(Sequence):
 
     def _built(self) -> list[Polygon]:
         if self._polygons is None:
-            self._polygons = list(shapely.polygons(self._soles))
+            # shapely.polygons(self._soles) without its Python wrappers: the same two GEOS
+            # calls (rings from the coordinates, NaN allowed as by default; polygons without
+            # holes), half the cost.
+            self._polygons = list(shapely.lib.polygons(shapely.lib.linearrings(self._soles, _NAN_ALLOWED),
+                                                       _NO_HOLES))
         return self._polygons
 
     def __getitem__(self, index):
@@ -93,6 +105,8 @@ class LazyPolygons(Sequence):
 
 
 _SIDES = tuple(Side)   # (iterating the enum class itself costs ~1 us a time)
+_NAN_ALLOWED = np.intc(0)                  # shapely.HandleNaN.allow, linearrings' default
+_NO_HOLES = np.empty((2, 0), dtype=object)   # what shapely.polygons passes for two shells
 _SOLE_CORNERS = np.column_stack([sole_polygon_in_foot(), -SOLE_DEPTH * np.ones(4)])
 _REFERENCE = contact_reference_point_in_foot()
 
@@ -113,24 +127,30 @@ def feet_state(plant: MultibodyPlant, context, bodies: FeetBodies | None = None)
     translational Jacobian times v to rounding.
     """
     bodies = bodies or FeetBodies(plant)
-    soles, refs, vels, rots = np.empty((2, 4, 2)), np.empty((2, 3)), np.empty((2, 3)), np.empty((2, 3, 3))
-    for side, body in zip(_SIDES, bodies.bodies):
+    soles, corners, refs, vels, rots = [], [], [], [], []
+    for body in bodies.bodies:
         X = plant.EvalBodyPoseInWorld(context, body)
         V = plant.EvalBodySpatialVelocityInWorld(context, body)
-        R = X.rotation().matrix()
-        p = X.translation()
-        soles[side] = (_SOLE_CORNERS @ R.T + p)[:, :2]
-        r = R @ _REFERENCE
-        refs[side] = p + r
-        # On Python floats (numpy scalars cost ~10 x as much per operation; the same bits).
-        (wx, wy, wz), (vx, vy, vz), (rx, ry, rz) = V.rotational().tolist(), V.translational().tolist(), r.tolist()
-        vels[side] = (vx + wy * rz - wz * ry, vy + wz * rx - wx * rz, vz + wx * ry - wy * rx)
-        rots[side] = R
-    corners = soles.copy()
-    for side in _SIDES:
-        if rots[side][2, 2] < 0:   # an upside-down foot projects clockwise: keep CCW
-            corners[side] = corners[side][::-1]
-    return FeetState(LazyPolygons(soles), refs, vels, rots, corners)
+        # The pose as one 4 x 4 array (one pybind call instead of three): R is a view of it,
+        # the same numbers, and BLAS reads it with its leading dimension (the same products).
+        M = X.GetAsMatrix4()
+        R = M[:3, :3]
+        px, py, pz = M[:3, 3].tolist()
+        # The products stay numpy's (BLAS's summation order); the sums are elementwise, so on
+        # Python floats they are the same bits as on the arrays, at a fraction of the cost.
+        sole = [(cx + px, cy + py) for cx, cy, _ in (_SOLE_CORNERS @ R.T).tolist()]
+        soles.append(sole)
+        # An upside-down foot projects clockwise: keep CCW.
+        corners.append(sole[::-1] if R[2, 2] < 0 else sole)
+        rx, ry, rz = (R @ _REFERENCE).tolist()
+        refs.append([px + rx, py + ry, pz + rz])
+        (wx, wy, wz), (vx, vy, vz) = V.rotational().tolist(), V.translational().tolist()
+        vels.append([vx + wy * rz - wz * ry, vy + wz * rx - wx * rz, vz + wx * ry - wy * rx])
+        rots.append(R)
+    feet = FeetState(LazyPolygons(np.array(soles)), np.array(refs), np.array(vels), np.array(rots),
+                     np.array(corners))
+    feet.corner_tuples = corners
+    return feet
 
 
 def support_polygon(feet_polygons: list[Polygon], legs_in_stance, allowable: list[Polygon] | None = None) -> Polygon:
