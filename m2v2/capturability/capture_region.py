@@ -407,7 +407,6 @@ def _offset(V: list[Point2], r: float, quad_segs: int, c: Point2, l: float) -> l
     buffer(r, quad_segs) draws it: each corner's arc is cut into round(angle / (pi/2 /
     quad_segs)) (at least 1) equal pieces. Corners whose whole arc lies outside the circle of
     radius l about c keep only the arc's end points: the l_max cut removes the rest anyway."""
-    n = len(V)
     if r <= 0.0:
         return V
     quantum = 0.5 * math.pi / quad_segs

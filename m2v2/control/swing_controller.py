@@ -569,6 +569,7 @@ class SwingLegModel:
         self._A_diagonal += damping * damping
         return J.T @ (_solve1(A, e) if e.ndim == 1 else _solve(A, e))
 
+
 def static_wrench_of(plant: MultibodyPlant, context, bodies, p_body: np.ndarray) -> np.ndarray:
     """The wrench (6, [tau; f] world, about p_body) that holds `bodies` up against gravity:
     [(c - p_body) x f; f] with f = (0, 0, m g), m and c the set's mass and CoM (Drake's
