@@ -458,12 +458,13 @@ def test_calculator_input_checks_read_each_polygon_once_with_the_same_answers():
             return type(e), str(e)
 
     rng = np.random.default_rng(3)
-    cases = [box(0, 0, 1, 1), Polygon(), Polygon([(0, 0), (1, 0), (1, 1), (0.5, 0.2), (0, 1)]),
-             Polygon([(0, 0), (2, 0), (2, 2), (0, 2)], [[(0.5, 0.5), (1, 0.5), (1, 1)]]),
-             Polygon([(0, 0), (2, 0), (2, 2), (0, 2)], [[(0.5, 0.5), (1, 0.5), (math.inf, 1)]]),
-             Polygon([(0, 0), (1, 0), (math.nan, 1)]), Polygon([(0, 0), (1.5e100, 0), (1.5e100, 1e99)]),
-             Polygon([(0, 0), (1, 1), (1, 0), (0, 1)]), Polygon([(0, 0), (1e-120, 0), (1, 1), (0, 1)]),
-             Polygon([(0, 0), (1, 0), (2, 0)])]
+    with np.errstate(invalid="ignore"):   # the NaN ring is meant: shapely warns as it builds it
+        cases = [box(0, 0, 1, 1), Polygon(), Polygon([(0, 0), (1, 0), (1, 1), (0.5, 0.2), (0, 1)]),
+                 Polygon([(0, 0), (2, 0), (2, 2), (0, 2)], [[(0.5, 0.5), (1, 0.5), (1, 1)]]),
+                 Polygon([(0, 0), (2, 0), (2, 2), (0, 2)], [[(0.5, 0.5), (1, 0.5), (math.inf, 1)]]),
+                 Polygon([(0, 0), (1, 0), (math.nan, 1)]), Polygon([(0, 0), (1.5e100, 0), (1.5e100, 1e99)]),
+                 Polygon([(0, 0), (1, 1), (1, 0), (0, 1)]), Polygon([(0, 0), (1e-120, 0), (1, 1), (0, 1)]),
+                 Polygon([(0, 0), (1, 0), (2, 0)])]
     cases += [shapely.polygons(rng.normal(size=(int(rng.integers(3, 8)), 2))) for _ in range(100)]
     cases += [shapely.convex_hull(shapely.multipoints(rng.normal(size=(8, 2)) * 10 ** rng.uniform(-8, 8)))
               for _ in range(100)]
