@@ -640,15 +640,19 @@ class _Region:
         return self._area
 
     def vertex_record(self, max_vertices: int) -> np.ndarray:
-        """vertices_vector(self.geometry(), max_vertices), without building the geometry for
+        """vertices_vector(self.geometry(), max_vertices), without reading the geometry for
         a single part of positive area (the usual case; logged every sample): shapely keeps
         a ring's vertices as given and closes it with the first, so the record is the part's
-        vertices, then the first again, to the bit."""
-        if self._geometry is not None or self._area is None or not self._area > 0 or len(self.parts) != 1:
+        vertices, then the first again, to the bit. If the geometry was built (a reader of
+        the region port came first), it is that part's polygon unless _as_region dropped it
+        as empty (then it is Polygon() and the record is read from it)."""
+        parts, geometry = self.parts, self._geometry
+        if (parts is None or len(parts) != 1 or self._area is None or not self._area > 0
+                or (geometry is not None and geometry.is_empty)):
             return vertices_vector(self.geometry(), max_vertices)
-        ring = self.parts[0][:max_vertices]
+        ring = parts[0][:max_vertices]
         if len(ring) < max_vertices:
-            ring = [*ring, self.parts[0][0]]
+            ring = [*ring, parts[0][0]]
         out = np.full(1 + 2 * max_vertices, np.nan)
         out[0] = len(ring)
         out[1:1 + 2 * len(ring)] = [v for point in ring for v in point]

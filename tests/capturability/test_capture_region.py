@@ -208,14 +208,18 @@ def test_calculator_through_its_ports():
 @pytest.mark.parametrize("icp_x, l_max, stones", [
     (0.5, 1.5, None), (1.2, 1.5, None), (2.0, 100.0, [box(3, 0, 4, 1)]),
     (2.0, 100.0, [box(2.2, 0, 2.6, 1), box(2.5, 0.5, 3.5, 2)])])   # two overlapping pieces
-def test_vertex_record_port_equals_vertices_vector_of_the_region(max_vertices, icp_x, l_max, stones):
+@pytest.mark.parametrize("region_first", [False, True])
+def test_vertex_record_port_equals_vertices_vector_of_the_region(max_vertices, icp_x, l_max, stones, region_first):
     """The logged record (built from the vertex lists, without shapely, for one piece) is
-    vertices_vector of the `capture_region` port's geometry, to the bit, truncated or not."""
+    vertices_vector of the `capture_region` port's geometry, to the bit, truncated or not,
+    whether the record or the region port is read first."""
     calc = CaptureRegionCalculator(CaptureRegionParams(z0=9.81, r_max=0.1, l_max=l_max, max_vertices=max_vertices))
     context = _calculator_context(calc, [icp_x - 0.5, 0.5, 9.81], [0.5, 0.0, 0.0], UNIT_SQUARE,
                                   [0.5, 0.5], math.log(2.0))
     if stones is not None:
         calc.GetInputPort("allowable_cop_regions").FixValue(context, AbstractValue.Make(stones))
+    if region_first:
+        calc.GetOutputPort("capture_region").Eval(context)
     record = calc.GetOutputPort("capture_region_vertices").Eval(context)
     expected = vertices_vector(calc.GetOutputPort("capture_region").Eval(context), max_vertices)
     assert expected[0] > 0
