@@ -371,13 +371,8 @@ def _near(pieces: list[_Piece], center: Point2, radius: float) -> list[_Piece]:
         if x0 >= lo_x - tol and x1 <= hi_x + tol and y0 >= lo_y - tol and y1 <= hi_y + tol:
             out.append(a)
         elif a.V is not None:  # clip to the window's four sides, clockwise (keep the right)
-            W = a.V
-            for r0, r1 in (((lo_x, lo_y), (lo_x, hi_y)), ((lo_x, hi_y), (hi_x, hi_y)),
-                           ((hi_x, hi_y), (hi_x, lo_y)), ((hi_x, lo_y), (lo_x, lo_y))):
-                W = clip_list_right_of(W, r0, r1)
-                if len(W) < 3:
-                    break
-            else:
+            W = _clip_to_window(a.V, lo_x, lo_y, hi_x, hi_y)
+            if len(W) >= 3:
                 W = _drop_near_duplicates(W, length_tolerance(W))
                 if len(W) >= 3 and _twice_area(W) < 0:
                     out.append(_Piece(None, W))
@@ -385,6 +380,56 @@ def _near(pieces: list[_Piece], center: Point2, radius: float) -> list[_Piece]:
             box = Polygon([(lo_x, lo_y), (hi_x, lo_y), (hi_x, hi_y), (lo_x, hi_y)])
             out += [_piece_of(q) for q in polygons_of(a.polygon().intersection(box))]
     return out
+
+
+def _clip_to_window(V: list[Point2], lo_x: float, lo_y: float, hi_x: float, hi_y: float) -> list[Point2]:
+    """clip_list_right_of(V, r0, r1) by the window's four sides in turn, clockwise from its
+    left one ((lo_x, lo_y) -> (lo_x, hi_y), then top, right, bottom), stopping at fewer than
+    3 vertices (then the result is dropped). The same operations in one loop: along an
+    axis-parallel side one of clip_list_right_of's two products is a zero times a finite
+    difference, and (+-0) - a is -a and a - (+-0) is a to the bit, so each side's s is the
+    other product alone (its sign flipped where it was subtracted; a zero's sign never
+    matters, as zeros only meet comparisons). lo_y - hi_y is -(hi_y - lo_y) exactly."""
+    w, h = hi_x - lo_x, hi_y - lo_y
+    if w == 0.0 or h == 0.0:  # a degenerate side: clip_list_right_of's own checks
+        W = V
+        for r0, r1 in (((lo_x, lo_y), (lo_x, hi_y)), ((lo_x, hi_y), (hi_x, hi_y)),
+                       ((hi_x, hi_y), (hi_x, lo_y)), ((hi_x, lo_y), (lo_x, lo_y))):
+            W = clip_list_right_of(W, r0, r1)
+            if len(W) < 3:
+                return W
+        return W
+    mh, mw = -h, -w
+    W = V
+    for side in range(4):
+        if side == 0:    # dx = 0, dy = h: s = 0 (y - lo_y) - h (x - lo_x)
+            s = [mh * (x - lo_x) for x, _ in W]
+        elif side == 1:  # dx = w, dy = 0: s = w (y - hi_y) - 0 (x - lo_x)
+            s = [w * (y - hi_y) for _, y in W]
+        elif side == 2:  # dx = 0, dy = lo_y - hi_y: s = 0 (y - hi_y) - (lo_y - hi_y)(x - hi_x)
+            s = [h * (x - hi_x) for x, _ in W]
+        else:            # dx = lo_x - hi_x, dy = 0: s = (lo_x - hi_x)(y - lo_y) - 0 (x - hi_x)
+            s = [mw * (y - lo_y) for _, y in W]
+        if max(s) <= 0:
+            continue
+        if min(s) > 0:
+            return []
+        out = []
+        append = out.append
+        n = len(W)
+        for i in range(n):
+            j = i + 1 if i + 1 < n else 0
+            si, sj = s[i], s[j]
+            if si <= 0:
+                append(W[i])
+            if (si < 0 < sj) or (sj < 0 < si):
+                t = si / (si - sj)
+                (xi, yi), (xj, yj) = W[i], W[j]
+                append((xi + t * (xj - xi), yi + t * (yj - yi)))
+        W = out
+        if len(W) < 3:
+            return W
+    return W
 
 
 # ----------------------------------------------------------------------------------------
