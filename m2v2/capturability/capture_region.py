@@ -483,7 +483,8 @@ def _offset(V: list[Point2], r: float, quad_segs: int, c: Point2, l: float) -> l
         # GEOS joins offsets closer than 1e-3 r with a single point.
         if theta > 1e-3:
             if dx * dx + dy * dy <= far2:
-                segs = max(1, int(theta / quantum + 0.5))
+                # max(1, round(...)) pieces; one piece adds no point, so only > 1 matters.
+                segs = int(theta / quantum + 0.5)
                 if segs > 1:
                     # Equal steps clockwise from the previous normal: rotate by -theta/segs.
                     cs, sn = math.cos(theta / segs), math.sin(theta / segs)
@@ -540,7 +541,10 @@ def _clip_to_disk(P: list[Point2], c: Point2, l: float, sides: int) -> list[Poin
             # Both outside: nothing to do if the segment misses the circle through the
             # polygon's vertices.
             dd = dx * dx + dy * dy
-            t = 0.0 if dd == 0.0 else min(1.0, max(0.0, -(ax * dx + ay * dy) / dd))
+            # min(1, max(0, u)) by comparisons (what min and max do, without the calls).
+            t = 0.0 if dd == 0.0 else -(ax * dx + ay * dy) / dd
+            t = t if t > 0.0 else 0.0
+            t = t if t < 1.0 else 1.0
             mx, my = ax + t * dx, ay + t * dy
             if mx * mx + my * my >= l2:
                 continue
