@@ -667,6 +667,18 @@ def _as_region(parts: list[Polygon]) -> BaseGeometry:
     return polys[0] if len(polys) == 1 else (MultiPolygon(polys) if polys else Polygon())
 
 
+# shapely.polygons(coords) of one ring is these two calls of its compiled core (ring closed
+# with its first vertex, NaN allowed, no holes); its Python layers (argument shims, dtype
+# tests, the empty holes array) cost more than GEOS's work on a few dozen vertices.
+_NAN_ALLOWED = np.intc(shapely.creation.HandleNaN.allow)
+_NO_HOLES = np.empty((0,), dtype=object)
+
+
+def _polygon_of(R: list[Point2]) -> Polygon:
+    """shapely.polygons(np.array(R)): the same GEOS polygon, its vertices R as given."""
+    return shapely.lib.polygons(shapely.lib.linearrings(np.array(R), _NAN_ALLOWED), _NO_HOLES)
+
+
 class _Region:
     """The capture region as the fast path leaves it: its convex parts as clockwise vertex
     lists (overlapping when there are several), the shapely geometry built on first use.
@@ -680,7 +692,7 @@ class _Region:
 
     def geometry(self) -> BaseGeometry:
         if self._geometry is None:
-            self._geometry = _as_region([shapely.polygons(np.array(R)) for R in self.parts])
+            self._geometry = _as_region([_polygon_of(R) for R in self.parts])
         return self._geometry
 
     def area(self) -> float:

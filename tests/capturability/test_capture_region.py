@@ -15,6 +15,7 @@ from m2v2.capturability.capture_region import (
     CaptureRegionCalculator,
     CaptureRegionParams,
     _clip_to_window,
+    _polygon_of,
     bound,
     capturability_margin,
     capture_polygons,
@@ -553,3 +554,15 @@ def test_window_clip_equals_four_half_plane_clips_to_the_bit():
     square = [(0.0, 0.0), (0.0, 1.0), (1.0, 1.0), (1.0, 0.0)]
     with pytest.raises(ValueError, match="r1"):
         _clip_to_window(square, 0.5, 0.0, 0.5, 1.0)
+
+
+def test_region_polygon_is_shapely_polygons_of_its_vertices():
+    """_polygon_of (shapely's compiled core called directly) builds the polygon
+    shapely.polygons does: the same type, ring, vertices to the bit and area."""
+    rng = np.random.default_rng(3)
+    for n in (3, 4, 17, 40):
+        R = [(float(x), float(y)) for x, y in rng.uniform(-2, 2, (n, 2))]
+        ours, theirs = _polygon_of(R), shapely.polygons(np.array(R))
+        assert type(ours) is type(theirs) is Polygon
+        assert shapely.get_coordinates(ours).tobytes() == shapely.get_coordinates(theirs).tobytes()
+        assert len(ours.interiors) == 0 and ours.area == theirs.area and ours.equals_exact(theirs, 0.0)
