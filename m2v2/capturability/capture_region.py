@@ -116,18 +116,23 @@ def _facing_run(V: list[Point2], p: Point2, tol: float) -> list[Point2]:
     px, py = p
     # Clockwise polygon: the outside of edge i is on its left; p sees the edge if p is there
     # by more than tol (the cross product is |edge| times p's distance from the edge's line).
+    hypot = math.hypot
     facing = []
     for i in range(n):
         (x0, y0), (x1, y1) = V[i], V[i + 1 - n]
         ex, ey = x1 - x0, y1 - y0
-        facing.append(ex * (py - y0) - ey * (px - x0) > tol * math.hypot(ex, ey))
-    if not any(facing):
+        facing.append(ex * (py - y0) - ey * (px - x0) > tol * hypot(ex, ey))
+    count = facing.count(True)
+    if count == 0:
         return []
-    if all(facing):  # impossible for a convex polygon: its edge normals span the plane
+    if count == n:  # impossible for a convex polygon: its edge normals span the plane
         raise ValueError("S: degenerate support polygon (every edge faces the ICP)")
-    # The facing edges form one cyclic run; it starts where facing switches on.
-    start = next(i for i in range(n) if facing[i] and not facing[i - 1])
-    return [V[(start + k) % n] for k in range(sum(facing) + 1)]
+    # The facing edges form one cyclic run; it starts where facing switches on (there is
+    # such an edge, as some but not all face p).
+    start = 0
+    while not (facing[start] and not facing[start - 1]):
+        start += 1
+    return [V[(start + k) % n] for k in range(count + 1)]
 
 
 def visible_vertices(S: Polygon, p: np.ndarray) -> np.ndarray:
