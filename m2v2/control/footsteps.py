@@ -8,7 +8,6 @@ import numpy as np
 import shapely
 from shapely.geometry import Point, Polygon
 from shapely.geometry.base import BaseGeometry
-from shapely.ops import nearest_points
 
 from m2v2.capturability.geometry import unbounded_ground
 from m2v2.model import Side, contact_reference_point_in_foot
@@ -18,10 +17,24 @@ from m2v2.model import Side, contact_reference_point_in_foot
 _DEEP_INSIDE = 1.1
 
 
+#: shapely's defaults, as its Python wrappers pass them to GEOS: HandleNaN.allow for rings and
+#: points; a polygon without holes; a buffer's 16 segments a quarter circle, round caps and
+#: joins, mitre limit 5, both sides.
+_NAN_ALLOWED = np.intc(0)
+_NO_HOLES = np.empty((0,), dtype=object)
+_QUAD_SEGS, _ROUND, _MITRE, _BOTH_SIDES = np.intc(16), np.intc(1), 5.0, np.bool_(False)
+
+
 def _point(point) -> Point:
-    """Point(point) for a 2-vector, through shapely.points (Point()'s own last step, without
-    its argument dispatch: ~2.5 instead of ~6 us)."""
-    return shapely.points(np.asarray(point, dtype=float))
+    """Point(point) for a 2-vector: what Point() and shapely.points end in (lib.points with NaN
+    allowed), without their argument dispatch (~1 instead of ~6 us)."""
+    return shapely.lib.points(np.asarray(point, dtype=float), _NAN_ALLOWED)
+
+
+def _inward(region: BaseGeometry, margin: float) -> BaseGeometry:
+    """region.buffer(-margin) with its defaults: the same GEOS buffer call without the
+    method's and shapely.buffer's argument checks (~10 us of ~40)."""
+    return shapely.lib.buffer(region, -margin, _QUAD_SEGS, _ROUND, _ROUND, _MITRE, _BOTH_SIDES)
 
 
 def keep_in_region(point: np.ndarray, region: BaseGeometry, margin: float) -> np.ndarray:
@@ -34,16 +47,19 @@ def keep_in_region(point: np.ndarray, region: BaseGeometry, margin: float) -> np
         # Most ticks of a walking step the point is well inside: then it is its own answer,
         # and the (~60 us) inward buffer is not needed. "Well inside" leaves a tenth of the
         # margin for GEOS's buffer, which simplifies its input by ~1 % of the distance and
-        # draws corners with chords (quad_segs 8: 0.5 %), so the answer is the same.
+        # draws corners with chords (16 a quarter circle: 0.1 %), so the answer is the same.
         p = _point(point)
         if region.covers(p) and region.exterior.distance(p) >= _DEEP_INSIDE * margin:
             return np.asarray(point, dtype=float)
-    inner = region.buffer(-margin) if margin > 0 else region
+    else:
+        p = _point(point)
+    inner = _inward(region, margin) if margin > 0 else region
     target = inner if not inner.is_empty else region
-    p = _point(point)
     if target.covers(p):
         return np.asarray(point, dtype=float)
-    return np.array(nearest_points(target, p)[0].coords[0])
+    # nearest_points(target, p)[0]'s coordinates: the first end of GEOS's shortest line, read
+    # as an array instead of through a Point and its coordinate sequence.
+    return shapely.get_coordinates(shapely.lib.shortest_line(target, p))[0]
 
 
 _REFERENCE = contact_reference_point_in_foot()
@@ -73,18 +89,33 @@ def reference_offset(yaw: float) -> np.ndarray:
     return offset.copy()
 
 
+#: no_cross_over_region's corners turned to the heading (before the stance reference point is
+#: added), by yaw (and the sign of a zero yaw), side, width and size: the stance yaw is the same
+#: all swing, and the state machines and footstep calculators ask every tick.
+_ROTATED_CORNERS: dict[tuple, np.ndarray] = {}
+
+
 def no_cross_over_region(stance_reference: np.ndarray, yaw: float, swing_side: Side,
                          min_width: float, size: float) -> Polygon:
     """Allowable CoP region that keeps the swing foot on its own side (Sec. 4.2: A avoids
     cross-over steps): the square of half-size `size` about the stance foot's reference point,
     cut to at least `min_width` [m] to the swing side (-y of the stance foot for a right swing
     leg, +y for a left one) in the stance foot's heading `yaw`."""
-    R = _z_rotation(yaw)[:2, :2]
-    sign = Side(swing_side).sign
-    lo, hi = (min_width, size) if sign > 0 else (-size, -min_width)
-    corners = np.array([[-size, lo], [size, lo], [size, hi], [-size, hi]])
-    # shapely.polygons: Polygon() of an array without its per-call type dispatch (the same ring).
-    return shapely.polygons(stance_reference + corners @ R.T)
+    # (0.0 and -0.0 are one key, and turn or offset the corners to different bits: their signs too)
+    key = (float(yaw), math.copysign(1.0, yaw), int(swing_side), float(min_width), math.copysign(1.0, min_width),
+           float(size), math.copysign(1.0, size))
+    rotated = _ROTATED_CORNERS.get(key)
+    if rotated is None:
+        if len(_ROTATED_CORNERS) >= 64:
+            _ROTATED_CORNERS.clear()
+        R = _z_rotation(yaw)[:2, :2]
+        sign = Side(swing_side).sign
+        lo, hi = (min_width, size) if sign > 0 else (-size, -min_width)
+        corners = np.array([[-size, lo], [size, lo], [size, hi], [-size, hi]])
+        rotated = _ROTATED_CORNERS[key] = corners @ R.T
+    # shapely.polygons(ring) without its Python wrappers: the same two GEOS calls (the ring
+    # from the coordinates, NaN allowed as by default; a polygon without holes).
+    return shapely.lib.polygons(shapely.lib.linearrings(stance_reference + rotated, _NAN_ALLOWED), _NO_HOLES)
 
 
 def on_own_side(region: BaseGeometry, stance_reference: np.ndarray, yaw: float, swing_side: Side,
@@ -99,7 +130,9 @@ def on_own_side(region: BaseGeometry, stance_reference: np.ndarray, yaw: float, 
     fell; BUILD_NOTES.md, "The step on its own side; the yaw moment about the CoP")."""
     if region.is_empty:
         return region
-    return region.intersection(no_cross_over_region(stance_reference, yaw, swing_side, min_width, 2.0))
+    # region.intersection(A): the same GEOS overlay without the method's and shapely.intersection's
+    # Python layers.
+    return shapely.lib.intersection(region, no_cross_over_region(stance_reference, yaw, swing_side, min_width, 2.0))
 
 
 def allowable_cop_regions(reference: np.ndarray, rotation: np.ndarray, stance: Side | None, width: float,

@@ -112,3 +112,35 @@ def test_reference_offset_and_no_cross_over_region_equal_their_plain_forms_to_th
         plain = Polygon(ref + np.array([[-size, lo], [size, lo], [size, hi], [-size, hi]]) @ R.T)
         ours = no_cross_over_region(ref, yaw, side, w, size)
         assert shapely.get_coordinates(ours).tobytes() == shapely.get_coordinates(plain).tobytes()
+
+
+def test_no_cross_over_region_kept_corners_tell_signed_zeros_apart():
+    # The turned corners are kept by yaw, width and size with their signs: -0.0 and 0.0 are
+    # one dict key but give corners of different bits.
+    import shapely
+    from shapely.geometry import Polygon
+
+    from m2v2.control.footsteps import _z_rotation
+    ref = np.array([0.3, -0.2])
+    for yaw in (0.0, -0.0, 0.4):
+        for w in (0.0, -0.0, 0.1):
+            for side in Side:
+                R = _z_rotation(yaw)[:2, :2]
+                lo, hi = (w, 1.0) if side.sign > 0 else (-1.0, -w)
+                plain = Polygon(ref + np.array([[-1.0, lo], [1.0, lo], [1.0, hi], [-1.0, hi]]) @ R.T)
+                ours = no_cross_over_region(ref, yaw, side, w, 1.0)
+                assert shapely.get_coordinates(ours).tobytes() == shapely.get_coordinates(plain).tobytes()
+
+
+def test_on_own_side_is_the_intersection_to_the_bit():
+    import shapely
+    from shapely.geometry import Polygon
+
+    from m2v2.control.footsteps import on_own_side
+    rng = np.random.default_rng(5)
+    for _ in range(200):
+        c = rng.normal(0.0, 0.2, 2)
+        region = Polygon(c + rng.normal(0.0, 0.2, (8, 2))).convex_hull
+        ref, yaw, side = rng.normal(0.0, 0.2, 2), float(rng.uniform(-3.0, 3.0)), Side(int(rng.integers(2)))
+        plain = region.intersection(no_cross_over_region(ref, yaw, side, 0.15, 2.0))
+        assert shapely.to_wkb(on_own_side(region, ref, yaw, side, 0.15)) == shapely.to_wkb(plain)
