@@ -132,7 +132,36 @@ def on_own_side(region: BaseGeometry, stance_reference: np.ndarray, yaw: float, 
         return region
     # region.intersection(A): the same GEOS overlay without the method's and shapely.intersection's
     # Python layers.
-    return shapely.lib.intersection(region, no_cross_over_region(stance_reference, yaw, swing_side, min_width, 2.0))
+    return shapely.lib.intersection(region, no_cross_over_region(stance_reference, yaw, swing_side, min_width,
+                                                                   _OWN_SIDE_SIZE))
+
+
+#: on_own_side's cut reaches this far [m] from the stance reference point along the heading and
+#: to the swing side (no_cross_over_region's size).
+_OWN_SIDE_SIZE = 2.0
+#: kept_on_own_side's allowance [m] for the rounding of its depths and of GEOS's cut.
+_DEPTH_SLACK = 1e-9
+
+
+def kept_on_own_side(point: np.ndarray, region: BaseGeometry, stance_reference: np.ndarray, yaw: float,
+                     swing_side: Side, min_width: float, margin: float) -> bool:
+    """True when `point` (2,) [m] lies at least 1.1 `margin`s (keep_in_region's shortcut
+    depth) inside both `region` (a Polygon without holes) and the no-cross-over region of
+    on_own_side(region, stance_reference, yaw, swing_side, min_width): then the cut is not
+    empty and keep_in_region(point, cut, margin) is `point` itself (the cut's boundary is
+    parts of the two boundaries, so the point is as deep in it), known without GEOS's
+    intersection. False says nothing (margin 0, another shape, or not that deep)."""
+    if not margin > 0 or not isinstance(region, Polygon) or region.is_empty or region.interiors:
+        return False
+    depth = _DEEP_INSIDE * margin + _DEPTH_SLACK
+    c, s = math.cos(yaw), math.sin(yaw)
+    dx, dy = float(point[0]) - float(stance_reference[0]), float(point[1]) - float(stance_reference[1])
+    ahead, lateral = c * dx + s * dy, Side(swing_side).sign * (-s * dx + c * dy)
+    if not (lateral - min_width >= depth and _OWN_SIDE_SIZE - lateral >= depth
+            and _OWN_SIDE_SIZE - abs(ahead) >= depth):
+        return False
+    p = _point(point)
+    return bool(region.covers(p) and region.exterior.distance(p) >= depth)
 
 
 def allowable_cop_regions(reference: np.ndarray, rotation: np.ndarray, stance: Side | None, width: float,

@@ -144,3 +144,33 @@ def test_on_own_side_is_the_intersection_to_the_bit():
         ref, yaw, side = rng.normal(0.0, 0.2, 2), float(rng.uniform(-3.0, 3.0)), Side(int(rng.integers(2)))
         plain = region.intersection(no_cross_over_region(ref, yaw, side, 0.15, 2.0))
         assert shapely.to_wkb(on_own_side(region, ref, yaw, side, 0.15)) == shapely.to_wkb(plain)
+
+
+def test_kept_on_own_side_means_the_cut_keeps_the_point():
+    """Where kept_on_own_side says so, the region cut to the swing side is not empty and
+    keeps the point to the bit (what the footstep calculators then skip the cut for)."""
+    from shapely.geometry import Polygon
+
+    from m2v2.control.footsteps import kept_on_own_side, on_own_side
+    rng = np.random.default_rng(9)
+    kept = 0
+    for _ in range(150):
+        ref, yaw, side = rng.normal(0.0, 0.1, 2), float(rng.uniform(-3.2, 3.2)), Side(int(rng.integers(2)))
+        c, s = math.cos(yaw), math.sin(yaw)
+        centre = ref + side.sign * 0.2 * np.array([-s, c]) + rng.normal(0.0, 0.1, 2)
+        core = Polygon(centre + rng.normal(0.0, 0.08, (5, 2))).convex_hull
+        if core.area <= 1e-6:
+            continue
+        region = core.buffer(0.12, quad_segs=8).intersection(Point(ref).buffer(0.5, quad_segs=16))
+        margin = float(rng.uniform(0.01, 0.04))
+        x0, y0, x1, y1 = region.bounds
+        for p in rng.uniform([x0, y0], [x1, y1], (30, 2)):
+            if kept_on_own_side(p, region, ref, yaw, side, 0.15, margin):
+                cut = on_own_side(region, ref, yaw, side, 0.15)
+                assert not cut.is_empty
+                assert keep_in_region(p, cut, margin).tobytes() == p.tobytes()
+                assert _keep_in_region_by_buffer(p, cut, margin).tobytes() == p.tobytes()
+                kept += 1
+    assert kept > 300
+    assert not kept_on_own_side(np.zeros(2), Polygon(), np.zeros(2), 0.0, Side.LEFT, 0.15, 0.03)
+    assert not kept_on_own_side(np.array([0.0, 0.3]), box(-1, -1, 1, 1), np.zeros(2), 0.0, Side.LEFT, 0.15, 0.0)

@@ -19,7 +19,7 @@ from shapely.ops import nearest_points
 
 from m2v2 import params as check
 from m2v2.angles import wrap_angle, yaw_of
-from m2v2.control.footsteps import keep_in_region, on_own_side, reference_offset
+from m2v2.control.footsteps import keep_in_region, kept_on_own_side, on_own_side, reference_offset
 from m2v2.control.stones import (
     MAX_SWITCH,
     MIN_AREA,
@@ -449,8 +449,18 @@ class WalkingFootstepCalculator(LeafSystem):
         # stones the footholds are already cut so.
         feet = self._feet.Eval(context)
         yaw = yaw_of(feet.rotation[stance])
-        region = on_own_side(self._region.Eval(context), feet.reference[stance, :2], yaw, stance.other,
-                             self._min_width)
+        captured = self._region.Eval(context)
+        if x.moved <= 0.5 and kept_on_own_side((x.init_x, x.init_y), captured, feet.reference[stance, :2], yaw,
+                                               stance.other, self._min_width, p.region_margin):
+            # Most ticks of a swing: the initial step well inside both the region and the swing
+            # side, so the cut is not empty and keeps the step where it is. What the rest of
+            # this update does then, without GEOS's intersection (25-70 us): neither trigger
+            # holds, and the step is the initial one.
+            x.empty_since, x.moved_since = math.nan, math.nan
+            x.x, x.y = np.array([x.init_x, x.init_y]) - reference_offset(x.yaw)
+            discrete_state.set_value(self._xd, x[:])
+            return
+        region = on_own_side(captured, feet.reference[stance, :2], yaw, stance.other, self._min_width)
         t = context.get_time()
         empty = region.is_empty and not math.isnan(x.x)
         x.empty_since, empty_held = held_for(x.empty_since, empty, t, p.disturbance_time)
