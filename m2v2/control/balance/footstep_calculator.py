@@ -22,7 +22,13 @@ from m2v2 import params as check
 from m2v2.capturability.capture_region import CaptureRegionParams
 from m2v2.capturability.geometry import disk
 from m2v2.control.balance.step_choice import StepCapturability, short_step_region
-from m2v2.control.footsteps import keep_in_region, no_cross_over_region, on_own_side, reference_offset
+from m2v2.control.footsteps import (
+    keep_in_region,
+    kept_on_own_side,
+    no_cross_over_region,
+    on_own_side,
+    reference_offset,
+)
 from m2v2.model import SOLE_HALF_WIDTH, Side
 
 
@@ -154,11 +160,22 @@ class FootstepCalculator(LeafSystem):
         # Keep the step's reference point inside the capture region (it is computed for it),
         # on the swing leg's own side: the region is the allowable CoP region offset by r_max,
         # which reaches back toward the stance foot, so it is cut to the step's own rule.
-        region = on_own_side(self._region.Eval(context), feet.reference[side, :2], x.yaw, side.other,
-                             self._min_width)
         aim = np.array([x.init_x, x.init_y]) + offset
+        captured = self._region.Eval(context)
+        if x.short > 0.5:
+            region = None   # (a short step goes into its own region, below: the cut is not needed)
+        elif kept_on_own_side(aim, captured, feet.reference[side, :2], x.yaw, side.other, self._min_width,
+                              p.region_margin):
+            # The aim well inside both the region and the swing side: the cut is not empty and
+            # keeps it where it is (what the rest of this update then finds), without GEOS's
+            # intersection.
+            x.x, x.y = aim - offset
+            self._set(discrete_state, x)
+            return
+        else:
+            region = on_own_side(captured, feet.reference[side, :2], x.yaw, side.other, self._min_width)
         c = self._capturability
-        if (c is not None and region.is_empty and t - x.since <= p.adjust_time
+        if (c is not None and region is not None and region.is_empty and t - x.since <= p.adjust_time
                 and self._short_allowed(context) and self._toward_stance_side(feet, side, x.yaw, context)):
             # Nothing to catch in one step on this side as the step is planned, the ICP out
             # past the stance foot's outer edge (a push toward the stance side): the first of two.
