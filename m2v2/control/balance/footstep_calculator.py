@@ -115,6 +115,8 @@ class FootstepCalculator(LeafSystem):
         self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._update)
         for name in derived:
             self.DeclareStateOutputPort(name, self._outputs[name])
+        self._target_index, self._guide_index, self._short_index = (
+            self._outputs[name] for name in ("step_target", "guide_point", "short_step"))
 
     def _toward_stance_side(self, feet, side: Side, yaw: float, context) -> bool:
         """Whether the ICP is out past the stance foot's outer edge (away from the swing leg)."""
@@ -135,9 +137,14 @@ class FootstepCalculator(LeafSystem):
                 "short_step": np.array([x.short])}
 
     def _set(self, discrete_state, x) -> None:
-        discrete_state.set_value(self._xd, x[:])
-        for name, value in self._derived(x).items():
-            discrete_state.set_value(self._outputs[name], value)
+        """Writes the state x and _derived(x), from one read of x's numbers (the same values
+        as through the named view's fields, without their per-field lookups)."""
+        v = x[:]
+        discrete_state.set_value(self._xd, v)
+        xx, xy, yaw = v[4], v[5], v[3]
+        discrete_state.set_value(self._target_index, np.array([xx, xy, yaw]))
+        discrete_state.set_value(self._guide_index, np.array([xx, xy]) + reference_offset(yaw))
+        discrete_state.set_value(self._short_index, np.array([v[6]]))
 
     def _update(self, context, discrete_state):
         p = self._params
@@ -153,9 +160,12 @@ class FootstepCalculator(LeafSystem):
         if math.isnan(x.since):
             x.since = t
             x.yaw = RollPitchYaw(RotationMatrix(feet.rotation[side])).yaw_angle()
-        offset = reference_offset(x.yaw)
-        ankle = feet.reference[side, :2] - offset
-        if t - x.since <= p.adjust_time or math.isnan(x.init_x):
+        # (the fields read once: the same numbers as x.since and x.yaw at each use)
+        yaw, adjusting = x.yaw, t - x.since <= p.adjust_time
+        stance_ref = feet.reference[side, :2]
+        offset = reference_offset(yaw)
+        ankle = stance_ref - offset
+        if adjusting or math.isnan(x.init_x):
             x.init_x, x.init_y = balancing_step(ankle, self._icp.Eval(context), p.step_length)
         # Keep the step's reference point inside the capture region (it is computed for it),
         # on the swing leg's own side: the region is the allowable CoP region offset by r_max,
@@ -164,8 +174,7 @@ class FootstepCalculator(LeafSystem):
         captured = self._region.Eval(context)
         if x.short > 0.5:
             region = None   # (a short step goes into its own region, below: the cut is not needed)
-        elif kept_on_own_side(aim, captured, feet.reference[side, :2], x.yaw, side.other, self._min_width,
-                              p.region_margin):
+        elif kept_on_own_side(aim, captured, stance_ref, yaw, side.other, self._min_width, p.region_margin):
             # The aim well inside both the region and the swing side: the cut is not empty and
             # keeps it where it is (what the rest of this update then finds), without GEOS's
             # intersection.
@@ -173,10 +182,10 @@ class FootstepCalculator(LeafSystem):
             self._set(discrete_state, x)
             return
         else:
-            region = on_own_side(captured, feet.reference[side, :2], x.yaw, side.other, self._min_width)
+            region = on_own_side(captured, stance_ref, yaw, side.other, self._min_width)
         c = self._capturability
-        if (c is not None and region is not None and region.is_empty and t - x.since <= p.adjust_time
-                and self._short_allowed(context) and self._toward_stance_side(feet, side, x.yaw, context)):
+        if (c is not None and region is not None and region.is_empty and adjusting
+                and self._short_allowed(context) and self._toward_stance_side(feet, side, yaw, context)):
             # Nothing to catch in one step on this side as the step is planned, the ICP out
             # past the stance foot's outer edge (a push toward the stance side): the first of two.
             # Decided only while Eq. 1 is still being recomputed: later in the swing,
