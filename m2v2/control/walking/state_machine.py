@@ -22,6 +22,7 @@ last.
 """
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -33,7 +34,8 @@ from shapely.geometry import Point, Polygon
 from m2v2 import params as check
 from m2v2.angles import wrap_angle
 from m2v2.capturability.geometry import unbounded_ground
-from m2v2.control.footsteps import allowable_cop_regions, no_cross_over_region, reference_offset
+from m2v2.control.balance.state_machine import fast_allowable_cop_regions
+from m2v2.control.footsteps import no_cross_over_region, reference_offset
 from m2v2.control.gait import ControllerState, SwingMode, single_support_state, terminal_state, transfer_state
 from m2v2.control.stones import StoneRegions, allowable_on_stones, footholds_for_step, support_on_stones
 from m2v2.control.support_geometry import FeetState, support_polygon
@@ -222,11 +224,15 @@ def swing_mode(state: ControllerState, memory: WalkingMemory) -> SwingMode:
 def walking_transition(state: ControllerState, time_in_state: float, t: float, icp: np.ndarray,
                        feet: FeetState, memory: WalkingMemory, params: WalkingTaskParams,
                        speed: float, swing_sole_height: float, trajectory_done: bool,
-                       step_moved: bool = False) -> tuple[ControllerState, WalkingMemory]:
+                       step_moved: bool = False, both_feet: Callable[[], Polygon] | None = None
+                       ) -> tuple[ControllerState, WalkingMemory]:
     """The walking task's next state (Fig. 3 with the walking transitions). `step_moved`:
-    the capture region has moved the step under way (the footstep calculator's). Returns
-    (next state, updated memory)."""
+    the capture region has moved the step under way (the footstep calculator's). both_feet:
+    returns support_polygon of both feet (the caller's, when it has it; None: built here).
+    Returns (next state, updated memory)."""
     p = params
+    hull = both_feet if both_feet is not None else (
+        lambda: support_polygon(feet.polygons, np.ones(2, dtype=bool)))
     m = WalkingMemory(memory.pre_swing_since, memory.swing_since, memory.closing, memory.steps_taken,
                       memory.recovery, memory.holding, memory.outside_since, memory.waited)
     if state == ControllerState.STOP_IN_DOUBLE_SUPPORT:
@@ -244,8 +250,7 @@ def walking_transition(state: ControllerState, time_in_state: float, t: float, i
             if m.closing:
                 m.closing = False
                 return ControllerState.STOP_IN_DOUBLE_SUPPORT, m
-            if speed <= p.start_speed and support_polygon(feet.polygons, np.ones(2, dtype=bool)).covers(
-                    Point(float(icp[0]), float(icp[1]))):
+            if speed <= p.start_speed and hull().covers(Point(float(icp[0]), float(icp[1]))):
                 # A stop commanded before this loading lifts the rear foot: stop here, on both
                 # feet, while the ICP is inside them. A closing step from here (the ICP
                 # already driven to the front foot's toes) decelerated the body over that
@@ -272,8 +277,7 @@ def walking_transition(state: ControllerState, time_in_state: float, t: float, i
                 # been out for pushed_time (not on the estimate's touchdown transient) and the
                 # capture region places it. (Out on the front foot's own side, lifting the rear
                 # foot does not help: it was put down beside the front one, 7 cm away.)
-                out = _toward_rear_side(feet, side, icp) and not support_polygon(
-                    feet.polygons, np.ones(2, dtype=bool)).covers(Point(float(icp[0]), float(icp[1])))
+                out = _toward_rear_side(feet, side, icp) and not hull().covers(Point(float(icp[0]), float(icp[1])))
                 if out and p.pushed_wait_between > 0.0 and _between_feet(feet, side, icp):
                     # Between the rear foot's toe and the front foot's heel the rear foot's toe
                     # still carries the ICP toward the front foot; lifted, the CoP would be on
@@ -402,15 +406,18 @@ def desired_icp_for_walking(state: ControllerState, feet: FeetState, memory: Wal
     if side is None:
         return np.array(support_polygon(feet.polygons, np.ones(2, dtype=bool)).centroid.coords[0])
     if state.single_support or (is_loading(state) and not math.isnan(memory.pre_swing_since)):
-        ref = feet.reference[side, :2]
-        if np.all(np.isfinite(guide)):
+        gx, gy = float(guide[0]), float(guide[1])
+        if math.isfinite(gx) and math.isfinite(gy):
+            ref = feet.reference[side, :2]
             lead = params.swing_icp_fraction
             if (memory.recovery and state.single_support and params.recovery_lead_distance > 0.0
                     and step_target is not None and math.isfinite(float(step_target[0]))):
                 step = np.asarray(step_target[:2], dtype=float) + reference_offset(float(step_target[2]))
                 left = math.hypot(*(step - feet.reference[side.other, :2]))
                 lead *= min(1.0, max(0.0, 1.0 - left / params.recovery_lead_distance))
-            goal = ref + lead * (guide - ref)
+            # ref + lead * (guide - ref), elementwise: the same operations on floats.
+            rx, ry = ref.tolist()
+            goal = np.array([rx + lead * (gx - rx), ry + lead * (gy - ry)])
             if params.swing_icp_ramp > 0 and state.single_support and math.isfinite(memory.swing_since):
                 a = min(1.0, max(0.0, (t - memory.swing_since) / params.swing_icp_ramp))
                 if a < 1.0:
@@ -433,6 +440,9 @@ def walking_derived_outputs(state: ControllerState, memory: WalkingMemory) -> di
             "steps_taken": np.array([float(memory.steps_taken)]),
             "toe_off": np.array([float(is_terminal(state))]),
             "after_recovery": np.array([float(memory.recovery)])}
+
+
+_BOTH = np.ones(2, dtype=bool)
 
 
 def _derived_key(state: ControllerState, memory: WalkingMemory) -> tuple:
@@ -507,9 +517,17 @@ class WalkingStateMachine(LeafSystem):
         self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._update)
         # The state decoded once per change (named view and enum), not in each of the
         # outputs that read it every tick.
+        self._legs: dict[tuple[ControllerState, bool], tuple[np.ndarray, bool]] = {}
         self._decoded = self.DeclareCacheEntry(
             "decoded_state", ValueProducer(allocate=lambda: AbstractValue.Make(None), calc=self._decode),
             {self.xd_ticket()})
+        # The hull of both soles (support_polygon of both feet), once per tick for the support
+        # polygon port in double support, desired_icp when stopped and the loading transitions.
+        self._hull = self.DeclareCacheEntry(
+            "double_support_polygon", ValueProducer(
+                allocate=lambda: AbstractValue.Make(None),
+                calc=lambda c, v: v.set_value(support_polygon(self._feet.Eval(c).polygons, _BOTH))),
+            {self._feet.ticket()})
         state_only = {self.xd_ticket()}
         timed = {self.xd_ticket(), self.time_ticket()}
         feet_and_state = {self.xd_ticket(), self._feet.ticket()}
@@ -520,16 +538,14 @@ class WalkingStateMachine(LeafSystem):
             prerequisites_of_calc=pre)
         # Port order as before: controller_state, time_in_state, legs_in_stance, ...
         self.DeclareStateOutputPort("controller_state", self._derived["controller_state"])
-        vec("time_in_state", 1, lambda c: c.get_time() - self._x(c).entered, timed)
+        vec("time_in_state", 1, lambda c: c.get_time() - self._entered(c), timed)
         for name in ("legs_in_stance", "support_side", "swing_mode", "stepping", "steps_taken"):
             self.DeclareStateOutputPort(name, self._derived[name])
         vec("time_to_step", 1, self._time_to_step,
             {self.xd_ticket(), self.time_ticket(), self._feet.ticket(), self._target.ticket()})
         for name in ("toe_off", "after_recovery"):
             self.DeclareStateOutputPort(name, self._derived[name])
-        vec("desired_icp", 2, lambda c: desired_icp_for_walking(
-            self._state(c), self._feet.Eval(c), self._memory(c), self._guide.Eval(c), self._params,
-            self._target.Eval(c), c.get_time()),
+        vec("desired_icp", 2, self._desired_icp,
             {self.xd_ticket(), self._feet.ticket(), self._guide.ticket(), self._target.ticket(),
              self.time_ticket()})
         vec("stance_reference_point", 2, self._stance_reference, feet_and_state)
@@ -546,22 +562,27 @@ class WalkingStateMachine(LeafSystem):
                                        prerequisites_of_calc={*feet_and_state, self._command.ticket()})
 
     def _decode(self, context, value):
-        # Everything the outputs read of the state, once per update: the named view, the
-        # enum, the WalkingMemory (read-only: walking_transition copies it) and the legs in
-        # stance.
-        # The memory's fields from one tolist() of the state (the same numbers as the named
-        # view's, as Python floats), and the support side looked up once.
-        v = context.get_discrete_state(self._xd).value().copy()
-        x = WalkingMachineState(v)
-        (s, _, pre_swing_since, swing_since, closing, steps_taken, recovery, holding, outside_since,
-         waited) = v.tolist()
+        # Everything the outputs read of the state, once per update: when the state was
+        # entered, the enum, the WalkingMemory (read-only: walking_transition copies it), the
+        # legs in stance (as the support polygon's mask), whether one leg alone supports and
+        # the support side.
+        # The fields from one tolist() of the state (the same numbers as the named view's, as
+        # Python floats).
+        (s, entered, pre_swing_since, swing_since, closing, steps_taken, recovery, holding, outside_since,
+         waited) = context.get_discrete_state(self._xd).value().tolist()
         state = ControllerState(int(round(s)))
         memory = WalkingMemory(pre_swing_since, swing_since, bool(closing), int(steps_taken),
                                bool(recovery), bool(holding), outside_since, bool(waited))
-        legs = legs_in_stance(state, memory)
-        value.set_value((x, state, memory, legs, bool(legs.sum() == 1), state.support_side))
+        # The legs follow from the state and whether pre-swing has begun: looked up, not
+        # rebuilt and summed each update.
+        key = (state, math.isnan(pre_swing_since))
+        legs = self._legs.get(key)
+        if legs is None:
+            stance = legs_in_stance(state, memory)
+            legs = self._legs[key] = (stance > 0.5, bool(stance.sum() == 1))
+        value.set_value((entered, state, memory, legs[0], legs[1], state.support_side))
 
-    def _x(self, context) -> WalkingMachineState:
+    def _entered(self, context) -> float:
         return self._decoded.Eval(context)[0]
 
     def _state(self, context) -> ControllerState:
@@ -570,14 +591,21 @@ class WalkingStateMachine(LeafSystem):
     def _memory(self, context) -> WalkingMemory:
         return self._decoded.Eval(context)[2]
 
+    def _desired_icp(self, context) -> np.ndarray:
+        _, state, memory, _, _, side = self._decoded.Eval(context)
+        if side is None:
+            # Stopped: the centroid of the feet's hull, the one the support polygon port gives.
+            return np.array(self._hull.Eval(context).centroid.coords[0])
+        return desired_icp_for_walking(state, self._feet.Eval(context), memory, self._guide.Eval(context),
+                                       self._params, self._target.Eval(context), context.get_time())
+
     def _time_to_step(self, context) -> float:
-        x = self._x(context)
-        if math.isnan(x.swing_since):
+        _, state, memory, _, _, _ = self._decoded.Eval(context)
+        if math.isnan(memory.swing_since):
             return self._params.min_swing_time
-        left = max(0.0, x.swing_since + self._params.min_swing_time - context.get_time())
+        left = max(0.0, memory.swing_since + self._params.min_swing_time - context.get_time())
         if not math.isfinite(self._swing_acceleration):
             return left
-        state = self._state(context)
         if not state.single_support:
             return left
         target = self._target.Eval(context)
@@ -593,10 +621,10 @@ class WalkingStateMachine(LeafSystem):
         return state, side, single
 
     def _support_polygon(self, context) -> Polygon:
-        legs = self._decoded.Eval(context)[3] > 0.5
+        legs = self._decoded.Eval(context)[3]
         polygons = self._feet.Eval(context).polygons
         if self._stones is None:
-            return support_polygon(polygons, legs)
+            return self._hull.Eval(context) if legs[0] and legs[1] else support_polygon(polygons, legs)
         return support_on_stones(polygons, legs, self._stones)
 
     def _allowable(self, context, footholds: bool = False) -> list[Polygon]:
@@ -604,8 +632,8 @@ class WalkingStateMachine(LeafSystem):
         feet = self._feet.Eval(context)
         stance = side if single else None
         if self._stones is None:
-            return allowable_cop_regions(feet.reference, feet.rotation, stance, self._params.min_step_width,
-                                         self._size)
+            return fast_allowable_cop_regions(feet.reference, feet.rotation, stance, self._params.min_step_width,
+                                              self._size)
         return self._allowable_on_stones(context, feet, stance, footholds)
 
     def _allowable_on_stones(self, context, feet: FeetState, stance: Side | None, footholds: bool) -> list[Polygon]:
@@ -652,7 +680,7 @@ class WalkingStateMachine(LeafSystem):
         return np.array([roll, 0.0, yaw])
 
     def _update(self, context, discrete_state):
-        x, state, memory, _, _, _ = self._decoded.Eval(context)
+        entered, state, memory, _, _, _ = self._decoded.Eval(context)
         t = context.get_time()
         feet = self._feet.Eval(context)
         swing_height = math.inf
@@ -660,14 +688,13 @@ class WalkingStateMachine(LeafSystem):
             swing_height = float(feet.reference[state.support_side.other, 2])
         speed, _ = self._command.Eval(context)
         moved = self._moved.HasValue(context) and self._moved.Eval(context)[0] > 0.5
-        nxt, m = walking_transition(state, t - x.entered, t, self._icp.Eval(context), feet,
+        nxt, m = walking_transition(state, t - entered, t, self._icp.Eval(context), feet,
                                     memory, self._params, float(speed), swing_height,
-                                    self._done.Eval(context)[0] > 0.5, moved)
-        out = WalkingMachineState(np.array([float(nxt), t if nxt != state else x.entered, m.pre_swing_since,
-                                            m.swing_since, float(m.closing), float(m.steps_taken),
-                                            float(m.recovery), float(m.holding), m.outside_since,
-                                            float(m.waited)]))
-        discrete_state.set_value(self._xd, out[:])
+                                    self._done.Eval(context)[0] > 0.5, moved, lambda: self._hull.Eval(context))
+        # The WalkingMachineState's fields in order (the named view only reorders nothing).
+        discrete_state.set_value(self._xd, np.array([
+            float(nxt), t if nxt != state else entered, m.pre_swing_since, m.swing_since, float(m.closing),
+            float(m.steps_taken), float(m.recovery), float(m.holding), m.outside_since, float(m.waited)]))
         if _derived_key(nxt, m) != _derived_key(state, memory):
             for name, value in walking_derived_outputs(nxt, m).items():
                 discrete_state.set_value(self._derived[name], value)
