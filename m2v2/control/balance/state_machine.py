@@ -114,8 +114,13 @@ def _support_of(state: ControllerState, feet: FeetState) -> Polygon:
     """support_polygon_of the feet. In double support building the two soles (one shapely
     call for both) and GEOS's union and hull of them (~5 us) is cheaper than the same hull
     from the corners in Python (planar.geos_convex_hull, equal to it to the bit) and a
-    Polygon built from its list (~60 us together)."""
-    return support_polygon_of(state, feet.polygons)
+    Polygon built from its list (~60 us together). support_polygon's choice of soles made
+    from the state directly (no legs_in_stance arrays): the stance sole, else the hull of
+    both."""
+    polygons = feet.polygons
+    if state.single_support:
+        return polygons[state.support_side]
+    return polygons[0].union(polygons[1]).convex_hull
 
 
 def _desired_icp_of(state: ControllerState, feet: FeetState, support: Polygon | None = None) -> np.ndarray:
@@ -214,7 +219,8 @@ def balance_transition(state: ControllerState, time_in_state: float, t: float, i
                        feet_polygons: list[Polygon], memory: BalanceMemory, params: BalanceTaskParams,
                        swing_sole_height: float = math.inf, trajectory_done: bool = False,
                        short_step: bool = False, choose_stance: Callable[[], Side | None] | None = None,
-                       feet: FeetState | None = None, unloading_lift: float = -math.inf
+                       feet: FeetState | None = None, unloading_lift: float = -math.inf,
+                       transfer_target: Callable[[], np.ndarray] | None = None
                        ) -> tuple[ControllerState, BalanceMemory]:
     """The balancing task's next state (Fig. 3 with the balancing transitions, Sec. 5.1):
     stop -> transfer -> one-leg balance (mid stance, swing leg held) -> a step once the ICP
@@ -230,7 +236,8 @@ def balance_transition(state: ControllerState, time_in_state: float, t: float, i
     unloading_lift [m]: in the transfer, the height of the unloading foot's contact reference
     point above the support foot's; past transfer_lift_height that foot has left the ground
     and the robot stands on the support foot (then steps at once if the ICP is outside it).
-    Returns (next state, updated memory)."""
+    transfer_target: returns desired_icp_for_balancing in the transfer (the caller's, when it
+    has it; None: computed here). Returns (next state, updated memory)."""
     fast = feet is not None and feet.corners is not None
     ix, iy = float(icp[0]), float(icp[1])
 
@@ -263,7 +270,8 @@ def balance_transition(state: ControllerState, time_in_state: float, t: float, i
             return transfer_state(Side.from_name(params.balance_side)), m
         return state, m
     if state in (ControllerState.TRANSFER_TO_LEFT, ControllerState.TRANSFER_TO_RIGHT):
-        target = _desired_icp_of(state, feet) if fast else desired_icp_for_balancing(state, feet_polygons)
+        target = (transfer_target() if transfer_target is not None
+                  else _desired_icp_of(state, feet) if fast else desired_icp_for_balancing(state, feet_polygons))
         if unloading_lift > params.transfer_lift_height:
             # The unloaded foot is off the ground: it is a swing foot now, held by the swing
             # controller; kept in stance, nothing holds it and the estimator anchors on it.
@@ -379,11 +387,12 @@ class StateMachine(LeafSystem):
             name, n, (lambda c, o: o.SetAtIndex(0, f(c))) if n == 1 else (lambda c, o: o.SetFromVector(f(c))),
             prerequisites_of_calc=pre)
         self.DeclareStateOutputPort("controller_state", self._derived["controller_state"])
-        vec("time_in_state", 1, lambda c: c.get_time() - self._x(c).entered, {self.xd_ticket(), self.time_ticket()})
+        vec("time_in_state", 1, lambda c: c.get_time() - self._decoded.Eval(c)[0],
+            {self.xd_ticket(), self.time_ticket()})
         for name in ("legs_in_stance", "support_side", "swing_mode", "stepping"):
             self.DeclareStateOutputPort(name, self._derived[name])
-        vec("steps_taken", 1, lambda c: self._x(c).steps_taken)
-        vec("short_step_allowed", 1, lambda c: float(self._x(c).steps_taken == 0))
+        vec("steps_taken", 1, lambda c: self._decoded.Eval(c)[3])
+        vec("short_step_allowed", 1, lambda c: float(self._decoded.Eval(c)[3] == 0))
         vec("time_to_step", 1, self._time_to_step, {self.xd_ticket(), self.time_ticket()})
         # These read the feet but never the ICP, which is computed from them downstream.
         feet_and_state = {self.xd_ticket(), self._feet.ticket()}
@@ -394,8 +403,13 @@ class StateMachine(LeafSystem):
                 allocate=lambda: AbstractValue.Make(None),
                 calc=lambda c, v: v.set_value(_support_of(self._state(c), self._feet.Eval(c)))),
             feet_and_state)
+        # desired_icp once per tick for its port and, in the transfer, the update's target.
+        self._desired = self.DeclareCacheEntry(
+            "desired_icp", ValueProducer(allocate=lambda: AbstractValue.Make(None),
+                                         calc=lambda c, v: v.set_value(self._desired_icp(c))),
+            feet_and_state)
         self.DeclareVectorOutputPort("desired_icp", 2, lambda c, o: o.SetFromVector(
-            self._desired_icp(c)), prerequisites_of_calc=feet_and_state)
+            self._desired.Eval(c)), prerequisites_of_calc={self._desired.ticket()})
         self.DeclareAbstractOutputPort("support_polygon", lambda: AbstractValue.Make(Polygon()),
                                        lambda c, o: o.set_value(self._support.Eval(c)),
                                        prerequisites_of_calc={self._support.ticket()})
@@ -406,28 +420,27 @@ class StateMachine(LeafSystem):
                                      prerequisites_of_calc=feet_and_state)
 
     def _decode(self, context, value):
-        x = MachineState(context.get_discrete_state(self._xd).value().copy())
-        value.set_value((x, ControllerState(int(round(x.state)))))
+        # Everything the outputs and the update read of the state, once per update: when it
+        # was entered, the enum, the BalanceMemory (read-only: balance_transition copies it)
+        # and the steps taken [-] as the state's number, from one tolist() of the state (the
+        # named view's numbers, as Python floats).
+        s, entered, settled_since, step_start, steps_taken, second = (
+            context.get_discrete_state(self._xd).value().tolist())
+        memory = BalanceMemory(settled_since, step_start, int(steps_taken),
+                               None if second < 0 else Side(int(round(second))))
+        value.set_value((entered, ControllerState(int(round(s))), memory, steps_taken))
 
     def _desired_icp(self, context) -> np.ndarray:
-        state, feet = self._state(context), self._feet.Eval(context)
+        state, feet = self._decoded.Eval(context)[1], self._feet.Eval(context)
         if feet.corners is None or state.support_side is not None:
             return _desired_icp_of(state, feet)
         return _desired_icp_of(state, feet, self._support.Eval(context))
 
-    def _x(self, context) -> MachineState:
-        return self._decoded.Eval(context)[0]
-
     def _state(self, context) -> ControllerState:
         return self._decoded.Eval(context)[1]
 
-    def _memory(self, context) -> BalanceMemory:
-        x = self._x(context)
-        second = None if x.second_step_stance < 0 else Side(int(round(x.second_step_stance)))
-        return BalanceMemory(x.settled_since, x.step_start, int(x.steps_taken), second)
-
     def _time_to_step(self, context) -> float:
-        step_start = self._x(context).step_start
+        step_start = self._decoded.Eval(context)[2].step_start
         if math.isnan(step_start):
             return self._params.min_swing_time
         return max(0.0, step_start + self._params.min_swing_time - context.get_time())
@@ -441,12 +454,17 @@ class StateMachine(LeafSystem):
     def _stance_reference(self, context, output):
         feet = self._feet.Eval(context)
         side = self._state(context).support_side
-        ref = feet.reference[:, :2].mean(axis=0) if side is None else feet.reference[side, :2]
-        output.SetFromVector(ref)
+        if side is None:
+            # The mean of the two reference points, (a + b) / 2 on floats: numpy's mean of
+            # two (one add, one divide).
+            (x0, y0, _), (x1, y1, _) = feet.reference.tolist()
+            output.SetFromVector(((x0 + x1) / 2.0, (y0 + y1) / 2.0))
+        else:
+            output.SetFromVector(feet.reference[side, :2])
 
     def _update(self, context, discrete_state):
-        x = self._x(context)
-        state, t = self._state(context), context.get_time()
+        entered, state, memory, _ = self._decoded.Eval(context)
+        t = context.get_time()
         feet = self._feet.Eval(context)
         swing_height, lift = math.inf, -math.inf
         if state.single_support:
@@ -460,14 +478,13 @@ class StateMachine(LeafSystem):
             c, width = self._capturability, self._allowable_width
             choose = lambda: stance_for_capture(feet.polygons, feet.reference, feet.rotation, icp,  # noqa: E731
                                                 width, self._params.min_swing_time, c)
-        nxt, memory = balance_transition(state, t - x.entered, t, icp, feet.polygons,
-                                         self._memory(context), self._params, swing_height,
-                                         self._done.Eval(context)[0] > 0.5, short, choose, feet, lift)
-        out = MachineState(np.array([float(nxt), t if nxt != state else x.entered, memory.settled_since,
-                                     memory.step_start, float(memory.steps_taken),
-                                     -1.0 if memory.second_step_stance is None
-                                     else float(memory.second_step_stance)]))
-        discrete_state.set_value(self._xd, out[:])
-        if (nxt != state or math.isnan(memory.step_start) != math.isnan(x.step_start)):
-            for name, value in _derived_outputs(nxt, memory).items():
+        nxt, m = balance_transition(state, t - entered, t, icp, feet.polygons, memory, self._params,
+                                    swing_height, self._done.Eval(context)[0] > 0.5, short, choose, feet, lift,
+                                    lambda: self._desired.Eval(context))
+        # The MachineState's fields in order.
+        discrete_state.set_value(self._xd, np.array([
+            float(nxt), t if nxt != state else entered, m.settled_since, m.step_start, float(m.steps_taken),
+            -1.0 if m.second_step_stance is None else float(m.second_step_stance)]))
+        if (nxt != state or math.isnan(m.step_start) != math.isnan(memory.step_start)):
+            for name, value in _derived_outputs(nxt, m).items():
                 discrete_state.set_value(self._derived[name], value)
