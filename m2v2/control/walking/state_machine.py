@@ -175,8 +175,12 @@ def foot_frame_x(feet: FeetState, side: Side, point: np.ndarray) -> float:
 def toe_point(feet: FeetState, side: Side, ahead: float, inside: float) -> np.ndarray:
     """The point `ahead` [m] along and `inside` [m] toward the other foot of `side`'s contact
     reference point (2,) [m]."""
-    R = feet.rotation[side]
-    return feet.reference[side, :2] + ahead * R[:2, 0] - side.sign * inside * R[:2, 1]
+    # ref + ahead * R[:2, 0] - side.sign * inside * R[:2, 1], elementwise: the same operations
+    # in the same order on floats.
+    (c0x, c1x, _), (c0y, c1y, _), _ = feet.rotation[side].tolist()
+    rx, ry = feet.reference[side, :2].tolist()
+    k = side.sign * inside
+    return np.array([rx + ahead * c0x - k * c1x, ry + ahead * c0y - k * c1y])
 
 
 @dataclass
@@ -664,7 +668,12 @@ class WalkingStateMachine(LeafSystem):
     def _stance_reference(self, context) -> np.ndarray:
         feet = self._feet.Eval(context)
         state, side, single = self._support(context)
-        return feet.reference[:, :2].mean(axis=0) if not single else feet.reference[side, :2]
+        if single:
+            return feet.reference[side, :2]
+        # The mean of the two reference points, (a + b) / 2 on floats: numpy's mean of two
+        # (one add, one divide).
+        (x0, y0, _), (x1, y1, _) = feet.reference.tolist()
+        return np.array([(x0 + x1) / 2.0, (y0 + y1) / 2.0])
 
     def _pelvis_rpy(self, context) -> np.ndarray:
         state, side, single = self._support(context)
