@@ -700,7 +700,7 @@ class WalkingStateMachine(LeafSystem):
         nxt, m = walking_transition(state, t - entered, t, self._icp.Eval(context), feet,
                                     memory, self._params, float(speed), swing_height,
                                     self._done.Eval(context)[0] > 0.5, moved, lambda: self._hull.Eval(context))
-        # The WalkingMachineState's fields in order (the named view only reorders nothing).
+        # The WalkingMachineState, field by field in its order.
         discrete_state.set_value(self._xd, np.array([
             float(nxt), t if nxt != state else entered, m.pre_swing_since, m.swing_since, float(m.closing),
             float(m.steps_taken), float(m.recovery), float(m.holding), m.outside_since, float(m.waited)]))
