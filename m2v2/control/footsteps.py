@@ -9,7 +9,7 @@ import shapely
 from shapely.geometry import Point, Polygon
 from shapely.geometry.base import BaseGeometry
 
-from m2v2.capturability.geometry import unbounded_ground
+from m2v2.capturability.geometry import MAX_LENGTH, MIN_LENGTH, unbounded_ground
 from m2v2.model import Side, contact_reference_point_in_foot
 
 #: A point this many margins from the region's boundary is inside the region shrunk by
@@ -171,6 +171,15 @@ def allowable_cop_regions(reference: np.ndarray, rotation: np.ndarray, stance: S
     no-cross-over region `width` [m] to the swing side of the stance foot, in its heading.
     reference (2, 3) [m] and rotation (2, 3, 3) are FeetState's."""
     if stance is None:
+        # The state machines ask every tick: the mean of the two reference points as
+        # (a + b) / 2 on floats (numpy's mean of two: one add, one divide) and unbounded_ground's
+        # box, whose checks and snapping to 0 below MIN_LENGTH are left to it whenever they
+        # could apply: the same polygon to the bit.
+        (x0, y0, _), (x1, y1, _) = reference.tolist()
+        cx, cy = (x0 + x1) / 2.0, (y0 + y1) / 2.0
+        if (type(size) is float and 0.0 < size <= MAX_LENGTH and MIN_LENGTH <= abs(cx) <= MAX_LENGTH
+                and MIN_LENGTH <= abs(cy) <= MAX_LENGTH):
+            return [shapely.box(cx - size, cy - size, cx + size, cy + size)]
         return unbounded_ground(reference[:, :2].mean(axis=0), size)
     R = rotation[stance]
     yaw = math.atan2(R[1, 0], R[0, 0])

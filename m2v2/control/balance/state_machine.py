@@ -15,17 +15,15 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
-import shapely
 from pydrake.common.containers import namedview
 from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import LeafSystem, ValueProducer
 from shapely.geometry import Point, Polygon
 
 from m2v2 import params as check
-from m2v2.capturability.geometry import MAX_LENGTH, MIN_LENGTH, unbounded_ground
 from m2v2.control import planar
 from m2v2.control.balance.step_choice import StepCapturability, stance_for_capture
-from m2v2.control.footsteps import _z_rotation
+from m2v2.control.footsteps import allowable_cop_regions
 from m2v2.control.gait import ControllerState, SwingMode, single_support_state, terminal_state, transfer_state
 from m2v2.control.support_geometry import FeetState, support_polygon
 from m2v2.model import Side
@@ -133,43 +131,6 @@ def _desired_icp_of(state: ControllerState, feet: FeetState, support: Polygon | 
     if side is not None:
         return np.array(feet.centroid(side))
     return np.array((support if support is not None else _support_of(state, feet)).centroid.coords[0])
-
-
-_NAN_ALLOWED = np.intc(0)                  # shapely.HandleNaN.allow, linearrings' default
-_NO_HOLES = np.empty((0,), dtype=object)   # what shapely.polygons passes for one shell
-#: no_cross_over_region's corner arrays in the stance frame, by (size, width, swing sign):
-#: the same numbers every tick.
-_CORNERS: dict[tuple[float, float, int], np.ndarray] = {}
-
-
-def fast_allowable_cop_regions(reference: np.ndarray, rotation: np.ndarray, stance: Side | None, width: float,
-                               size: float) -> list[Polygon]:
-    """footsteps.allowable_cop_regions, the same polygons to the bit, at a fraction of the
-    cost (the state machines ask every tick): on one foot the same corners, the same numpy
-    product with the same rotation and the same GEOS calls as no_cross_over_region, without
-    shapely.polygons' argument dispatch; in double support the mean of the two reference
-    points as (a + b) / 2 on floats (numpy's mean of two: one add, one divide) and the same
-    shapely.box as unbounded_ground, whose checks and snapping to 0 below MIN_LENGTH are
-    left to it whenever they could apply."""
-    if stance is None:
-        (x0, y0, _), (x1, y1, _) = reference.tolist()
-        cx, cy = (x0 + x1) / 2.0, (y0 + y1) / 2.0
-        if (type(size) is float and 0.0 < size <= MAX_LENGTH and MIN_LENGTH <= abs(cx) <= MAX_LENGTH
-                and MIN_LENGTH <= abs(cy) <= MAX_LENGTH):
-            return [shapely.box(cx - size, cy - size, cx + size, cy + size)]
-        return unbounded_ground(reference[:, :2].mean(axis=0), size)
-    R = rotation[stance]
-    yaw = math.atan2(R[1, 0], R[0, 0])
-    sign = stance.other.sign
-    key = (size, width, sign)
-    corners = _CORNERS.get(key)
-    if corners is None:
-        if len(_CORNERS) >= 16:
-            _CORNERS.clear()
-        lo, hi = (width, size) if sign > 0 else (-size, -width)
-        corners = _CORNERS[key] = np.array([[-size, lo], [size, lo], [size, hi], [-size, hi]])
-    ring = reference[stance, :2] + corners @ _z_rotation(yaw)[:2, :2].T
-    return [shapely.lib.polygons(shapely.lib.linearrings(ring, _NAN_ALLOWED), _NO_HOLES)]
 
 
 def _distance_to_convex(V: planar.Vertices, x: float, y: float) -> float:
@@ -447,9 +408,9 @@ class StateMachine(LeafSystem):
 
     def _allowable(self, context) -> list[Polygon]:
         state, feet = self._state(context), self._feet.Eval(context)
-        return fast_allowable_cop_regions(feet.reference, feet.rotation,
-                                          state.support_side if state.single_support else None,
-                                          self._allowable_width, self._size)
+        return allowable_cop_regions(feet.reference, feet.rotation,
+                                     state.support_side if state.single_support else None,
+                                     self._allowable_width, self._size)
 
     def _stance_reference(self, context, output):
         feet = self._feet.Eval(context)

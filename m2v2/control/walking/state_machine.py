@@ -34,8 +34,7 @@ from shapely.geometry import Point, Polygon
 from m2v2 import params as check
 from m2v2.angles import wrap_angle
 from m2v2.capturability.geometry import unbounded_ground
-from m2v2.control.balance.state_machine import fast_allowable_cop_regions
-from m2v2.control.footsteps import no_cross_over_region, reference_offset
+from m2v2.control.footsteps import allowable_cop_regions, no_cross_over_region, reference_offset
 from m2v2.control.gait import ControllerState, SwingMode, single_support_state, terminal_state, transfer_state
 from m2v2.control.stones import StoneRegions, allowable_on_stones, footholds_for_step, support_on_stones
 from m2v2.control.support_geometry import FeetState, support_polygon
@@ -636,8 +635,8 @@ class WalkingStateMachine(LeafSystem):
         feet = self._feet.Eval(context)
         stance = side if single else None
         if self._stones is None:
-            return fast_allowable_cop_regions(feet.reference, feet.rotation, stance, self._params.min_step_width,
-                                              self._size)
+            return allowable_cop_regions(feet.reference, feet.rotation, stance, self._params.min_step_width,
+                                         self._size)
         return self._allowable_on_stones(context, feet, stance, footholds)
 
     def _allowable_on_stones(self, context, feet: FeetState, stance: Side | None, footholds: bool) -> list[Polygon]:

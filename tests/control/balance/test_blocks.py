@@ -472,14 +472,16 @@ def test_a_step_that_meets_the_ground_in_mid_swing_has_landed(plant, x0):
                               swing_sole_height=0.005)[0] == state
 
 
-def test_fast_allowable_regions_equal_allowable_cop_regions_to_the_bit():
-    # The state machines' per-tick regions are footsteps.allowable_cop_regions' polygons,
-    # vertex for vertex, in double support (near the origin too, where unbounded_ground
-    # snaps tiny coordinates) and on either foot at any heading.
+
+def test_allowable_cop_regions_in_double_support_are_unbounded_grounds_box_to_the_bit():
+    # The state machines' per-tick regions in double support are unbounded_ground's box about
+    # the feet's mean reference point, vertex for vertex (near the origin too, where
+    # unbounded_ground snaps tiny coordinates); on one foot they are no_cross_over_region's, whose
+    # own test holds it to its plain form.
     import shapely
     from pydrake.math import RollPitchYaw, RotationMatrix
 
-    from m2v2.control.balance.state_machine import fast_allowable_cop_regions
+    from m2v2.capturability.geometry import unbounded_ground
     from m2v2.control.footsteps import allowable_cop_regions
 
     rng = np.random.default_rng(3)
@@ -489,8 +491,7 @@ def test_fast_allowable_regions_equal_allowable_cop_regions_to_the_bit():
             reference[:, :2] = [[1e-120, 0.0], [-1e-120, 0.0]]
         rotation = np.array([RotationMatrix(RollPitchYaw(*rng.uniform(-0.2, 0.2, 2), rng.uniform(-4.0, 4.0))).matrix()
                              for _ in range(2)])
-        for stance in (None, Side.LEFT, Side.RIGHT):
-            for width, size in ((0.15, 1.0), (0.13, 0.5), (0.0, 2.0)):
-                a = allowable_cop_regions(reference, rotation, stance, width, size)
-                b = fast_allowable_cop_regions(reference, rotation, stance, width, size)
-                assert [shapely.to_wkb(p) for p in a] == [shapely.to_wkb(p) for p in b]
+        for width, size in ((0.15, 1.0), (0.13, 0.5), (0.0, 2.0)):
+            a = allowable_cop_regions(reference, rotation, None, width, size)
+            b = unbounded_ground(reference[:, :2].mean(axis=0), size)
+            assert [shapely.to_wkb(p) for p in a] == [shapely.to_wkb(p) for p in b]
