@@ -116,18 +116,23 @@ def _facing_run(V: list[Point2], p: Point2, tol: float) -> list[Point2]:
     px, py = p
     # Clockwise polygon: the outside of edge i is on its left; p sees the edge if p is there
     # by more than tol (the cross product is |edge| times p's distance from the edge's line).
+    hypot = math.hypot
     facing = []
     for i in range(n):
         (x0, y0), (x1, y1) = V[i], V[i + 1 - n]
         ex, ey = x1 - x0, y1 - y0
-        facing.append(ex * (py - y0) - ey * (px - x0) > tol * math.hypot(ex, ey))
-    if not any(facing):
+        facing.append(ex * (py - y0) - ey * (px - x0) > tol * hypot(ex, ey))
+    count = facing.count(True)
+    if count == 0:
         return []
-    if all(facing):  # impossible for a convex polygon: its edge normals span the plane
+    if count == n:  # impossible for a convex polygon: its edge normals span the plane
         raise ValueError("S: degenerate support polygon (every edge faces the ICP)")
-    # The facing edges form one cyclic run; it starts where facing switches on.
-    start = next(i for i in range(n) if facing[i] and not facing[i - 1])
-    return [V[(start + k) % n] for k in range(sum(facing) + 1)]
+    # The facing edges form one cyclic run; it starts where facing switches on (there is
+    # such an edge, as some but not all face p).
+    start = 0
+    while not (facing[start] and not facing[start - 1]):
+        start += 1
+    return [V[(start + k) % n] for k in range(count + 1)]
 
 
 def visible_vertices(S: Polygon, p: np.ndarray) -> np.ndarray:
@@ -371,13 +376,8 @@ def _near(pieces: list[_Piece], center: Point2, radius: float) -> list[_Piece]:
         if x0 >= lo_x - tol and x1 <= hi_x + tol and y0 >= lo_y - tol and y1 <= hi_y + tol:
             out.append(a)
         elif a.V is not None:  # clip to the window's four sides, clockwise (keep the right)
-            W = a.V
-            for r0, r1 in (((lo_x, lo_y), (lo_x, hi_y)), ((lo_x, hi_y), (hi_x, hi_y)),
-                           ((hi_x, hi_y), (hi_x, lo_y)), ((hi_x, lo_y), (lo_x, lo_y))):
-                W = clip_list_right_of(W, r0, r1)
-                if len(W) < 3:
-                    break
-            else:
+            W = _clip_to_window(a.V, lo_x, lo_y, hi_x, hi_y)
+            if len(W) >= 3:
                 W = _drop_near_duplicates(W, length_tolerance(W))
                 if len(W) >= 3 and _twice_area(W) < 0:
                     out.append(_Piece(None, W))
@@ -385,6 +385,56 @@ def _near(pieces: list[_Piece], center: Point2, radius: float) -> list[_Piece]:
             box = Polygon([(lo_x, lo_y), (hi_x, lo_y), (hi_x, hi_y), (lo_x, hi_y)])
             out += [_piece_of(q) for q in polygons_of(a.polygon().intersection(box))]
     return out
+
+
+def _clip_to_window(V: list[Point2], lo_x: float, lo_y: float, hi_x: float, hi_y: float) -> list[Point2]:
+    """clip_list_right_of(V, r0, r1) by the window's four sides in turn, clockwise from its
+    left one ((lo_x, lo_y) -> (lo_x, hi_y), then top, right, bottom), stopping at fewer than
+    3 vertices (then the result is dropped). The same operations in one loop: along an
+    axis-parallel side one of clip_list_right_of's two products is a zero times a finite
+    difference, and (+-0) - a is -a and a - (+-0) is a to the bit, so each side's s is the
+    other product alone (its sign flipped where it was subtracted; a zero's sign never
+    matters, as zeros only meet comparisons). lo_y - hi_y is -(hi_y - lo_y) exactly."""
+    w, h = hi_x - lo_x, hi_y - lo_y
+    if w == 0.0 or h == 0.0:  # a degenerate side: clip_list_right_of's own checks
+        W = V
+        for r0, r1 in (((lo_x, lo_y), (lo_x, hi_y)), ((lo_x, hi_y), (hi_x, hi_y)),
+                       ((hi_x, hi_y), (hi_x, lo_y)), ((hi_x, lo_y), (lo_x, lo_y))):
+            W = clip_list_right_of(W, r0, r1)
+            if len(W) < 3:
+                return W
+        return W
+    mh, mw = -h, -w
+    W = V
+    for side in range(4):
+        if side == 0:    # dx = 0, dy = h: s = 0 (y - lo_y) - h (x - lo_x)
+            s = [mh * (x - lo_x) for x, _ in W]
+        elif side == 1:  # dx = w, dy = 0: s = w (y - hi_y) - 0 (x - lo_x)
+            s = [w * (y - hi_y) for _, y in W]
+        elif side == 2:  # dx = 0, dy = lo_y - hi_y: s = 0 (y - hi_y) - (lo_y - hi_y)(x - hi_x)
+            s = [h * (x - hi_x) for x, _ in W]
+        else:            # dx = lo_x - hi_x, dy = 0: s = (lo_x - hi_x)(y - lo_y) - 0 (x - hi_x)
+            s = [mw * (y - lo_y) for _, y in W]
+        if max(s) <= 0:
+            continue
+        if min(s) > 0:
+            return []
+        out = []
+        append = out.append
+        n = len(W)
+        for i in range(n):
+            j = i + 1 if i + 1 < n else 0
+            si, sj = s[i], s[j]
+            if si <= 0:
+                append(W[i])
+            if (si < 0 < sj) or (sj < 0 < si):
+                t = si / (si - sj)
+                (xi, yi), (xj, yj) = W[i], W[j]
+                append((xi + t * (xj - xi), yi + t * (yj - yi)))
+        W = out
+        if len(W) < 3:
+            return W
+    return W
 
 
 # ----------------------------------------------------------------------------------------
@@ -438,7 +488,8 @@ def _offset(V: list[Point2], r: float, quad_segs: int, c: Point2, l: float) -> l
         # GEOS joins offsets closer than 1e-3 r with a single point.
         if theta > 1e-3:
             if dx * dx + dy * dy <= far2:
-                segs = max(1, int(theta / quantum + 0.5))
+                # max(1, round(...)) pieces; one piece adds no point, so only > 1 matters.
+                segs = int(theta / quantum + 0.5)
                 if segs > 1:
                     # Equal steps clockwise from the previous normal: rotate by -theta/segs.
                     cs, sn = math.cos(theta / segs), math.sin(theta / segs)
@@ -495,7 +546,10 @@ def _clip_to_disk(P: list[Point2], c: Point2, l: float, sides: int) -> list[Poin
             # Both outside: nothing to do if the segment misses the circle through the
             # polygon's vertices.
             dd = dx * dx + dy * dy
-            t = 0.0 if dd == 0.0 else min(1.0, max(0.0, -(ax * dx + ay * dy) / dd))
+            # min(1, max(0, u)) by comparisons (what min and max do, without the calls).
+            t = 0.0 if dd == 0.0 else -(ax * dx + ay * dy) / dd
+            t = t if t > 0.0 else 0.0
+            t = t if t < 1.0 else 1.0
             mx, my = ax + t * dx, ay + t * dy
             if mx * mx + my * my >= l2:
                 continue
@@ -618,6 +672,18 @@ def _as_region(parts: list[Polygon]) -> BaseGeometry:
     return polys[0] if len(polys) == 1 else (MultiPolygon(polys) if polys else Polygon())
 
 
+# shapely.polygons(coords) of one ring is these two calls of its compiled core (ring closed
+# with its first vertex, NaN allowed, no holes); its Python layers (argument shims, dtype
+# tests, the empty holes array) cost more than GEOS's work on a few dozen vertices.
+_NAN_ALLOWED = np.intc(shapely.creation.HandleNaN.allow)
+_NO_HOLES = np.empty((0,), dtype=object)
+
+
+def _polygon_of(R: list[Point2]) -> Polygon:
+    """shapely.polygons(np.array(R)): the same GEOS polygon, its vertices R as given."""
+    return shapely.lib.polygons(shapely.lib.linearrings(np.array(R), _NAN_ALLOWED), _NO_HOLES)
+
+
 class _Region:
     """The capture region as the fast path leaves it: its convex parts as clockwise vertex
     lists (overlapping when there are several), the shapely geometry built on first use.
@@ -631,7 +697,7 @@ class _Region:
 
     def geometry(self) -> BaseGeometry:
         if self._geometry is None:
-            self._geometry = _as_region([shapely.polygons(np.array(R)) for R in self.parts])
+            self._geometry = _as_region([_polygon_of(R) for R in self.parts])
         return self._geometry
 
     def area(self) -> float:
@@ -640,15 +706,19 @@ class _Region:
         return self._area
 
     def vertex_record(self, max_vertices: int) -> np.ndarray:
-        """vertices_vector(self.geometry(), max_vertices), without building the geometry for
+        """vertices_vector(self.geometry(), max_vertices), without reading the geometry for
         a single part of positive area (the usual case; logged every sample): shapely keeps
         a ring's vertices as given and closes it with the first, so the record is the part's
-        vertices, then the first again, to the bit."""
-        if self._geometry is not None or self._area is None or not self._area > 0 or len(self.parts) != 1:
+        vertices, then the first again, to the bit. If the geometry was built (a reader of
+        the region port came first), it is that part's polygon unless _as_region dropped it
+        as empty (then it is Polygon() and the record is read from it)."""
+        parts, geometry = self.parts, self._geometry
+        if (parts is None or len(parts) != 1 or self._area is None or not self._area > 0
+                or (geometry is not None and geometry.is_empty)):
             return vertices_vector(self.geometry(), max_vertices)
-        ring = self.parts[0][:max_vertices]
+        ring = parts[0][:max_vertices]
         if len(ring) < max_vertices:
-            ring = [*ring, self.parts[0][0]]
+            ring = [*ring, parts[0][0]]
         out = np.full(1 + 2 * max_vertices, np.nan)
         out[0] = len(ring)
         out[1:1 + 2 * len(ring)] = [v for point in ring for v in point]
