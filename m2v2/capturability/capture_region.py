@@ -387,6 +387,19 @@ def _near(pieces: list[_Piece], center: Point2, radius: float) -> list[_Piece]:
     return out
 
 
+def _clip_to_window_sides(V: list[Point2], lo_x: float, lo_y: float, hi_x: float, hi_y: float) -> list[Point2]:
+    """Clockwise V clipped to the window, as four clip_list_right_of calls (its left, top,
+    right and bottom sides, clockwise: the right of each is kept); what _clip_to_window
+    computes, which a test holds to this."""
+    W = V
+    for r0, r1 in (((lo_x, lo_y), (lo_x, hi_y)), ((lo_x, hi_y), (hi_x, hi_y)),
+                   ((hi_x, hi_y), (hi_x, lo_y)), ((hi_x, lo_y), (lo_x, lo_y))):
+        W = clip_list_right_of(W, r0, r1)
+        if len(W) < 3:
+            return W
+    return W
+
+
 def _clip_to_window(V: list[Point2], lo_x: float, lo_y: float, hi_x: float, hi_y: float) -> list[Point2]:
     """clip_list_right_of(V, r0, r1) by the window's four sides in turn, clockwise from its
     left one ((lo_x, lo_y) -> (lo_x, hi_y), then top, right, bottom), stopping at fewer than
@@ -397,13 +410,7 @@ def _clip_to_window(V: list[Point2], lo_x: float, lo_y: float, hi_x: float, hi_y
     matters, as zeros only meet comparisons). lo_y - hi_y is -(hi_y - lo_y) exactly."""
     w, h = hi_x - lo_x, hi_y - lo_y
     if w == 0.0 or h == 0.0:  # a degenerate side: clip_list_right_of's own checks
-        W = V
-        for r0, r1 in (((lo_x, lo_y), (lo_x, hi_y)), ((lo_x, hi_y), (hi_x, hi_y)),
-                       ((hi_x, hi_y), (hi_x, lo_y)), ((hi_x, lo_y), (lo_x, lo_y))):
-            W = clip_list_right_of(W, r0, r1)
-            if len(W) < 3:
-                return W
-        return W
+        return _clip_to_window_sides(V, lo_x, lo_y, hi_x, hi_y)
     mh, mw = -h, -w
     W = V
     for side in range(4):

@@ -42,10 +42,15 @@ def convex_hull(points: Sequence[Point2]) -> Vertices:
         return list(P)
 
     def half(seq):
+        # The chain's last two points unpacked into locals (the stance controller's hull is
+        # per tick); the same cross product and test as on the indexed points.
         out: Vertices = []
         for p in seq:
-            while len(out) >= 2 and ((out[-1][0] - out[-2][0]) * (p[1] - out[-2][1])
-                                     - (out[-1][1] - out[-2][1]) * (p[0] - out[-2][0])) <= 0:
+            px, py = p
+            while len(out) >= 2:
+                (x2, y2), (x1, y1) = out[-2], out[-1]
+                if not (x1 - x2) * (py - y2) - (y1 - y2) * (px - x2) <= 0:
+                    break
                 out.pop()
             out.append(p)
         return out

@@ -196,28 +196,6 @@ def icp_control_outside(icp: np.ndarray, guide_from: np.ndarray, guide_to: np.nd
     return np.array(min(ends, key=lambda p: (p[0] - ix) ** 2 + (p[1] - iy) ** 2))
 
 
-def _convex_hull(points: list[Point2]) -> Vertices:
-    """planar.convex_hull(points), the same list: the same monotone chain and cross products,
-    with the chain's last two points kept in locals (the stance controller's per-tick hull)."""
-    P = sorted(set(points))
-    if len(P) <= 2:
-        return list(P)
-
-    def half(seq):
-        out: Vertices = []
-        for p in seq:
-            px, py = p
-            while len(out) >= 2:
-                (x2, y2), (x1, y1) = out[-2], out[-1]
-                if not (x1 - x2) * (py - y2) - (y1 - y2) * (px - x2) <= 0:
-                    break
-                out.pop()
-            out.append(p)
-        return out
-    lower, upper = half(P), half(reversed(P))
-    return lower[:-1] + upper[:-1]
-
-
 # ------------------------------------------------------------ 4.5.4 virtual toe points
 @dataclass
 class VirtualToePoints:
@@ -830,7 +808,7 @@ class StanceController(LeafSystem):
             soles = [feet.vertices(side) for side in _SIDES]
         else:   # feet.vertices(side) of both feet from one read of the corners
             soles = [list(map(tuple, corners)) for corners in feet.corners.tolist()]
-        support = soles[legs[0]] if single else _convex_hull(soles[0] + soles[1])
+        support = soles[legs[0]] if single else planar.convex_hull(soles[0] + soles[1])
         # The CoP is kept off the very edge in both modes (the paper's note): at the edge the
         # foot tips onto it, and leg kinematics then loses the pelvis.
         shrunk = planar.shrink(support, p.polygon_shrink) or support

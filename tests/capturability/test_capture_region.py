@@ -15,6 +15,7 @@ from m2v2.capturability.capture_region import (
     CaptureRegionCalculator,
     CaptureRegionParams,
     _clip_to_window,
+    _clip_to_window_sides,
     _polygon_of,
     bound,
     capturability_margin,
@@ -26,7 +27,7 @@ from m2v2.capturability.capture_region import (
     vertices_vector,
     visible_vertices,
 )
-from m2v2.capturability.geometry import PolygonError, as_polygon, clip_list_right_of, disk, max_distance_to_boundary
+from m2v2.capturability.geometry import PolygonError, as_polygon, disk, max_distance_to_boundary
 
 UNIT_SQUARE = Polygon([(0, 0), (0, 1), (1, 1), (1, 0)])  # clockwise
 BIG = [box(-10, -10, 10, 10)]
@@ -522,17 +523,6 @@ def test_hot_loops_equal_their_plain_index_loops_to_the_bit():
         assert repr(cr._twice_area(V)) == repr(twice_area(V))
 
 
-def _four_clips(V, lo_x, lo_y, hi_x, hi_y):
-    """The window clip as four clip_list_right_of calls (what _clip_to_window stands for)."""
-    W = V
-    for r0, r1 in (((lo_x, lo_y), (lo_x, hi_y)), ((lo_x, hi_y), (hi_x, hi_y)),
-                   ((hi_x, hi_y), (hi_x, lo_y)), ((hi_x, lo_y), (lo_x, lo_y))):
-        W = clip_list_right_of(W, r0, r1)
-        if len(W) < 3:
-            return W
-    return W
-
-
 def test_window_clip_equals_four_half_plane_clips_to_the_bit():
     """_clip_to_window drops the zero products of the axis-parallel sides: the same vertices,
     to the bit, as clip_list_right_of side by side, on random convex polygons and windows
@@ -550,7 +540,7 @@ def test_window_clip_equals_four_half_plane_clips_to_the_bit():
         if k % 5 == 0:   # a vertex exactly on a side, or at a corner
             i = int(rng.integers(n))
             V[i] = (lo_x if k % 2 else V[i][0], hi_y if k % 10 == 0 else V[i][1])
-        assert _clip_to_window(V, lo_x, lo_y, hi_x, hi_y) == _four_clips(V, lo_x, lo_y, hi_x, hi_y)
+        assert _clip_to_window(V, lo_x, lo_y, hi_x, hi_y) == _clip_to_window_sides(V, lo_x, lo_y, hi_x, hi_y)
     square = [(0.0, 0.0), (0.0, 1.0), (1.0, 1.0), (1.0, 0.0)]
     with pytest.raises(ValueError, match="r1"):
         _clip_to_window(square, 0.5, 0.0, 0.5, 1.0)

@@ -509,11 +509,10 @@ def _connecting_edges_by_covers(V0, V1, hull):
 
 
 @given(_two_soles())
-def test_the_controllers_hull_and_connecting_edges_equal_planars_to_the_bit(soles):
-    """The stance controller's own hull and connecting edges (written for its tick) return
-    exactly what planar.convex_hull and the covers test return."""
-    from m2v2.control.stance_controller import _connecting_edges, _convex_hull
+def test_the_controllers_connecting_edges_equal_the_covers_test_to_the_bit(soles):
+    """The stance controller's connecting edges (written for its tick) are exactly those the
+    covers test per hull vertex gives."""
+    from m2v2.control.stance_controller import _connecting_edges
     V0, V1 = soles
-    hull = _convex_hull(V0 + V1)
-    assert hull == planar.convex_hull(V0 + V1)
+    hull = planar.convex_hull(V0 + V1)
     assert _connecting_edges(V0, V1, hull) == _connecting_edges_by_covers(V0, V1, hull)
