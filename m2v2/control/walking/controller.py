@@ -117,7 +117,8 @@ def build_walking_controller(plant: MultibodyPlant, period: float, posture: Post
         WalkingStateMachine(period, params.walking, swing_acceleration=recovery_acceleration(params), stones=stones),
         WalkingFootstepCalculator(period, params.footstep, params.walking.min_step_width,
                                   omega0_of(with_model_z0(params.capture_region, plant, posture).z0),
-                                  stones=stones, swing_acceleration=recovery_acceleration(params)),
+                                  stones=stones, swing_acceleration=recovery_acceleration(params),
+                                  cop_inset=params.stance.polygon_shrink),
         params.stance, params.swing,
         params.capture_region)
     b, machine, footstep = blocks.builder, blocks.machine, blocks.footstep

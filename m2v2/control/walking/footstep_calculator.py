@@ -80,7 +80,16 @@ class WalkingStepParams:
     instead: the sole is 0.11 m wide, so 0.12 m leaves 1 cm between the soles. Without it the
     step went to the nearest foothold left, the stone the swing foot had come from, behind
     the stance foot (course 103: a fall, BUILD_NOTES.md "Stepping stones"). At or above
-    min_step_width: off."""
+    min_step_width: off.
+    max_landing_lead [m]: an unmoved step's contact reference point is kept no more than this
+    ahead, along the stance foot's heading, of the farthest the ICP can get by the landing
+    (landing_lead_limit: the CoP on the stance sole's heel line, cop_inset inside it, for the
+    capture region's time to step); a longer step is shortened to it, never to behind the
+    stance foot. The capture region holds every ICP from the soonest landing on, so after a
+    backward push it kept the undisturbed step, which landed on its own time 0.35 m ahead of
+    the ICP, and the loading lifted the rear foot with the ICP behind the new heel
+    (BUILD_NOTES.md, "A step the landing can reach"). Undisturbed and in the paper's pushed
+    run the lead is at most +0.04 m. 0: off (the paper's)."""
 
     step_time_gain: float = 0.85
     max_step_length: float = 0.40
@@ -98,6 +107,7 @@ class WalkingStepParams:
     max_travel_after_recovery: float = 0.0
     disturbance_time: float = 0.03
     stone_step_width: float = 0.12
+    max_landing_lead: float = 0.0
 
     def validate(self, where: str = "footstep") -> None:
         """Raises ValueError naming the bad field by its YAML path."""
@@ -118,6 +128,7 @@ class WalkingStepParams:
         check.nonnegative(where, "max_travel_after_recovery", self.max_travel_after_recovery)
         check.nonnegative(where, "disturbance_time", self.disturbance_time)
         check.nonnegative(where, "stone_step_width", self.stone_step_width)
+        check.nonnegative(where, "max_landing_lead", self.max_landing_lead)
 
 
 def walking_step(stance_reference: np.ndarray, stance_yaw: float, swing_side: Side, speed: float,
@@ -281,6 +292,31 @@ def step_was_moved(initial_reference: np.ndarray, adjusted_reference: np.ndarray
     return math.hypot(float(d[0]), float(d[1])) > threshold
 
 
+def landing_lead_limit(step_reference: np.ndarray, icp: np.ndarray, sole_corners, stance_reference: np.ndarray,
+                       stance_yaw: float, omega0: float, time_to_step: float, cop_inset: float,
+                       max_lead: float) -> np.ndarray:
+    """The step's contact reference point (2,) [m], moved back along the stance foot's
+    heading `stance_yaw` [rad] until it is at most `max_lead` [m] ahead of the farthest the
+    ICP (2,) [m] can get along that heading by the landing, `time_to_step` [s] from now: with
+    the CoP held on the stance sole's heel line (`sole_corners`: the sole's corners, (2,) [m]
+    each), `cop_inset` [m] inside it, s = s_cop + (s_icp - s_cop) exp(omega0 T) along the
+    heading (3D-LIPM). Never moved to behind `stance_reference` (the stance foot's contact
+    reference point (2,) [m]) along the heading, and never forward: a step already within
+    the lead is returned as it is."""
+    c, s = math.cos(stance_yaw), math.sin(stance_yaw)
+    sx, sy = float(step_reference[0]), float(step_reference[1])
+    along = c * sx + s * sy
+    heel = min(c * float(x) + s * float(y) for x, y in sole_corners) + cop_inset
+    here = c * float(icp[0]) + s * float(icp[1])
+    reach = heel + (here - heel) * math.exp(min(50.0, omega0 * max(time_to_step, 0.0)))
+    excess = along - (reach + max_lead)
+    if not excess > 0.0:
+        return np.array((sx, sy))
+    stance_along = c * float(stance_reference[0]) + s * float(stance_reference[1])
+    back = min(excess, max(along - stance_along, 0.0))
+    return np.array((sx - back * c, sy - back * s))
+
+
 class WalkingFootstepCalculator(LeafSystem):
     """Walking footsteps (Sec. 4.3.2).
 
@@ -305,6 +341,8 @@ class WalkingFootstepCalculator(LeafSystem):
       `allowable_size` [m] of the stance foot (the state machine's).
     `swing_acceleration` [m/s^2]: the recovery swing's acceleration limit (the walking
       controller's recovery_acceleration), for recovery_intercept; inf: not known (off).
+    `cop_inset` [m]: how far inside the stance sole the stance controller keeps the CoP (its
+      polygon_shrink), for max_landing_lead.
     Outputs: `step_target` (3: swing ankle x, y [m], yaw [rad]; NaN when no step is planned),
       `guide_point` (2, Eq. 3 [m]; NaN when none), `planned_step` (3: the initial step's
       contact reference point x, y [m] and yaw [rad], before any adjustment),
@@ -318,10 +356,11 @@ class WalkingFootstepCalculator(LeafSystem):
     def __init__(self, period: float, params: WalkingStepParams = WalkingStepParams(),
                  min_step_width: float = 0.15, omega0: float | None = None,
                  stones: StoneRegions | None = None, allowable_size: float = 1.0,
-                 swing_acceleration: float = math.inf):
+                 swing_acceleration: float = math.inf, cop_inset: float = 0.0):
         super().__init__()
         params.validate()
         self._params = params
+        self._cop_inset = cop_inset
         self._swing_acceleration = swing_acceleration
         self._stones = stones
         self._size = allowable_size
@@ -457,7 +496,8 @@ class WalkingFootstepCalculator(LeafSystem):
             # this update does then, without GEOS's intersection (25-70 us): neither trigger
             # holds, and the step is the initial one.
             x.empty_since, x.moved_since = math.nan, math.nan
-            x.x, x.y = np.array([x.init_x, x.init_y]) - reference_offset(x.yaw)
+            x.x, x.y = self._within_landing_lead(context, feet, stance, yaw, np.array([x.init_x, x.init_y])
+                                                 ) - reference_offset(x.yaw)
             discrete_state.set_value(self._xd, x[:])
             return
         region = on_own_side(captured, feet.reference[stance, :2], yaw, stance.other, self._min_width)
@@ -493,8 +533,22 @@ class WalkingFootstepCalculator(LeafSystem):
             # behind the new foot's heel, outside the support polygon (BUILD_NOTES.md).
             kept = lambda g: keep_in_region(g, region, p.region_margin)   # noqa: E731
             ref = kept(self._recovery_goal(context, feet, stance, kept))
+        else:
+            ref = self._within_landing_lead(context, feet, stance, yaw, ref)
         x.x, x.y = ref - reference_offset(x.yaw)
         discrete_state.set_value(self._xd, x[:])
+
+    def _within_landing_lead(self, context, feet, stance: Side, yaw: float, ref: np.ndarray) -> np.ndarray:
+        """An unmoved step's contact reference point `ref` (2,) [m] after max_landing_lead
+        (landing_lead_limit; as it is when that is off or the ICP or time to step is not
+        connected)."""
+        lead = self._params.max_landing_lead
+        if not lead > 0.0 or self._omega0 is None or not (self._icp.HasValue(context)
+                                                          and self._time_to_step.HasValue(context)):
+            return ref
+        corners = feet.corners[stance] if feet.corners is not None else feet.polygons[stance].exterior.coords[:-1]
+        return landing_lead_limit(ref, self._icp.Eval(context), corners, feet.reference[stance, :2], yaw,
+                                  self._omega0, float(self._time_to_step.Eval(context)[0]), self._cop_inset, lead)
 
     def _holds_ahead(self, context, feet, stance: Side) -> list[Polygon]:
         """The state machine's foothold regions (cut at min_step_width) not behind the stance foot."""

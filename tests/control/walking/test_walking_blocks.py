@@ -17,6 +17,7 @@ from m2v2.control.walking.footstep_calculator import (
     WalkingFootstepCalculator,
     WalkingStepParams,
     guide_point,
+    landing_lead_limit,
     predicted_icp,
     step_was_moved,
     toward_icp,
@@ -285,6 +286,56 @@ def test_predicted_icp_runs_away_from_the_nearest_sole_point():
     assert predicted_icp(np.array([0.0, 0.15]), sole, 3.0, 0.2, overshoot=0.04)[1] == pytest.approx(p[1] + 0.04)
     assert step_was_moved(np.zeros(2), np.array([0.03, 0.04]), 0.04) and not step_was_moved(
         np.zeros(2), np.array([0.03, 0.0]), 0.04)
+
+
+def test_landing_lead_limit_by_hand():
+    """A sole 0.22 x 0.11 m about the origin heading +x, the CoP 0.015 m inside its heel
+    (x = -0.095), the ICP at the origin, omega0 3 1/s, the landing 0.5 s away: the ICP gets
+    at most to -0.095 + 0.095 e^1.5 = 0.33076 m. With a 0.05 m lead a step at x = 0.5 is
+    shortened to 0.38076, keeping its y; a step at 0.3 is left. Turned 90 degrees, the same
+    along +y. With the ICP 0.105 m behind the heel line (it runs backward) the step goes back
+    to beside the stance foot, not behind it."""
+    corners = [(0.11, 0.055), (-0.11, 0.055), (-0.11, -0.055), (0.11, -0.055)]
+    origin = np.zeros(2)
+    reach = -0.095 + 0.095 * math.exp(1.5)
+    limited = landing_lead_limit(np.array([0.5, 0.2]), origin, corners, origin, 0.0, 3.0, 0.5, 0.015, 0.05)
+    assert limited == pytest.approx([reach + 0.05, 0.2], abs=1e-12)
+    assert reach + 0.05 == pytest.approx(0.38076, abs=1e-5)
+    assert landing_lead_limit(np.array([0.3, 0.2]), origin, corners, origin, 0.0, 3.0, 0.5, 0.015, 0.05
+                              ).tolist() == [0.3, 0.2]
+    turned = [(-y, x) for x, y in corners]
+    limited = landing_lead_limit(np.array([-0.2, 0.5]), origin, turned, origin, math.pi / 2, 3.0, 0.5, 0.015,
+                                 0.05)
+    assert limited == pytest.approx([-0.2, reach + 0.05], abs=1e-12)
+    behind = landing_lead_limit(np.array([0.3, 0.2]), np.array([-0.2, 0.0]), corners, origin, 0.0, 3.0, 0.5,
+                                0.015, 0.05)
+    assert behind == pytest.approx([0.0, 0.2], abs=1e-12)
+
+
+def test_an_unmoved_step_is_kept_within_the_landing_lead_of_the_icp(feet):
+    """max_landing_lead through the port: the ICP at the stance foot's centre and the landing
+    0.3 s away, the planned 0.3 m step is further ahead than the ICP can get by then plus the
+    lead, so `step_target` is shortened to that (along the stance foot's heading, +x here; the
+    width kept) and the step is not counted as moved; with the ICP well ahead it is left."""
+    params = WalkingStepParams(step_time_gain=1.0, step_width=0.2, region_margin=0.02, max_landing_lead=0.05)
+    calc = WalkingFootstepCalculator(0.001, params, 0.15, omega0=3.0, cop_inset=0.015)
+    ctx = stepping_on_the_left(calc, feet)
+    left = feet.reference[Side.LEFT, :2]
+    calc.GetInputPort("icp").FixValue(ctx, left)
+    calc.GetInputPort("time_to_step").FixValue(ctx, [0.3])
+    sim = Simulator(calc, ctx)
+    out = lambda name: calc.GetOutputPort(name).Eval(sim.get_context())  # noqa: E731
+    sim.AdvanceTo(0.01)
+    heel = min(float(x) for x, _ in feet.corners[Side.LEFT]) + 0.015
+    reach = heel + (float(left[0]) - heel) * math.exp(0.9)
+    planned = out("planned_step")
+    assert planned[:2] == pytest.approx(left + [0.3, -0.2])
+    target = out("step_target")
+    assert target[0] + 0.04 == pytest.approx(reach + 0.05, abs=1e-9) and target[0] + 0.04 < planned[0] - 0.1
+    assert target[1] == pytest.approx(planned[1]) and out("step_moved")[0] == 0.0
+    calc.GetInputPort("icp").FixValue(sim.get_context(), left + [0.15, 0.0])
+    sim.AdvanceTo(0.02)
+    assert out("step_target")[:2] == pytest.approx([planned[0] - 0.04, planned[1]])
 
 
 def test_a_moved_step_swings_faster_aims_at_the_icp_and_is_committed_near_its_target(feet):
