@@ -89,7 +89,7 @@ class WalkingStepParams:
     backward push it kept the undisturbed step, which landed on its own time 0.35 m ahead of
     the ICP, and the loading lifted the rear foot with the ICP behind the new heel
     (BUILD_NOTES.md, "A step the landing can reach"). Undisturbed and in the paper's pushed
-    run the lead is at most +0.04 m. 0: off (the paper's)."""
+    run the lead is at most +0.04 m, so 0.05 leaves those steps alone; 0: off (the paper's)."""
 
     step_time_gain: float = 0.85
     max_step_length: float = 0.40
@@ -107,7 +107,7 @@ class WalkingStepParams:
     max_travel_after_recovery: float = 0.0
     disturbance_time: float = 0.03
     stone_step_width: float = 0.12
-    max_landing_lead: float = 0.0
+    max_landing_lead: float = 0.05
 
     def validate(self, where: str = "footstep") -> None:
         """Raises ValueError naming the bad field by its YAML path."""

@@ -343,8 +343,10 @@ def test_a_moved_step_swings_faster_aims_at_the_icp_and_is_committed_near_its_ta
     `step_moved` and the recovery `swing_speed_scale` come on and stay on for the swing; the
     step goes to the region's point nearest to the ICP's prediction rather than the one
     nearest to the planned step; once the swing foot is within commit_distance the step no
-    longer moves."""
-    params = WalkingStepParams(step_time_gain=1.0, step_width=0.2, region_margin=0.0, recovery_overshoot=0.0)
+    longer moves. (The ICP is put behind the stance foot, where max_landing_lead would pull the
+    unmoved step back beside it: off here, the projection alone.)"""
+    params = WalkingStepParams(step_time_gain=1.0, step_width=0.2, region_margin=0.0, recovery_overshoot=0.0,
+                               max_landing_lead=0.0)
     calc = WalkingFootstepCalculator(0.001, params, 0.15, omega0=3.0)
     ctx = stepping_on_the_left(calc, feet)
     left = feet.reference[Side.LEFT, :2]
