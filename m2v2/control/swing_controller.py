@@ -31,6 +31,8 @@ from m2v2.model import (
     joint_velocity_indices,
 )
 
+_KV = JacobianWrtVariable.kV   # (the enum's attribute looked up once, not per Jacobian)
+
 
 # ------------------------------------------------------------ trajectory generator
 def bang_zero_bang_step(p: np.ndarray, v: np.ndarray, target: np.ndarray, dt: float,
@@ -512,6 +514,9 @@ class SwingLegModel:
         self._q_ik = plant.GetPositions(self.ik_context)
         self._origin = np.zeros(3)
         self._A = np.empty((6, 6))   # the DLS's J J^T + lambda^2 I (_dls)
+        # The inverse dynamics' vdot, zero but for the swing leg's entries while it is used
+        # (_swing_inverse_dynamics): no array made per call.
+        self._vdot = np.zeros(plant.num_velocities())
         self._A_diagonal = self._A.reshape(36)[::7]
 
     def foot_in_pelvis(self, leg: int, q_leg: np.ndarray) -> tuple[RigidTransform, np.ndarray]:
@@ -529,8 +534,7 @@ class SwingLegModel:
     def _leg_jacobian(self, leg: int) -> np.ndarray:
         """J (6 x 6) of the foot frame in the pelvis frame at `ik_context`'s angles."""
         pelvis, foot = self.pelvis_frame, self.foot_frames[leg]
-        J = self.plant.CalcJacobianSpatialVelocity(self.ik_context, JacobianWrtVariable.kV, foot, self._origin,
-                                                   pelvis, pelvis)
+        J = self.plant.CalcJacobianSpatialVelocity(self.ik_context, _KV, foot, self._origin, pelvis, pelvis)
         return J[:, self.leg_v_slice[leg]]
 
     def solve_ik(self, leg: int, X_PF_desired: RigidTransform, q_guess: np.ndarray, damping: float,
@@ -546,21 +550,27 @@ class SwingLegModel:
         Jacobian alone: the same numbers as foot_in_pelvis's, fewer pybind calls."""
         pdx, pdy, pdz = p_desired
         lower, upper = self.lower[leg], self.upper[leg]
+        # _set_leg and _leg_jacobian written out (the same calls, without a Python call each).
+        plant, ik, q_ik, where, columns = self.plant, self.ik_context, self._q_ik, self.leg_q_slice[leg], \
+            self.leg_v_slice[leg]
+        pelvis, foot, origin = self.pelvis_frame, self.foot_frames[leg], self._origin
         q = q_guess   # never written in place: each iteration makes a new q
         for _ in range(iterations):
+            q_ik[where] = q
+            plant.SetPositions(ik, q_ik)
             # One call for the pose: Drake's 3 x 4 is column-major, so its rotation block is
             # the contiguous column-major 3 x 3 that matrix() gives (numpy's matmul takes
             # another BLAS path, with other roundings, for another memory layout).
-            X = self._set_leg(leg, q).GetAsMatrix34()
-            J = self._leg_jacobian(leg)
+            X = plant.CalcRelativeTransform(ik, pelvis, foot).GetAsMatrix34()
+            J = plant.CalcJacobianSpatialVelocity(ik, _KV, foot, origin, pelvis, pelvis)[:, columns]
             rx, ry, rz = rotation_vector(R_desired @ X[:, :3].T)
             px, py, pz = X[:, 3].tolist()
             e = np.array((rx, ry, rz, pdx - px, pdy - py, pdz - pz))   # _pose_error's numbers
             # np.clip's own overhead is most of its cost on 6 values; the same bounds.
             q = np.minimum(np.maximum(q + self._dls(J, e, damping), lower), upper)
-        self._q_ik[self.leg_q_slice[leg]] = q
-        self.plant.SetPositions(self.ik_context, self._q_ik)
-        return q, self._leg_jacobian(leg)
+        q_ik[where] = q
+        plant.SetPositions(ik, q_ik)
+        return q, plant.CalcJacobianSpatialVelocity(ik, _KV, foot, origin, pelvis, pelvis)[:, columns]
 
     def _dls(self, J: np.ndarray, e: np.ndarray, damping: float) -> np.ndarray:
         """damped_least_squares into a kept 6 x 6 buffer: J J^T by the same matmul kernel,
@@ -607,12 +617,15 @@ def _swing_inverse_dynamics(model: SwingLegModel, swing: int, qdd_swing: np.ndar
                             bx: float, by: float) -> tuple[np.ndarray, np.ndarray]:
     """swing_inverse_dynamics with the pelvis origin's x, y [m] given (the update has them)."""
     plant, ctx = model.plant, model.context
-    vdot = np.zeros(plant.num_velocities())
-    vdot[model.leg_v_slice[swing]] = qdd_swing
+    vdot, leg = model._vdot, model.leg_v_slice[swing]
+    vdot[leg] = qdd_swing
     # Drake's inverse dynamics applies only the forces it is given: gravity comes in through
     # the force elements.
     plant.CalcForceElementsContribution(ctx, forces)
-    tau = plant.CalcInverseDynamics(ctx, vdot, forces)
+    try:
+        tau = plant.CalcInverseDynamics(ctx, vdot, forces)
+    finally:
+        vdot[leg] = 0.0   # zero again for the next call, whichever leg it is for
     own = _static_wrench(plant, ctx, model.world_frame, model.held_bodies[swing], bx, by)
     return tau[model.leg_v_slice[swing]], tau[:6] - own
 
@@ -651,6 +664,9 @@ _REFERENCE, _START_XY, _START_Z, _START_T, _ROTATION, _Q, _VZ, _LEG, _MODE = (
 
 _SIDES = tuple(Side)   # (iterating the enum class itself costs ~1 us a time)
 _KNEE = LEG_JOINTS.index("knee")   # in a leg's joints
+#: RigidTransform.multiply without pydrake's Python wrapper, which only reshapes an array
+#: result (a transform times a transform is a transform): the same C++ product, ~0.6 us less.
+_compose = getattr(RigidTransform.multiply, "__wrapped__", RigidTransform.multiply)
 
 
 class SwingController(LeafSystem):
@@ -734,11 +750,13 @@ class SwingController(LeafSystem):
             discrete_state.set_value(self._memory, memory)
 
     def _update(self, context, discrete_state):
-        # discrete_state starts as a copy of the current state: only what changes is written.
+        # discrete_state starts as a copy of the current state: only what changes is written,
+        # and until then it is read as the state itself (one pybind call fewer than the
+        # context's).
         p = self._params
         m = self._model
         plant, ctx = m.plant, m.context
-        xd = context.get_discrete_state()
+        xd = discrete_state
         in_left, in_right = self._stance.Eval(context).tolist()
         mode = int(round(self._mode.Eval(context)[0]))
         # The first leg not in stance swings (on floats: as the comparison > 0.5, NaN swings).
@@ -846,7 +864,7 @@ class SwingController(LeafSystem):
                      and z_sole <= p.landing_height + 0.02)
 
         # IK (warm-started at the last q_d), then rates by the same DLS map.
-        M_PF = X_WP.inverse().multiply(X_WF_des).GetAsMatrix34()
+        M_PF = _compose(X_WP.inverse(), X_WF_des).GetAsMatrix34()
         if p.ik_knee_floor > 0.0 and q_warm[_KNEE] < p.ik_knee_floor:
             q_warm = q_warm.copy()
             q_warm[_KNEE] = p.ik_knee_floor
