@@ -144,11 +144,16 @@ def feet_state(plant: MultibodyPlant, context, bodies: FeetBodies | None = None)
         corners.append(sole[::-1] if R[2, 2] < 0 else sole)
         rx, ry, rz = (R @ _REFERENCE).tolist()
         refs.append([px + rx, py + ry, pz + rz])
-        (wx, wy, wz), (vx, vy, vz) = V.rotational().tolist(), V.translational().tolist()
+        wx, wy, wz, vx, vy, vz = V.get_coeffs().tolist()   # [w; v]: one call for both halves
         vels.append([vx + wy * rz - wz * ry, vy + wz * rx - wx * rz, vz + wx * ry - wy * rx])
         rots.append(R)
-    feet = FeetState(LazyPolygons(np.array(soles)), np.array(refs), np.array(vels), np.array(rots),
-                     np.array(corners))
+    sole_array = np.array(soles)
+    # Upright feet (the usual case) have their corners in the soles' order, the same lists:
+    # the corner array is then a copy of the soles' (the same numbers, a fraction of the cost
+    # of converting the nested lists again).
+    corner_array = (sole_array.copy() if corners[0] is soles[0] and corners[1] is soles[1]
+                    else np.array(corners))
+    feet = FeetState(LazyPolygons(sole_array), np.array(refs), np.array(vels), np.array(rots), corner_array)
     feet.corner_tuples = corners
     return feet
 

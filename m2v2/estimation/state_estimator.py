@@ -343,7 +343,7 @@ def _feet_kinematics(plant: MultibodyPlant, context, feet, points: np.ndarray, r
             points[i] = _rolling_point(R, rolling_scale)
         rx, ry, rz = (R @ points[i]).tolist()
         px, py, pz = M[:3, 3].tolist()
-        (wx, wy, wz), (vx, vy, vz) = V.rotational().tolist(), V.translational().tolist()
+        wx, wy, wz, vx, vy, vz = V.get_coeffs().tolist()   # [w; v]: one call for both halves
         rel_p.append([px + rx, py + ry, pz + rz])
         rel_v.append([vx + (wy * rz - wz * ry), vy + (wz * rx - wx * rz), vz + (wx * ry - wy * rx)])
         rotations.append(R)
