@@ -910,11 +910,17 @@ class SwingController(LeafSystem):
         kd = self._kd_terminal if terminal else self._kd
         tau = np.zeros(NUM_JOINTS)
         tau[6 * leg:6 * leg + 6] = tau_id + kp * (q_d - q_leg) + kd * (qd_d - v_leg)
-        # The whole memory in _MEMORY's order, one array, one group write.
-        discrete_state.set_value(self._memory, np.array((
-            pos_x, pos_y, float(vel[0]), float(vel[1]), float(start_xy[0]), float(start_xy[1]), z0, t0,
-            *R0.reshape(9).tolist(), *q_d.tolist(), *qd_d.tolist(), *qdd_d.tolist(), vz, float(leg),
-            float(mode))))
+        # The whole memory, written over the copy read above (every slot is set) and written
+        # as one group: a slice assignment per piece costs less than one array made of 43
+        # Python floats. R0 may be a view of this copy: assigned to itself, it is unchanged.
+        memory[:_ROTATION] = (pos_x, pos_y, float(vel[0]), float(vel[1]), float(start_xy[0]), float(start_xy[1]),
+                              z0, t0)
+        memory[_ROTATION:_Q] = R0.reshape(9)
+        memory[_Q:_Q + 6] = q_d
+        memory[_Q + 6:_Q + 12] = qd_d
+        memory[_Q + 12:_VZ] = qdd_d
+        memory[_VZ:] = (vz, float(leg), float(mode))
+        discrete_state.set_value(self._memory, memory)
         torque_group, w_comp_group, desired_group, done_group, touchdown_group = self._groups
         discrete_state.set_value(torque_group, tau)
         discrete_state.set_value(w_comp_group, w_comp)
