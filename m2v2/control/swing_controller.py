@@ -664,6 +664,13 @@ _REFERENCE, _START_XY, _START_Z, _START_T, _ROTATION, _Q, _VZ, _LEG, _MODE = (
 
 _SIDES = tuple(Side)   # (iterating the enum class itself costs ~1 us a time)
 _KNEE = LEG_JOINTS.index("knee")   # in a leg's joints
+# What a tick without a swing writes (_write_idle; read only), and the bits of the memory's
+# last two slots then (leg -1, mode NONE).
+_NO_TORQUE, _NO_W_COMP = np.zeros(NUM_JOINTS), np.zeros(6)
+_NOT_DONE, _NO_TOUCHDOWN = np.zeros(1), np.array((math.nan,))
+_NO_W_COMP_BITS, _NOT_DONE_BITS, _NO_TOUCHDOWN_BITS = (a.tobytes() for a in (_NO_W_COMP, _NOT_DONE, _NO_TOUCHDOWN))
+_IDLE_LEG_AND_MODE = np.array((-1.0, float(SwingMode.NONE))).tobytes()
+assert _LEG + 1 == _MODE == _MEMORY_SIZE - 1
 #: RigidTransform.multiply without pydrake's Python wrapper, which only reshapes an array
 #: result (a transform times a transform is a transform): the same C++ product, ~0.6 us less.
 _compose = getattr(RigidTransform.multiply, "__wrapped__", RigidTransform.multiply)
@@ -733,21 +740,22 @@ class SwingController(LeafSystem):
             return 1.0
         return max(1.0, float(self._speed_scale.Eval(context)[0]))
 
-    def _write(self, discrete_state, **values):
-        """Sets the named memory slices (one group write for all of them) and outputs."""
-        memory = None
-        for name, value in values.items():
-            where = _SLICES.get(name)
-            if where is None:
-                # (a scalar as a 1-vector: a list costs ~3 us more to convert)
-                discrete_state.set_value(self._outputs[name], value if isinstance(value, np.ndarray) else
-                                         np.array((value,)))
-                continue
-            if memory is None:
-                memory = discrete_state.value(self._memory).copy()
-            memory[where] = value
-        if memory is not None:
+    def _write_idle(self, discrete_state, tau: np.ndarray) -> None:
+        """A tick without a swing: `tau` (12) [N m] as the swing torque, no W_comp, no swing
+        leg or mode, not done, no touchdown time (NaN); the rest of the memory is kept. A group
+        that already holds those bits (every such tick after the first) is not written again:
+        discrete_state starts as a copy of the state, so it keeps them all the same."""
+        memory = discrete_state.value(self._memory)
+        if memory[_LEG:].tobytes() != _IDLE_LEG_AND_MODE:
+            memory = memory.copy()
+            memory[_LEG], memory[_MODE] = -1.0, float(SwingMode.NONE)
             discrete_state.set_value(self._memory, memory)
+        torque_group, w_comp_group, _, done_group, touchdown_group = self._groups
+        for group, value, bits in ((torque_group, tau, None), (w_comp_group, _NO_W_COMP, _NO_W_COMP_BITS),
+                                   (done_group, _NOT_DONE, _NOT_DONE_BITS),
+                                   (touchdown_group, _NO_TOUCHDOWN, _NO_TOUCHDOWN_BITS)):
+            if discrete_state.value(group).tobytes() != (value.tobytes() if bits is None else bits):
+                discrete_state.set_value(group, value)
 
     def _update(self, context, discrete_state):
         # discrete_state starts as a copy of the current state: only what changes is written,
@@ -762,17 +770,13 @@ class SwingController(LeafSystem):
         # The first leg not in stance swings (on floats: as the comparison > 0.5, NaN swings).
         leg = _SIDES[0] if not in_left > 0.5 else _SIDES[1] if not in_right > 0.5 else None
         if leg is None or mode == SwingMode.NONE:
-            self._write(discrete_state, swing_torque=np.zeros(NUM_JOINTS), w_comp=np.zeros(6),
-                        leg=-1.0, mode=float(SwingMode.NONE), trajectory_done=0.0,
-                        time_to_touchdown=math.nan)
+            self._write_idle(discrete_state, _NO_TORQUE)
             return
         if mode == SwingMode.PRE_SWING:
             # Sec. 4.1.2: only a constant hip torque; the trajectory starts at mid swing.
             tau = np.zeros(NUM_JOINTS)
             tau[6 * leg + 2] = p.pre_swing_hip_torque
-            self._write(discrete_state, swing_torque=tau, w_comp=np.zeros(6),
-                        mode=float(SwingMode.NONE), trajectory_done=0.0, leg=-1.0,
-                        time_to_touchdown=math.nan)
+            self._write_idle(discrete_state, tau)
             return
         t = context.get_time()
         est = self._state.Eval(context)
