@@ -962,7 +962,10 @@ class CaptureRegionCalculator(LeafSystem):
 
     def _calc_icp(self, context, output):
         p = self._icp(context)
-        output.SetFromVector((math.nan, math.nan) if p is None else p)
+        x, y = (math.nan, math.nan) if p is None else p
+        # (two floats set by index: a tuple costs ~0.6 us more to convert)
+        output.SetAtIndex(0, x)
+        output.SetAtIndex(1, y)
 
     def _calc_allowed(self, context, value):
         # None stands for unbounded ground (the port is not connected); _NON_FINITE for

@@ -749,7 +749,8 @@ class StanceController(LeafSystem):
         self.DeclareVectorOutputPort("desired_cop", 2, out(lambda r: r.cop), only)
         self.DeclareVectorOutputPort("virtual_toe_points", 4, out(lambda r: r.vtp.reshape(4)), only)
         self.DeclareVectorOutputPort("leg_support_fractions", 2, out(lambda r: r.fractions), only)
-        self.DeclareVectorOutputPort("fz", 1, out(lambda r: [r.fz]), only)
+        # (a scalar set by index: a one-element list costs ~0.6 us more to convert)
+        self.DeclareVectorOutputPort("fz", 1, lambda c, o: o.SetAtIndex(0, self._cache.Eval(c).fz), only)
         self.DeclareVectorOutputPort("body_torque", 3, out(lambda r: r.body_torque), only)
 
     def _time_to_touchdown(self, context) -> float:

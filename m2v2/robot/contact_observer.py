@@ -59,4 +59,5 @@ class CenterOfPressureObserver(LeafSystem):
             {self.all_input_ports_ticket()})
         only = {self._cache.ticket()}
         self.DeclareVectorOutputPort("measured_cop", 2, lambda c, o: o.SetFromVector(self._cache.Eval(c)[0]), only)
-        self.DeclareVectorOutputPort("normal_force", 1, lambda c, o: o.SetFromVector([self._cache.Eval(c)[1]]), only)
+        # (set by index: a one-element list costs ~0.6 us more to convert)
+        self.DeclareVectorOutputPort("normal_force", 1, lambda c, o: o.SetAtIndex(0, self._cache.Eval(c)[1]), only)

@@ -419,7 +419,9 @@ class StateMachine(LeafSystem):
             # The mean of the two reference points, (a + b) / 2 on floats: numpy's mean of
             # two (one add, one divide).
             (x0, y0, _), (x1, y1, _) = feet.reference.tolist()
-            output.SetFromVector(((x0 + x1) / 2.0, (y0 + y1) / 2.0))
+            # (set by index: a tuple costs ~0.6 us more to convert)
+            output.SetAtIndex(0, (x0 + x1) / 2.0)
+            output.SetAtIndex(1, (y0 + y1) / 2.0)
         else:
             output.SetFromVector(feet.reference[side, :2])
 
