@@ -16,6 +16,7 @@ from m2v2.control.swing_controller import (
     SwingController,
     SwingLegModel,
     SwingParams,
+    _compose,
     bang_zero_bang_step,
     bang_zero_bang_time,
     damped_least_squares,
@@ -384,6 +385,52 @@ def test_time_to_touchdown_counts_down_while_stepping_and_is_nan_otherwise():
     swing.GetInputPort("legs_in_stance").FixValue(sim.get_context(), [1.0, 1.0])
     sim.AdvanceTo(0.1255)
     assert math.isnan(out())
+
+
+def test_the_raw_transform_product_is_multiplys_to_the_bit():
+    """_compose (RigidTransform.multiply without pydrake's reshaping wrapper) gives the same
+    transform as multiply, bit for bit."""
+    rng = np.random.default_rng(3)
+    for _ in range(50):
+        X, Y = (RigidTransform(RotationMatrix.MakeZRotation(rng.normal()).multiply(
+            RotationMatrix.MakeXRotation(rng.normal())), rng.normal(size=3)) for _ in range(2))
+        assert _compose(X.inverse(), Y).GetAsMatrix34().tobytes() == X.inverse().multiply(Y).GetAsMatrix34().tobytes()
+
+
+def test_a_tick_without_a_swing_writes_the_idle_outputs_once_and_keeps_the_rest():
+    """After a hold, a tick with no swing leg (double support) sets the swing torque and W_comp
+    to zero, trajectory_done to 0, time_to_touchdown to NaN and the memory's leg and mode to
+    -1 and NONE, and leaves the rest of the memory as the hold left it; the next such tick
+    changes no bit of any group. Pre-swing writes its hip torque the same way."""
+    plant = controller_plant()
+    x0 = standing_state(plant, plant.GetModelInstanceByName("m2v2"), Posture(), ground_clearance=0.0)
+    swing = SwingController(plant, DT)
+    ctx = _swing_context(swing, x0, [1.0, 0.0], SwingMode.HOLD, [0.4, -0.1, 0.0])
+    sim = Simulator(swing, ctx)
+    sim.AdvanceTo(0.0205)
+    groups = lambda: [sim.get_context().get_discrete_state(i).value().copy()  # noqa: E731
+                      for i in range(swing.num_discrete_state_groups())]
+    held = groups()
+    assert np.any(held[1] != 0.0)   # the hold's swing torque
+    swing.GetInputPort("legs_in_stance").FixValue(sim.get_context(), [1.0, 1.0])
+    sim.AdvanceTo(0.0215)
+    idle = groups()
+    memory, torque, w_comp, desired, done, touchdown = idle
+    assert memory[-2:].tolist() == [-1.0, float(SwingMode.NONE)]
+    assert memory[:-2].tobytes() == held[0][:-2].tobytes()
+    assert torque.tobytes() == np.zeros(12).tobytes() and w_comp.tobytes() == np.zeros(6).tobytes()
+    assert done.tolist() == [0.0] and math.isnan(touchdown[0])
+    assert desired.tobytes() == held[3].tobytes()
+    sim.AdvanceTo(0.0255)
+    assert all(a.tobytes() == b.tobytes() for a, b in zip(groups(), idle))
+    swing.GetInputPort("legs_in_stance").FixValue(sim.get_context(), [1.0, 0.0])
+    swing.GetInputPort("swing_mode").FixValue(sim.get_context(), [float(SwingMode.PRE_SWING)])
+    sim.AdvanceTo(0.0265)
+    expected = np.zeros(12)
+    expected[6 * 1 + 2] = SwingParams().pre_swing_hip_torque
+    after = groups()
+    assert after[1].tobytes() == expected.tobytes()
+    assert all(a.tobytes() == b.tobytes() for k, (a, b) in enumerate(zip(after, idle)) if k != 1)
 
 
 def test_the_knee_floor_starts_a_straight_rear_legs_swing_bent():
