@@ -730,6 +730,13 @@ class SwingController(LeafSystem):
         # The leg's velocities within `estimated_state` ([q; v]), as slices where they can be.
         self._est_v = [_as_slice(np.asarray(iv) + self._nq) for iv in self._model.leg_v]
         self._pose_key, self._pose = None, None   # the last desired pose and its inputs (_update)
+        # The pelvis's spatial velocity in world is the floating joint's generalized velocity
+        # [w; v] (both in world, about the pelvis origin; the stance controller reads it so
+        # too): from `estimated_state` it saves two pybind calls a tick (the velocity
+        # kinematics are evaluated by the inverse dynamics anyway). Any other base: the plant's.
+        pelvis = self._model.pelvis
+        self._v_pelvis = (self._nq + pelvis.floating_velocities_start_in_v() if pelvis.is_floating_base_body()
+                          else None)
         self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._update)
         for name, _ in _OUTPUTS:
             self.DeclareStateOutputPort(name, self._outputs[name])
@@ -884,7 +891,10 @@ class SwingController(LeafSystem):
         # (its velocity, and its rotation about it) comes out of the foot's world velocity.
         # Mapping the world velocity itself made the foot run ahead of its reference by the
         # pelvis's speed: 15-20 cm long at touchdown while walking (BUILD_NOTES.md).
-        V_WP = plant.EvalBodySpatialVelocityInWorld(ctx, m.pelvis).get_coeffs()   # [w; v]
+        if self._v_pelvis is None:
+            V_WP = plant.EvalBodySpatialVelocityInWorld(ctx, m.pelvis).get_coeffs()   # [w; v]
+        else:   # the floating joint's [w; v] in the state, as the stance controller reads it
+            V_WP = est[self._v_pelvis:self._v_pelvis + 6]
         w_P = V_WP[:3]
         wx, wy, wz, vpx, vpy, vpz = V_WP.tolist()
         px, py, pz = M_WP[:, 3].tolist()
