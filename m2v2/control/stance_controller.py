@@ -788,9 +788,12 @@ class StanceController(LeafSystem):
 
         # 4.5.1 and 4.5.2
         weight = self._weight_single if single else self._weight_double
-        result.fz = height_force(weight, 1.0 if single else p.weight_overcompensation, p_body[2],
-                                 vz_body, float(self._height.Eval(context)[0]),
-                                 p.height_kp, p.height_kd, w_comp[5] if single else 0.0)
+        # On Python floats (numpy's scalars cost several times more per operation; the same
+        # IEEE operations, so the same bits).
+        body = p_body.tolist()
+        result.fz = height_force(weight, 1.0 if single else p.weight_overcompensation, body[2],
+                                 float(vz_body), float(self._height.Eval(context)[0]),
+                                 p.height_kp, p.height_kd, float(w_comp[5]) if single else 0.0)
         rotations, references = feet.rotation.tolist(), feet.reference.tolist()
         roll, pitch, yaw = self._rpy.Eval(context).tolist()
         if not single:
@@ -826,7 +829,6 @@ class StanceController(LeafSystem):
             result.cop = icp_control_outside(icp, ref, icp if np.isnan(guide).any() else guide,
                                              p.k_guide, shrunk, p.outside_fallback)
 
-        body = p_body.tolist()
         fz = float(result.fz)
         if single:
             # On one foot the yaw torque is held to what the sole holds at this CoP: tau_z
