@@ -31,6 +31,8 @@ from m2v2.model import (
     joint_velocity_indices,
 )
 
+_KV = JacobianWrtVariable.kV   # (the enum's attribute looked up once, not per Jacobian)
+
 
 # ------------------------------------------------------------ trajectory generator
 def bang_zero_bang_step(p: np.ndarray, v: np.ndarray, target: np.ndarray, dt: float,
@@ -512,6 +514,9 @@ class SwingLegModel:
         self._q_ik = plant.GetPositions(self.ik_context)
         self._origin = np.zeros(3)
         self._A = np.empty((6, 6))   # the DLS's J J^T + lambda^2 I (_dls)
+        # The inverse dynamics' vdot, zero but for the swing leg's entries while it is used
+        # (_swing_inverse_dynamics): no array made per call.
+        self._vdot = np.zeros(plant.num_velocities())
         self._A_diagonal = self._A.reshape(36)[::7]
 
     def foot_in_pelvis(self, leg: int, q_leg: np.ndarray) -> tuple[RigidTransform, np.ndarray]:
@@ -529,8 +534,7 @@ class SwingLegModel:
     def _leg_jacobian(self, leg: int) -> np.ndarray:
         """J (6 x 6) of the foot frame in the pelvis frame at `ik_context`'s angles."""
         pelvis, foot = self.pelvis_frame, self.foot_frames[leg]
-        J = self.plant.CalcJacobianSpatialVelocity(self.ik_context, JacobianWrtVariable.kV, foot, self._origin,
-                                                   pelvis, pelvis)
+        J = self.plant.CalcJacobianSpatialVelocity(self.ik_context, _KV, foot, self._origin, pelvis, pelvis)
         return J[:, self.leg_v_slice[leg]]
 
     def solve_ik(self, leg: int, X_PF_desired: RigidTransform, q_guess: np.ndarray, damping: float,
@@ -546,21 +550,27 @@ class SwingLegModel:
         Jacobian alone: the same numbers as foot_in_pelvis's, fewer pybind calls."""
         pdx, pdy, pdz = p_desired
         lower, upper = self.lower[leg], self.upper[leg]
+        # _set_leg and _leg_jacobian written out (the same calls, without a Python call each).
+        plant, ik, q_ik, where, columns = self.plant, self.ik_context, self._q_ik, self.leg_q_slice[leg], \
+            self.leg_v_slice[leg]
+        pelvis, foot, origin = self.pelvis_frame, self.foot_frames[leg], self._origin
         q = q_guess   # never written in place: each iteration makes a new q
         for _ in range(iterations):
+            q_ik[where] = q
+            plant.SetPositions(ik, q_ik)
             # One call for the pose: Drake's 3 x 4 is column-major, so its rotation block is
             # the contiguous column-major 3 x 3 that matrix() gives (numpy's matmul takes
             # another BLAS path, with other roundings, for another memory layout).
-            X = self._set_leg(leg, q).GetAsMatrix34()
-            J = self._leg_jacobian(leg)
+            X = plant.CalcRelativeTransform(ik, pelvis, foot).GetAsMatrix34()
+            J = plant.CalcJacobianSpatialVelocity(ik, _KV, foot, origin, pelvis, pelvis)[:, columns]
             rx, ry, rz = rotation_vector(R_desired @ X[:, :3].T)
             px, py, pz = X[:, 3].tolist()
             e = np.array((rx, ry, rz, pdx - px, pdy - py, pdz - pz))   # _pose_error's numbers
             # np.clip's own overhead is most of its cost on 6 values; the same bounds.
             q = np.minimum(np.maximum(q + self._dls(J, e, damping), lower), upper)
-        self._q_ik[self.leg_q_slice[leg]] = q
-        self.plant.SetPositions(self.ik_context, self._q_ik)
-        return q, self._leg_jacobian(leg)
+        q_ik[where] = q
+        plant.SetPositions(ik, q_ik)
+        return q, plant.CalcJacobianSpatialVelocity(ik, _KV, foot, origin, pelvis, pelvis)[:, columns]
 
     def _dls(self, J: np.ndarray, e: np.ndarray, damping: float) -> np.ndarray:
         """damped_least_squares into a kept 6 x 6 buffer: J J^T by the same matmul kernel,
@@ -607,12 +617,15 @@ def _swing_inverse_dynamics(model: SwingLegModel, swing: int, qdd_swing: np.ndar
                             bx: float, by: float) -> tuple[np.ndarray, np.ndarray]:
     """swing_inverse_dynamics with the pelvis origin's x, y [m] given (the update has them)."""
     plant, ctx = model.plant, model.context
-    vdot = np.zeros(plant.num_velocities())
-    vdot[model.leg_v_slice[swing]] = qdd_swing
+    vdot, leg = model._vdot, model.leg_v_slice[swing]
+    vdot[leg] = qdd_swing
     # Drake's inverse dynamics applies only the forces it is given: gravity comes in through
     # the force elements.
     plant.CalcForceElementsContribution(ctx, forces)
-    tau = plant.CalcInverseDynamics(ctx, vdot, forces)
+    try:
+        tau = plant.CalcInverseDynamics(ctx, vdot, forces)
+    finally:
+        vdot[leg] = 0.0   # zero again for the next call, whichever leg it is for
     own = _static_wrench(plant, ctx, model.world_frame, model.held_bodies[swing], bx, by)
     return tau[model.leg_v_slice[swing]], tau[:6] - own
 
@@ -651,6 +664,16 @@ _REFERENCE, _START_XY, _START_Z, _START_T, _ROTATION, _Q, _VZ, _LEG, _MODE = (
 
 _SIDES = tuple(Side)   # (iterating the enum class itself costs ~1 us a time)
 _KNEE = LEG_JOINTS.index("knee")   # in a leg's joints
+# What a tick without a swing writes (_write_idle; read only), and the bits of the memory's
+# last two slots then (leg -1, mode NONE).
+_NO_TORQUE, _NO_W_COMP = np.zeros(NUM_JOINTS), np.zeros(6)
+_NOT_DONE, _NO_TOUCHDOWN = np.zeros(1), np.array((math.nan,))
+_NO_W_COMP_BITS, _NOT_DONE_BITS, _NO_TOUCHDOWN_BITS = (a.tobytes() for a in (_NO_W_COMP, _NOT_DONE, _NO_TOUCHDOWN))
+_IDLE_LEG_AND_MODE = np.array((-1.0, float(SwingMode.NONE))).tobytes()
+assert _LEG + 1 == _MODE == _MEMORY_SIZE - 1
+#: RigidTransform.multiply without pydrake's Python wrapper, which only reshapes an array
+#: result (a transform times a transform is a transform): the same C++ product, ~0.6 us less.
+_compose = getattr(RigidTransform.multiply, "__wrapped__", RigidTransform.multiply)
 
 
 class SwingController(LeafSystem):
@@ -707,6 +730,13 @@ class SwingController(LeafSystem):
         # The leg's velocities within `estimated_state` ([q; v]), as slices where they can be.
         self._est_v = [_as_slice(np.asarray(iv) + self._nq) for iv in self._model.leg_v]
         self._pose_key, self._pose = None, None   # the last desired pose and its inputs (_update)
+        # The pelvis's spatial velocity in world is the floating joint's generalized velocity
+        # [w; v] (both in world, about the pelvis origin; the stance controller reads it so
+        # too): from `estimated_state` it saves two pybind calls a tick (the velocity
+        # kinematics are evaluated by the inverse dynamics anyway). Any other base: the plant's.
+        pelvis = self._model.pelvis
+        self._v_pelvis = (self._nq + pelvis.floating_velocities_start_in_v() if pelvis.is_floating_base_body()
+                          else None)
         self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._update)
         for name, _ in _OUTPUTS:
             self.DeclareStateOutputPort(name, self._outputs[name])
@@ -717,44 +747,43 @@ class SwingController(LeafSystem):
             return 1.0
         return max(1.0, float(self._speed_scale.Eval(context)[0]))
 
-    def _write(self, discrete_state, **values):
-        """Sets the named memory slices (one group write for all of them) and outputs."""
-        memory = None
-        for name, value in values.items():
-            where = _SLICES.get(name)
-            if where is None:
-                # (a scalar as a 1-vector: a list costs ~3 us more to convert)
-                discrete_state.set_value(self._outputs[name], value if isinstance(value, np.ndarray) else
-                                         np.array((value,)))
-                continue
-            if memory is None:
-                memory = discrete_state.value(self._memory).copy()
-            memory[where] = value
-        if memory is not None:
+    def _write_idle(self, discrete_state, tau: np.ndarray) -> None:
+        """A tick without a swing: `tau` (12) [N m] as the swing torque, no W_comp, no swing
+        leg or mode, not done, no touchdown time (NaN); the rest of the memory is kept. A group
+        that already holds those bits (every such tick after the first) is not written again:
+        discrete_state starts as a copy of the state, so it keeps them all the same."""
+        memory = discrete_state.value(self._memory)
+        if memory[_LEG:].tobytes() != _IDLE_LEG_AND_MODE:
+            memory = memory.copy()
+            memory[_LEG], memory[_MODE] = -1.0, float(SwingMode.NONE)
             discrete_state.set_value(self._memory, memory)
+        torque_group, w_comp_group, _, done_group, touchdown_group = self._groups
+        for group, value, bits in ((torque_group, tau, None), (w_comp_group, _NO_W_COMP, _NO_W_COMP_BITS),
+                                   (done_group, _NOT_DONE, _NOT_DONE_BITS),
+                                   (touchdown_group, _NO_TOUCHDOWN, _NO_TOUCHDOWN_BITS)):
+            if discrete_state.value(group).tobytes() != (value.tobytes() if bits is None else bits):
+                discrete_state.set_value(group, value)
 
     def _update(self, context, discrete_state):
-        # discrete_state starts as a copy of the current state: only what changes is written.
+        # discrete_state starts as a copy of the current state: only what changes is written,
+        # and until then it is read as the state itself (one pybind call fewer than the
+        # context's).
         p = self._params
         m = self._model
         plant, ctx = m.plant, m.context
-        xd = context.get_discrete_state()
+        xd = discrete_state
         in_left, in_right = self._stance.Eval(context).tolist()
         mode = int(round(self._mode.Eval(context)[0]))
         # The first leg not in stance swings (on floats: as the comparison > 0.5, NaN swings).
         leg = _SIDES[0] if not in_left > 0.5 else _SIDES[1] if not in_right > 0.5 else None
         if leg is None or mode == SwingMode.NONE:
-            self._write(discrete_state, swing_torque=np.zeros(NUM_JOINTS), w_comp=np.zeros(6),
-                        leg=-1.0, mode=float(SwingMode.NONE), trajectory_done=0.0,
-                        time_to_touchdown=math.nan)
+            self._write_idle(discrete_state, _NO_TORQUE)
             return
         if mode == SwingMode.PRE_SWING:
             # Sec. 4.1.2: only a constant hip torque; the trajectory starts at mid swing.
             tau = np.zeros(NUM_JOINTS)
             tau[6 * leg + 2] = p.pre_swing_hip_torque
-            self._write(discrete_state, swing_torque=tau, w_comp=np.zeros(6),
-                        mode=float(SwingMode.NONE), trajectory_done=0.0, leg=-1.0,
-                        time_to_touchdown=math.nan)
+            self._write_idle(discrete_state, tau)
             return
         t = context.get_time()
         est = self._state.Eval(context)
@@ -846,7 +875,7 @@ class SwingController(LeafSystem):
                      and z_sole <= p.landing_height + 0.02)
 
         # IK (warm-started at the last q_d), then rates by the same DLS map.
-        M_PF = X_WP.inverse().multiply(X_WF_des).GetAsMatrix34()
+        M_PF = _compose(X_WP.inverse(), X_WF_des).GetAsMatrix34()
         if p.ik_knee_floor > 0.0 and q_warm[_KNEE] < p.ik_knee_floor:
             q_warm = q_warm.copy()
             q_warm[_KNEE] = p.ik_knee_floor
@@ -862,7 +891,10 @@ class SwingController(LeafSystem):
         # (its velocity, and its rotation about it) comes out of the foot's world velocity.
         # Mapping the world velocity itself made the foot run ahead of its reference by the
         # pelvis's speed: 15-20 cm long at touchdown while walking (BUILD_NOTES.md).
-        V_WP = plant.EvalBodySpatialVelocityInWorld(ctx, m.pelvis).get_coeffs()   # [w; v]
+        if self._v_pelvis is None:
+            V_WP = plant.EvalBodySpatialVelocityInWorld(ctx, m.pelvis).get_coeffs()   # [w; v]
+        else:   # the floating joint's [w; v] in the state, as the stance controller reads it
+            V_WP = est[self._v_pelvis:self._v_pelvis + 6]
         w_P = V_WP[:3]
         wx, wy, wz, vpx, vpy, vpz = V_WP.tolist()
         px, py, pz = M_WP[:, 3].tolist()
@@ -892,11 +924,17 @@ class SwingController(LeafSystem):
         kd = self._kd_terminal if terminal else self._kd
         tau = np.zeros(NUM_JOINTS)
         tau[6 * leg:6 * leg + 6] = tau_id + kp * (q_d - q_leg) + kd * (qd_d - v_leg)
-        # The whole memory in _MEMORY's order, one array, one group write.
-        discrete_state.set_value(self._memory, np.array((
-            pos_x, pos_y, float(vel[0]), float(vel[1]), float(start_xy[0]), float(start_xy[1]), z0, t0,
-            *R0.reshape(9).tolist(), *q_d.tolist(), *qd_d.tolist(), *qdd_d.tolist(), vz, float(leg),
-            float(mode))))
+        # The whole memory, written over the copy read above (every slot is set) and written
+        # as one group: a slice assignment per piece costs less than one array made of 43
+        # Python floats. R0 may be a view of this copy: assigned to itself, it is unchanged.
+        memory[:_ROTATION] = (pos_x, pos_y, float(vel[0]), float(vel[1]), float(start_xy[0]), float(start_xy[1]),
+                              z0, t0)
+        memory[_ROTATION:_Q] = R0.reshape(9)
+        memory[_Q:_Q + 6] = q_d
+        memory[_Q + 6:_Q + 12] = qd_d
+        memory[_Q + 12:_VZ] = qdd_d
+        memory[_VZ:] = (vz, float(leg), float(mode))
+        discrete_state.set_value(self._memory, memory)
         torque_group, w_comp_group, desired_group, done_group, touchdown_group = self._groups
         discrete_state.set_value(torque_group, tau)
         discrete_state.set_value(w_comp_group, w_comp)
