@@ -8,10 +8,14 @@ sole is +-0.110 x +-0.055 m), the body torque, W_comp's torque and the hip yaw t
 of each leg and, on one foot, the yaw moment the sole must hold about the desired CoP and the
 sole's limit there (from the estimated state, as the stance controller sees it) and how close
 across the stance foot's heading the capture region comes to its reference point; or, with
---swings, one line per swing, and when the step was moved in it.
+--swings, one line per swing, and when the step was moved in it, and with --every DT, the
+largest landing lead of the swing (footstep_calculator.landing_lead: how far the step lies
+ahead of the farthest the ICP can get by the landing) over its single support sampled every
+DT, from the estimated feet and ICP as the controller saw them, for the swing's logged time to
+touchdown, omega0 from the true CoM height and the scenario's stance polygon_shrink.
 
     python benchmarks/log_timeline.py OUT_DIR --start T0 --end T1 [--every DT] [--detail]
-    python benchmarks/log_timeline.py OUT_DIR --swings
+    python benchmarks/log_timeline.py OUT_DIR --swings [--every DT]
 
 OUT_DIR: a `m2v2 simulate` output folder (logs.npz with `plant_state`, `controller_state`,
 `legs_in_stance`, `icp`, `desired_icp`, `com_true`, `com_velocity_true`, `desired_cop`,
@@ -54,7 +58,8 @@ def main(argv=None) -> None:
     args = parser.parse_args(argv)
     logs = SignalLogs.load(pathlib.Path(args.out) / "logs.npz")
     # The yaw limit --detail prints is the run's own (its scenario's stance parameters).
-    stance_params = load_scenario(pathlib.Path(args.out) / "scenario.yaml").controller.stance if args.detail else None
+    stance_params = (load_scenario(pathlib.Path(args.out) / "scenario.yaml").controller.stance
+                     if args.detail or args.swings else None)
     plant = controller_plant()
     ctx = plant.CreateDefaultContext()
     feet = [plant.GetBodyByName(FOOT_BODIES[s]) for s in Side]
@@ -85,8 +90,9 @@ def main(argv=None) -> None:
                 t_m, m = logs.t("step_moved"), logs["step_moved"][:, 0] > 0.5
                 hit = np.flatnonzero(m[at(t_m, t):at(t_m, end) + 1])
                 moved = f"  step moved from {t_m[at(t_m, t) + hit[0]]:.3f} s" if len(hit) else ""
+            lead = _largest_landing_lead(logs, at, plant, ctx, t, end, 1 - leg, args.every, stance_params)
             print(f"{t:7.3f} s  {Side(leg).name.lower():5s} swing  knee {q:+.2f} rad  foot rose "
-                  f"{max(z) - z[0]:.3f} m{moved}")
+                  f"{max(z) - z[0]:.3f} m{moved}{lead}")
         return
     icp, t_icp = logs["icp"], logs.t("icp")
     com, vcom, t_com = logs["com_true"], logs["com_velocity_true"], logs.t("com_true")
@@ -120,6 +126,34 @@ def main(argv=None) -> None:
             plant.SetPositionsAndVelocities(ctx, logs["estimated_state"][at(logs.t("estimated_state"), t)])
             seen = (feet_state(plant, ctx), plant.EvalBodyPoseInWorld(ctx, pelvis).translation(), stance_params)
             print("        " + _detail(logs, at, t, true_feet, legs[j], Side, seen))
+
+
+def _largest_landing_lead(logs, at, plant, ctx, t0: float, t1: float, stance: int, every: float,
+                          stance_params) -> str:
+    """--swings' landing lead: the largest over the swing's single support on `stance`, from
+    t0 to t1 [s] every `every` [s] (see the module's docstring); '' when not logged."""
+    from m2v2.control.footsteps import reference_offset
+    from m2v2.control.support_geometry import feet_state
+    from m2v2.control.walking.footstep_calculator import landing_lead
+    from m2v2.model import GRAVITY
+
+    if "time_to_touchdown" not in logs.data or "step_target" not in logs.data:
+        return ""
+    t_legs, legs = logs.t("legs_in_stance"), logs["legs_in_stance"]
+    leads = []
+    for t in np.arange(t0, t1, every):
+        T = float(logs["time_to_touchdown"][at(logs.t("time_to_touchdown"), t)][0])
+        x, y, yaw = logs["step_target"][at(logs.t("step_target"), t)]
+        if not (math.isfinite(T) and math.isfinite(x)) or legs[at(t_legs, t)].sum() != 1:
+            continue
+        plant.SetPositionsAndVelocities(ctx, logs["estimated_state"][at(logs.t("estimated_state"), t)])
+        feet = feet_state(plant, ctx)
+        z = float(logs["com_true"][at(logs.t("com_true"), t)][2])
+        R = feet.rotation[stance]
+        leads.append(landing_lead(np.array((x, y)) + reference_offset(yaw), logs["icp"][at(logs.t("icp"), t)],
+                                  feet.vertices(stance), math.atan2(R[1, 0], R[0, 0]), math.sqrt(GRAVITY / z), T,
+                                  stance_params.polygon_shrink))
+    return f"  landing lead at most {max(leads):+.3f} m" if leads else ""
 
 
 def _detail(logs, at, t: float, feet, stance, Side, seen) -> str:

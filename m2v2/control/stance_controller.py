@@ -624,11 +624,11 @@ def single_support_yaw_torque(p: StanceParams, fz: float, torque, R_foot: np.nda
     """The body yaw torque tau_z [N m] one stance foot is asked for, given the body torque
     `torque` (3) [N m, world] the orientation PD and W_comp ask, the CoP (3,) [m, world, on the
     sole] and the sole's reference point (3,) [m]: held to stance_yaw_limit, as tau_z alone or,
-    with p.yaw_limit_about_cop, as the whole moment about the CoP (yaw_torque_held_at_cop)."""
-    limit = stance_yaw_limit(p, fz, cop, sole_reference, R_foot)
-    if p.yaw_limit_about_cop:
-        return yaw_torque_held_at_cop(fz, torque, R_foot, cop, p_body, limit)
-    return min(max(float(torque[2]), -limit), limit)
+    with p.yaw_limit_about_cop, as the whole moment about the CoP (yaw_torque_held_at_cop).
+    The stance controller's own rule, _single_support_yaw_torque, on these arguments as floats."""
+    tx, ty, tz = (float(t) for t in torque)
+    return _single_support_yaw_torque(p, float(fz), tx, ty, tz, R_foot.tolist(), [float(c) for c in cop],
+                                      [float(c) for c in sole_reference], [float(x) for x in p_body])
 
 
 def _single_support_yaw_torque(p: StanceParams, fz: float, tx: float, ty: float, tz: float, R: list, cop,
@@ -808,10 +808,7 @@ class StanceController(LeafSystem):
 
         # 4.5.3: desired CoP, on vertex lists (planar.py) rather than shapely: the same
         # polygons, a tenth of the cost.
-        if feet.corners is None:
-            soles = [feet.vertices(side) for side in _SIDES]
-        else:   # feet.vertices(side) of both feet from one read of the corners
-            soles = [list(map(tuple, corners)) for corners in feet.corners.tolist()]
+        soles = [feet.vertices(side) for side in _SIDES]
         support = soles[legs[0]] if single else planar.convex_hull(soles[0] + soles[1])
         # The CoP is kept off the very edge in both modes (the paper's note): at the edge the
         # foot tips onto it, and leg kinematics then loses the pelvis.

@@ -657,9 +657,8 @@ assert [name for name, _ in _MEMORY] == ["reference_position", "reference_veloci
                                          "phase_start_time", "start_rotation", "q_desired", "qd_desired",
                                          "qdd_desired", "desired_vz", "leg", "mode"]
 #: The scalars' places in the memory, as plain ints (read on floats every tick).
-_REFERENCE, _START_XY, _START_Z, _START_T, _ROTATION, _Q, _VZ, _LEG, _MODE = (
-    _SLICES[name].start for name in ("reference_position", "start_xy", "start_sole_height", "phase_start_time",
-                                     "start_rotation", "q_desired", "desired_vz", "leg", "mode"))
+_ROTATION, _Q, _VZ, _LEG, _MODE = (
+    _SLICES[name].start for name in ("start_rotation", "q_desired", "desired_vz", "leg", "mode"))
 
 
 _SIDES = tuple(Side)   # (iterating the enum class itself costs ~1 us a time)

@@ -480,29 +480,13 @@ def test_calculator_input_checks_read_each_polygon_once_with_the_same_answers():
 
 
 def test_hot_loops_equal_their_plain_index_loops_to_the_bit():
-    # clip_list_right_of, extent_and_floor and _twice_area iterate with zip and carried
-    # differences; the same operations in the same order as these plain loops.
+    # extent_and_floor and _twice_area run with carried differences; the same operations in
+    # the same order as these plain loops. (clip_list_right_of is its own index loop again:
+    # its clips are held by the window-clip and region tests.)
     import random
 
     from m2v2.capturability import capture_region as cr
     from m2v2.capturability import geometry as g
-
-    def clip(V, r0, r1):
-        dx, dy = r1[0] - r0[0], r1[1] - r0[1]
-        s = [dx * (y - r0[1]) - dy * (x - r0[0]) for x, y in V]
-        if max(s) <= 0:
-            return V
-        if min(s) > 0:
-            return []
-        out = []
-        for i in range(len(V)):
-            j = (i + 1) % len(V)
-            if s[i] <= 0:
-                out.append(V[i])
-            if (s[i] < 0 < s[j]) or (s[j] < 0 < s[i]):
-                t = s[i] / (s[i] - s[j])
-                out.append((V[i][0] + t * (V[j][0] - V[i][0]), V[i][1] + t * (V[j][1] - V[i][1])))
-        return out
 
     def twice_area(W):
         s = 0.0
@@ -514,9 +498,6 @@ def test_hot_loops_equal_their_plain_index_loops_to_the_bit():
     for _ in range(3000):
         scale, n = 10 ** rng.uniform(-4, 4), rng.randint(3, 30)
         V = [(rng.gauss(0, scale), rng.gauss(0, scale)) for _ in range(n)]
-        r0 = (rng.gauss(0, scale), rng.gauss(0, scale))
-        r1 = (r0[0] + rng.gauss(0, 1), r0[1] + rng.choice([0.0, rng.gauss(0, 1)]))
-        assert repr(g.clip_list_right_of(V, r0, r1)) == repr(clip(V, r0, r1))
         xs, ys = [x for x, _ in V], [y for _, y in V]
         assert g.extent_and_floor(V) == (max(max(xs) - min(xs), max(ys) - min(ys)),
                                          8.0 * math.ulp(max(max(xs), max(ys), -min(xs), -min(ys))))

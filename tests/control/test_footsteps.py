@@ -114,9 +114,11 @@ def test_reference_offset_and_no_cross_over_region_equal_their_plain_forms_to_th
         assert shapely.get_coordinates(ours).tobytes() == shapely.get_coordinates(plain).tobytes()
 
 
-def test_no_cross_over_region_kept_corners_tell_signed_zeros_apart():
-    # The turned corners are kept by yaw, width and size with their signs: -0.0 and 0.0 are
-    # one dict key but give corners of different bits.
+def test_no_cross_over_region_kept_corners_equal_the_plain_polygon_to_the_bit():
+    # The turned corners are kept by yaw, width and size (with their signs in the key, which
+    # -0.0 and 0.0 share as a dict key): every kept answer is the plain polygon's, including
+    # after the other signed zero was asked first. (Here the two zeros give the same bits, so
+    # the test does not show that the signs are needed, only that keeping is safe.)
     import shapely
     from shapely.geometry import Polygon
 

@@ -253,6 +253,17 @@ def test_ik_converges_and_stays_finite_near_the_straight_knee(model):
     assert np.all(np.isfinite(dq)) and np.linalg.norm(dq) < 1e3
 
 
+def test_the_controllers_dls_is_damped_least_squares_to_the_bit(model):
+    """The swing controller's DLS (SwingLegModel._dls: J J^T in a kept buffer) gives
+    damped_least_squares's numbers bit for bit, for one right-hand side and for two columns,
+    bent and near the straight knee."""
+    rng = np.random.default_rng(5)
+    for q in (np.array([0.05, -0.05, -0.3, 0.6, -0.3, 0.05]), np.array([0.0, 0.02, -0.1, 0.01, -0.05, 0.0])):
+        _, J = model.foot_in_pelvis(1, q)
+        for e in (rng.normal(size=6), rng.normal(size=(6, 2))):
+            assert model._dls(J, e, 0.03).tobytes() == damped_least_squares(J, e, 0.03).tobytes()
+
+
 def test_a_target_beyond_the_legs_reach_comes_toward_the_hip(model):
     """Within reach the target is kept; beyond it, it moves along the line to the hip until
     it is `reach` away. The straight leg's hip-to-ankle length is the model's (the thigh and
@@ -389,7 +400,10 @@ def test_time_to_touchdown_counts_down_while_stepping_and_is_nan_otherwise():
 
 def test_the_raw_transform_product_is_multiplys_to_the_bit():
     """_compose (RigidTransform.multiply without pydrake's reshaping wrapper) gives the same
-    transform as multiply, bit for bit."""
+    transform as multiply, bit for bit. (On a pydrake whose multiply has no wrapper, _compose
+    is multiply itself and there is nothing to compare.)"""
+    if _compose is RigidTransform.multiply:
+        pytest.skip("this pydrake's RigidTransform.multiply has no Python wrapper")
     rng = np.random.default_rng(3)
     for _ in range(50):
         X, Y = (RigidTransform(RotationMatrix.MakeZRotation(rng.normal()).multiply(

@@ -109,16 +109,17 @@ def desired_icp_for_balancing(state: ControllerState, feet_polygons: list[Polygo
 
 
 def _support_of(state: ControllerState, feet: FeetState) -> Polygon:
-    """support_polygon_of the feet. In double support building the two soles (one shapely
-    call for both) and GEOS's union and hull of them (~5 us) is cheaper than the same hull
-    from the corners in Python (planar.geos_convex_hull, equal to it to the bit) and a
-    Polygon built from its list (~60 us together). support_polygon's choice of soles made
-    from the state directly (no legs_in_stance arrays): the stance sole, else the hull of
-    both."""
+    """support_polygon_of the feet, with the choice of soles made from the state directly (no
+    legs_in_stance array): the stance sole, else support_polygon's hull of both (GEOS's union
+    and hull of the two soles, ~5 us: cheaper than the same hull from the corners in Python
+    and a Polygon built from its list, ~60 us together)."""
     polygons = feet.polygons
     if state.single_support:
         return polygons[state.support_side]
-    return polygons[0].union(polygons[1]).convex_hull
+    return support_polygon(polygons, _BOTH_FEET)
+
+
+_BOTH_FEET = (True, True)
 
 
 def _desired_icp_of(state: ControllerState, feet: FeetState, support: Polygon | None = None) -> np.ndarray:

@@ -89,7 +89,7 @@ class WalkingStepParams:
     backward push it kept the undisturbed step, which landed on its own time 0.35 m ahead of
     the ICP, and the loading lifted the rear foot with the ICP behind the new heel
     (BUILD_NOTES.md, "A step the landing can reach"). Undisturbed and in the paper's pushed
-    run the lead is at most +0.04 m, so 0.05 leaves those steps alone; 0: off (the paper's)."""
+    run the lead is at most +0.02 m, so 0.05 leaves those steps alone; 0: off (the paper's)."""
 
     step_time_gain: float = 0.85
     max_step_length: float = 0.40
@@ -292,26 +292,40 @@ def step_was_moved(initial_reference: np.ndarray, adjusted_reference: np.ndarray
     return math.hypot(float(d[0]), float(d[1])) > threshold
 
 
+def landing_lead(step_reference: np.ndarray, icp: np.ndarray, sole_corners, stance_yaw: float, omega0: float,
+                 time_to_step: float, cop_inset: float) -> float:
+    """How far [m] the step's contact reference point (2,) [m] lies ahead, along the stance
+    foot's heading `stance_yaw` [rad], of the farthest the ICP (2,) [m] can get along it by
+    the landing, `time_to_step` [s] from now: with the CoP held on the stance sole's heel line
+    (`sole_corners`: the sole's corners, (x, y) [m] each), `cop_inset` [m] inside it,
+    s = s_cop + (s_icp - s_cop) exp(omega0 T) (3D-LIPM). Negative: the ICP can get past it."""
+    along, reach = _along_and_reach(step_reference, icp, sole_corners, stance_yaw, omega0, time_to_step, cop_inset)
+    return along - reach
+
+
+def _along_and_reach(step_reference, icp, sole_corners, stance_yaw: float, omega0: float, time_to_step: float,
+                     cop_inset: float) -> tuple[float, float]:
+    # landing_lead's two terms along the heading: the step's, and the farthest the ICP gets.
+    c, s = math.cos(stance_yaw), math.sin(stance_yaw)
+    heel = min(c * float(x) + s * float(y) for x, y in sole_corners) + cop_inset
+    here = c * float(icp[0]) + s * float(icp[1])
+    reach = heel + (here - heel) * math.exp(min(50.0, omega0 * max(time_to_step, 0.0)))
+    return c * float(step_reference[0]) + s * float(step_reference[1]), reach
+
+
 def landing_lead_limit(step_reference: np.ndarray, icp: np.ndarray, sole_corners, stance_reference: np.ndarray,
                        stance_yaw: float, omega0: float, time_to_step: float, cop_inset: float,
                        max_lead: float) -> np.ndarray:
     """The step's contact reference point (2,) [m], moved back along the stance foot's
-    heading `stance_yaw` [rad] until it is at most `max_lead` [m] ahead of the farthest the
-    ICP (2,) [m] can get along that heading by the landing, `time_to_step` [s] from now: with
-    the CoP held on the stance sole's heel line (`sole_corners`: the sole's corners, (2,) [m]
-    each), `cop_inset` [m] inside it, s = s_cop + (s_icp - s_cop) exp(omega0 T) along the
-    heading (3D-LIPM). Never moved to behind `stance_reference` (the stance foot's contact
-    reference point (2,) [m]) along the heading, and never forward: a step already within
-    the lead is returned as it is."""
-    c, s = math.cos(stance_yaw), math.sin(stance_yaw)
+    heading `stance_yaw` [rad] until its landing_lead is at most `max_lead` [m]. Never moved
+    to behind `stance_reference` (the stance foot's contact reference point (2,) [m]) along
+    the heading, and never forward: a step already within the lead is returned as it is."""
     sx, sy = float(step_reference[0]), float(step_reference[1])
-    along = c * sx + s * sy
-    heel = min(c * float(x) + s * float(y) for x, y in sole_corners) + cop_inset
-    here = c * float(icp[0]) + s * float(icp[1])
-    reach = heel + (here - heel) * math.exp(min(50.0, omega0 * max(time_to_step, 0.0)))
+    along, reach = _along_and_reach(step_reference, icp, sole_corners, stance_yaw, omega0, time_to_step, cop_inset)
     excess = along - (reach + max_lead)
     if not excess > 0.0:
         return np.array((sx, sy))
+    c, s = math.cos(stance_yaw), math.sin(stance_yaw)
     stance_along = c * float(stance_reference[0]) + s * float(stance_reference[1])
     back = min(excess, max(along - stance_along, 0.0))
     return np.array((sx - back * c, sy - back * s))
@@ -546,8 +560,7 @@ class WalkingFootstepCalculator(LeafSystem):
         if not lead > 0.0 or self._omega0 is None or not (self._icp.HasValue(context)
                                                           and self._time_to_step.HasValue(context)):
             return ref
-        corners = feet.corners[stance] if feet.corners is not None else feet.polygons[stance].exterior.coords[:-1]
-        return landing_lead_limit(ref, self._icp.Eval(context), corners, feet.reference[stance, :2], yaw,
+        return landing_lead_limit(ref, self._icp.Eval(context), feet.vertices(stance), feet.reference[stance, :2], yaw,
                                   self._omega0, float(self._time_to_step.Eval(context)[0]), self._cop_inset, lead)
 
     def _holds_ahead(self, context, feet, stance: Side) -> list[Polygon]:
