@@ -6,17 +6,22 @@ of three, gaps, widths, lateral offsets and yaws within the ranges given here); 
 walks it start to stop with the SEA model, sensor noise and the estimator in the loop. On
 ground truth it reports: crossed (standing, both feet on the end pad at the end), the stones
 reached, and each touchdown's overhang (the fraction of the sole's area off its stone 0.05 s
-after the controller saw it land). The push runs (--push-seeds) repeat the first seeds' courses
-with a lateral push of --push-impulse N s (0.05 s long, to the left) at --push-time s, while on
-the stones: recovered = crossed all the same.
+after the controller saw it land). The push runs (--push-seeds) repeat the first seeds'
+courses with a lateral push of --push-impulse N s (0.05 s long, to the left) at --push-phase
+of a swing on the stones: outward, in the first left swing that starts after --push-time s,
+and inward (toward the stance foot), in the first right swing after it. The swings are read
+off the same course's unpushed run (the run is deterministic up to the push), so the push
+comes at the same phase of the gait whatever its timing. Recovered = crossed all the same.
 
     python benchmarks/stepping_stones.py [--seeds 20] [--groups 7] [--workers 2]
         [--gap-max 0.06] [--group-gap-max 0.08] [--offset-max 0.05] [--push-seeds 5]
-        [--push-impulse 10] [--push-time 7.0] [--set YAML]... [--out out/stepping_stones_bench]
+        [--push-impulse 10] [--push-time 7.0] [--push-phase 0.45] [--set YAML]...
+        [--out out/stepping_stones_bench]
 
 Writes results.csv (one row per run) to --out and prints the summary; a rerun into the same
---out with the same ranges, push time and overrides runs only what is not in it yet (runs whose
-process died are listed as not run, and the exit status is 1). Runs from any working directory.
+--out with the same ranges, push time and phase and overrides runs only what is not in it yet
+(runs whose process died are listed as not run, and the exit status is 1). Runs from any
+working directory.
 """
 
 import argparse
@@ -26,7 +31,7 @@ import math
 import pathlib
 import sys
 import time
-from concurrent.futures import ProcessPoolExecutor, as_completed
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 
 ROOT = pathlib.Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))  # runnable from any working directory, installed or not
@@ -46,19 +51,51 @@ def _run(case: dict) -> dict:
                f"lateral_offset: [{-g['offset_max']}, {g['offset_max']}], end_pad: [3.0, 0.6]}}}}")
     overrides = [terrain, f"seed: {case['seed']}", *case["set"]]
     if case["push"]:
-        overrides.append(f"pushes: [{{start: {case['push_time']}, duration: 0.05, impulse: {case['push']}, "
+        overrides.append(f"pushes: [{{start: {case['push_start']!r}, duration: 0.05, impulse: {case['push']}, "
                          "direction: [0, 1, 0]}]")
     scenario = load_scenario(SCENARIO, data=overrides)
     cpu = time.process_time()
     result = run_scenario(scenario, out_dir=None, plots=False)
     m = stepping_stone_metrics(result.logs, controller_plant(), scenario.terrain, result.stood)
     course = len(scenario.terrain.all_stones()) - 2
-    return {"seed": case["seed"], "push": case["push"], "crossed": int(m.crossed), "fell": int(result.fell),
+    swings = {} if case["push"] else swing_windows(result.logs, case["push_time"])
+    return {"seed": case["seed"], "push": case["push"], "side": case.get("side", ""),
+            "push_start": f"{case['push_start']:.3f}" if case["push"] else "",
+            "left_swing": swings.get("left", ""), "right_swing": swings.get("right", ""),
+            "crossed": int(m.crossed), "fell": int(result.fell),
             "fall_time": "" if result.fall_time is None else f"{result.fall_time:.2f}",
             "stones": course, "stones_reached": m.stones_reached, "touchdowns": len(m.touchdowns),
             "overhang_max": f"{m.overhang_max:.4f}",
             "overhangs": " ".join(f"{d.overhang:.3f}" for d in m.touchdowns),
             "cpu_s": f"{time.process_time() - cpu:.0f}"}
+
+
+#: The pushes: which swing each comes in, for a push to the left.
+SIDES = {"outward": "left", "inward": "right"}
+
+
+def swing_windows(logs, after: float) -> dict[str, str]:
+    """{'left': 'start-end', 'right': ...} [s]: the first mid swing (ControllerState) of each
+    leg that starts after `after` s in a run's logs; a leg with none is left out."""
+    from m2v2.control.gait import ControllerState
+    t, s = logs.t("controller_state"), logs["controller_state"][:, 0].astype(int)
+    found = {}
+    for leg, state in (("left", ControllerState.RIGHT_MID_STANCE_LEFT_MID_SWING),
+                       ("right", ControllerState.LEFT_MID_STANCE_RIGHT_MID_SWING)):
+        on = s == int(state)
+        starts = [i for i in range(1, len(s)) if on[i] and not on[i - 1] and t[i] > after]
+        if starts:
+            i1 = next((i for i in range(starts[0], len(s)) if not on[i]), len(s) - 1)
+            found[leg] = f"{t[starts[0]]:.3f}-{t[i1]:.3f}"
+    return found
+
+
+def push_start(window: str, phase: float) -> float | None:
+    """When the push starts [s]: `phase` of the swing 'start-end' [s] (None: no such swing)."""
+    if not window:
+        return None
+    start, end = (float(v) for v in window.split("-"))
+    return start + phase * (end - start)
 
 
 def finished_rows(path: pathlib.Path) -> list[dict]:
@@ -70,6 +107,7 @@ def finished_rows(path: pathlib.Path) -> list[dict]:
         rows = list(csv.DictReader(f))
     for r in rows:
         r["seed"], r["push"], r["crossed"] = int(r["seed"]), float(r["push"]), int(r["crossed"])
+        r.setdefault("side", "")
     return rows
 
 
@@ -83,7 +121,9 @@ def main(argv=None) -> None:
     parser.add_argument("--offset-max", type=float, default=0.05, help="largest lateral offset [m]")
     parser.add_argument("--push-seeds", type=int, default=5, help="how many of the seeds get a pushed run too")
     parser.add_argument("--push-impulse", type=float, default=10.0, help="[N s], to the left")
-    parser.add_argument("--push-time", type=float, default=7.0, help="[s], on the stones")
+    parser.add_argument("--push-time", type=float, default=7.0,
+                        help="[s], on the stones: the pushes come in the first swings after it")
+    parser.add_argument("--push-phase", type=float, default=0.45, help="fraction of the swing")
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--set", action="append", default=[], metavar="YAML",
                         help="scenario override on top of the course (repeatable)")
@@ -92,48 +132,80 @@ def main(argv=None) -> None:
     gen = {"groups": args.groups, "gap_max": args.gap_max, "group_gap_max": args.group_gap_max,
            "offset_max": args.offset_max}
     seeds = range(args.first_seed, args.first_seed + args.seeds)
-    cases = [{"seed": s, "push": 0.0, "push_time": 0.0, "generator": gen, "set": args.set} for s in seeds]
-    cases += [{"seed": s, "push": args.push_impulse, "push_time": args.push_time, "generator": gen, "set": args.set}
-              for s in list(seeds)[:args.push_seeds]]
+    plain_cases = [{"seed": s, "push": 0.0, "push_time": args.push_time, "generator": gen, "set": args.set}
+                   for s in seeds]
+    push_seeds = set(list(seeds)[:args.push_seeds])
+    n_cases = len(plain_cases) + len(SIDES) * len(push_seeds)
     out = pathlib.Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     # Rows are written as they finish, so an interrupted benchmark keeps what it measured, and
     # a rerun into the same --out runs only the cases not in its results.csv: a worker that
     # dies (a segfault inside libdrake killed one twice on 2026-12-21) breaks the pool and
     # every case still pending, which are then reported as not run, not counted.
-    settings = {"generator": gen, "push_time": args.push_time, "set": args.set}
+    settings = {"generator": gen, "push_time": args.push_time, "push_phase": args.push_phase, "set": args.set}
     recorded = out / "settings.json"
     if (out / "results.csv").is_file():
         if not recorded.is_file() or json.loads(recorded.read_text()) != settings:
             raise SystemExit(f"{out}: holds the results of a run with other course ranges, push time or "
-                             "overrides (or with none recorded); give another --out")
+                             "phase or overrides (or with none recorded); give another --out")
     recorded.write_text(json.dumps(settings))
-    wanted = {(c["seed"], c["push"]) for c in cases}
-    rows = [r for r in finished_rows(out / "results.csv") if (r["seed"], r["push"]) in wanted]
-    done = {(r["seed"], r["push"]) for r in rows}
-    todo = [c for c in cases if (c["seed"], c["push"]) not in done]
-    if rows:
-        print(f"{len(rows)} runs already in {out / 'results.csv'}; running the other {len(todo)}", flush=True)
+    key = lambda c: (c["seed"], c["push"], c.get("side", ""))   # noqa: E731
+    wanted = {key(c) for c in plain_cases} | {(s, args.push_impulse, side) for s in push_seeds for side in SIDES}
+    rows = [r for r in finished_rows(out / "results.csv") if key(r) in wanted]
+    done = {key(r) for r in rows}
     errors = []
+
+    def pushed_after(row: dict) -> list[dict]:
+        # The seed's pushed runs, timed off its unpushed run's swings; those not yet run.
+        if row["seed"] not in push_seeds:
+            return []
+        found = []
+        for side, leg in SIDES.items():
+            case = {"seed": row["seed"], "push": args.push_impulse, "side": side, "push_time": args.push_time,
+                    "generator": gen, "set": args.set}
+            if key(case) in done:
+                continue
+            case["push_start"] = push_start(row[f"{leg}_swing"], args.push_phase)
+            if case["push_start"] is None:
+                errors.append(f"seed={row['seed']} {side}: no {leg} swing after {args.push_time:g} s")
+                print(f"seed={row['seed']} {side} ERROR: no {leg} swing after {args.push_time:g} s "
+                      "in the unpushed run", flush=True)
+                continue
+            found.append(case)
+        return found
+
+    todo = [c for c in plain_cases if key(c) not in done]
+    todo += [c for r in rows if not r["push"] for c in pushed_after(r)]
+    if rows:
+        print(f"{len(rows)} runs already in {out / 'results.csv'}; running the other "
+              f"{n_cases - len(rows)}", flush=True)
     with ProcessPoolExecutor(max_workers=args.workers) as pool, open(out / "results.csv", "a", newline="") as f:
         writer = None
         futures = {pool.submit(_run, case): case for case in todo}
-        for future in as_completed(futures):
-            case = futures[future]
-            try:
-                row = future.result()
-            except Exception as e:  # noqa: BLE001 -- a dead worker or a crash is this case's error
-                errors.append(f"seed={case['seed']} push={case['push']} {type(e).__name__}")
-                print(f"seed={case['seed']} push={case['push']} ERROR {type(e).__name__}: {e}", flush=True)
-                continue
-            rows.append(row)
-            print(" ".join(f"{k}={v}" for k, v in row.items() if k != "overhangs"), flush=True)
-            if writer is None:
-                writer = csv.DictWriter(f, fieldnames=list(row))
-                if f.tell() == 0:
-                    writer.writeheader()
-            writer.writerow(row)
-            f.flush()
+        while futures:
+            finished, _ = wait(futures, return_when=FIRST_COMPLETED)
+            for future in finished:
+                case = futures.pop(future)
+                name = f"seed={case['seed']} push={case['push']}" + (f" {case['side']}" if case["push"] else "")
+                try:
+                    row = future.result()
+                except Exception as e:  # noqa: BLE001 -- a dead worker or a crash is this case's error
+                    errors.append(f"{name} {type(e).__name__}")
+                    print(f"{name} ERROR {type(e).__name__}: {e}", flush=True)
+                    if not case["push"] and case["seed"] in push_seeds:
+                        errors += [f"seed={case['seed']} {side}: its unpushed run did not finish" for side in SIDES]
+                    continue
+                rows.append(row)
+                done.add(key(row))
+                print(" ".join(f"{k}={v}" for k, v in row.items() if k != "overhangs"), flush=True)
+                if writer is None:
+                    writer = csv.DictWriter(f, fieldnames=list(row))
+                    if f.tell() == 0:
+                        writer.writeheader()
+                writer.writerow(row)
+                f.flush()
+                if not row["push"]:
+                    futures.update({pool.submit(_run, c): c for c in pushed_after(row)})
     if not rows:
         raise SystemExit("no case finished")
     plain = [r for r in rows if not r["push"]]
@@ -147,13 +219,16 @@ def main(argv=None) -> None:
         mean = sum(overhangs) / len(overhangs)
         print(f"  touchdown overhang  max {max(overhangs) * 100:.1f} %, mean {mean * 100:.2f} % "
               f"of the sole over {len(overhangs)} touchdowns; {over} above 10 %")
-    if pushed:
-        print(f"  pushed {args.push_impulse:g} N s left at {args.push_time:g} s: recovered and crossed "
-              f"{sum(r['crossed'] for r in pushed)}/{len(pushed)}")
+    for side, leg in SIDES.items():
+        these = [r for r in pushed if r["side"] == side]
+        if these:
+            print(f"  pushed {side:<8}    {args.push_impulse:g} N s left at {args.push_phase:.0%} of the first {leg} "
+                  f"swing after {args.push_time:g} s: recovered and crossed {sum(r['crossed'] for r in these)}"
+                  f"/{len(these)}")
     cpu = [float(r["cpu_s"]) for r in rows]
     print(f"  CPU time per run    {min(cpu):.0f}-{max(cpu):.0f} s; wrote {out / 'results.csv'}")
     if errors:
-        print(f"  NOT RUN             {len(errors)} of {len(cases)} runs did not finish ({', '.join(errors)}); "
+        print(f"  NOT RUN             {len(errors)} of {n_cases} runs did not finish ({', '.join(errors)}); "
               "the figures above leave them out: rerun with the same --out to run them")
     if errors or not math.isfinite(sum(cpu)):
         raise SystemExit(1)
