@@ -9,9 +9,9 @@
 # it recovers all three pushes, each with one faster, moved left step, and walks on (19 steps
 # in 17 s). With the estimator in the loop the gait runs some 40 ms ahead and the first push
 # lands just after the left swing starts; on this noise seed it takes the first two pushes
-# and falls at 14.98 s, after the third. Over noise seeds 0-19 (`m2v2 sweep
-# sweeps/walk_push_seeds.yaml`) 8 of 20 recover all three and every seed takes the first two
-# (BUILD_NOTES.md, "The yaw moment about the CoP on a rigid sole").
+# and falls at 16.11 s, after the third (2026-12-22). Over noise seeds 0-19 (`m2v2 sweep
+# sweeps/walk_push_seeds.yaml`) 10 of 20 recover all three and every fall comes after the
+# third (BUILD_NOTES.md, "A step the landing can reach").
 name: walk_push
 description: >
   Walk at 0.35 m/s from 1 s; 15 N s pushes to the left at the hips at 3.75, 8.73 and 13.71 s,
