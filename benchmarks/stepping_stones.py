@@ -205,7 +205,11 @@ def main(argv=None) -> None:
                 writer.writerow(row)
                 f.flush()
                 if not row["push"]:
-                    futures.update({pool.submit(_run, c): c for c in pushed_after(row)})
+                    for c in pushed_after(row):
+                        try:
+                            futures[pool.submit(_run, c)] = c
+                        except Exception as e:  # noqa: BLE001 -- a pool a dead worker broke takes no more
+                            errors.append(f"seed={c['seed']} push={c['push']} {c['side']} {type(e).__name__}")
     if not rows:
         raise SystemExit("no case finished")
     plain = [r for r in rows if not r["push"]]
