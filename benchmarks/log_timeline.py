@@ -12,7 +12,9 @@ across the stance foot's heading the capture region comes to its reference point
 largest landing lead of the swing (footstep_calculator.landing_lead: how far the step lies
 ahead of the farthest the ICP can get by the landing) over its single support sampled every
 DT, from the estimated feet and ICP as the controller saw them, for the swing's logged time to
-touchdown, omega0 from the true CoM height and the scenario's stance polygon_shrink.
+touchdown, omega0 from the true CoM height and the scenario's stance polygon_shrink; and the
+largest sideways offset of a step not counted as moved from its plan (a capture region's
+projection below moved_threshold, or any rule that widens a step), with when it began.
 
     python benchmarks/log_timeline.py OUT_DIR --start T0 --end T1 [--every DT] [--detail]
     python benchmarks/log_timeline.py OUT_DIR --swings [--every DT]
@@ -92,7 +94,7 @@ def main(argv=None) -> None:
                 moved = f"  step moved from {t_m[at(t_m, t) + hit[0]]:.3f} s" if len(hit) else ""
             lead = _largest_landing_lead(logs, at, plant, ctx, t, end, 1 - leg, args.every, stance_params)
             print(f"{t:7.3f} s  {Side(leg).name.lower():5s} swing  knee {q:+.2f} rad  foot rose "
-                  f"{max(z) - z[0]:.3f} m{moved}{lead}")
+                  f"{max(z) - z[0]:.3f} m{moved}{lead}{_unmoved_across(logs, at, t, end)}")
         return
     icp, t_icp = logs["icp"], logs.t("icp")
     com, vcom, t_com = logs["com_true"], logs["com_velocity_true"], logs.t("com_true")
@@ -154,6 +156,34 @@ def _largest_landing_lead(logs, at, plant, ctx, t0: float, t1: float, stance: in
                                   feet.vertices(stance), math.atan2(R[1, 0], R[0, 0]), math.sqrt(GRAVITY / z), T,
                                   stance_params.polygon_shrink))
     return f"  landing lead at most {max(leads):+.3f} m" if leads else ""
+
+
+def _unmoved_across(logs, at, t0: float, t1: float) -> str:
+    """--swings' sideways adjustment: the largest offset, across the planned step's heading,
+    of the step target's contact reference point from the planned step while the step is not
+    counted as moved, from t0 to t1 [s], and when it first exceeded 5 mm ('' when it never
+    did, or is not logged)."""
+    from m2v2.control.footsteps import reference_offset
+
+    if not {"step_target", "planned_step", "step_moved"} <= set(logs.data):
+        return ""
+    t_s = logs.t("step_target")
+    rows = range(at(t_s, t0), at(t_s, t1) + 1)
+    found = []
+    for i in rows:
+        x, y, yaw = logs["step_target"][i]
+        px, py, pyaw = logs["planned_step"][i]
+        if logs["step_moved"][i, 0] > 0.5 or not (math.isfinite(x) and math.isfinite(px)):
+            continue
+        rx, ry = np.array((x, y)) + reference_offset(yaw)
+        across = -math.sin(pyaw) * (rx - px) + math.cos(pyaw) * (ry - py)
+        if abs(across) > 0.005:
+            found.append((float(t_s[i]), across))
+    if not found:
+        return ""
+    first, _ = found[0]
+    _, largest = max(found, key=lambda f: abs(f[1]))
+    return f"  unmoved step off its plan across by up to {largest:+.3f} m from {first:.3f} s"
 
 
 def _detail(logs, at, t: float, feet, stance, Side, seen) -> str:

@@ -75,18 +75,16 @@ SIDES = {"outward": "left", "inward": "right"}
 
 
 def swing_windows(logs, after: float) -> dict[str, str]:
-    """{'left': 'start-end', 'right': ...} [s]: the first mid swing (ControllerState) of each
-    leg that starts after `after` s in a run's logs; a leg with none is left out."""
+    """{'left': 'start-end', 'right': ...} [s]: each leg's first mid swing that starts after
+    `after` s in a run's logs (metrics.first_state_window); a leg with none is left out."""
+    from m2v2.analysis.metrics import first_state_window
     from m2v2.control.gait import ControllerState
-    t, s = logs.t("controller_state"), logs["controller_state"][:, 0].astype(int)
     found = {}
     for leg, state in (("left", ControllerState.RIGHT_MID_STANCE_LEFT_MID_SWING),
                        ("right", ControllerState.LEFT_MID_STANCE_RIGHT_MID_SWING)):
-        on = s == int(state)
-        starts = [i for i in range(1, len(s)) if on[i] and not on[i - 1] and t[i] > after]
-        if starts:
-            i1 = next((i for i in range(starts[0], len(s)) if not on[i]), len(s) - 1)
-            found[leg] = f"{t[starts[0]]:.3f}-{t[i1]:.3f}"
+        window = first_state_window(logs, state, after)
+        if window is not None:
+            found[leg] = f"{window[0]:.3f}-{window[1]:.3f}"
     return found
 
 

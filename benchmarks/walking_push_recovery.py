@@ -23,6 +23,8 @@ import math
 import pathlib
 import sys
 
+import numpy as np
+
 ROOT = pathlib.Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))  # runnable from any working directory, installed or not
 
@@ -39,21 +41,20 @@ REFERENCE = {"outward": "paper 15; IHMC ~26", "inward": "IHMC ~13", "forward": "
 def swing_timing(base, overrides, after: float) -> dict:
     """Push times [s] of one unpushed run: {'0.2': ..., 'ds': ...} from the first left swing
     starting after `after` s (its start and touchdown) and the loading phase before it."""
+    from m2v2.analysis.metrics import first_state_window
     from m2v2.control.gait import ControllerState
     from m2v2.experiments.runner import run_scenario
     from m2v2.experiments.scenario import load_scenario
-    left_swing = ControllerState.RIGHT_MID_STANCE_LEFT_MID_SWING
     loading = ControllerState.RIGHT_LOADING_LEFT_PRE_SWING
     scenario = load_scenario(base, data=[*overrides, "pushes: []", f"duration: {after + 3.0!r}"])
     logs = run_scenario(scenario, plots=False).logs
-    t, s = logs.t("controller_state"), logs["controller_state"][:, 0].astype(int)
-    starts = [i for i in range(1, len(s)) if s[i] == left_swing and s[i - 1] != left_swing and t[i] > after]
-    if not starts:
+    swing = first_state_window(logs, ControllerState.RIGHT_MID_STANCE_LEFT_MID_SWING, after)
+    if swing is None:
         raise SystemExit(f"no left swing after {after} s in the unpushed run")
-    i0 = starts[0]
-    i1 = next(i for i in range(i0, len(s)) if s[i] != left_swing)
+    t, s = logs.t("controller_state"), logs["controller_state"][:, 0].astype(int)
+    i0 = int(np.searchsorted(t, swing[0]))
     j0 = max(j for j in range(i0) if s[j] == loading and (j == 0 or s[j - 1] != loading))
-    return {"start": float(t[i0]), "touchdown": float(t[i1]), "loading": float(t[j0])}
+    return {"start": swing[0], "touchdown": swing[1], "loading": float(t[j0])}
 
 
 def push_time(timing: dict, phase: str) -> float:

@@ -33,6 +33,22 @@ def estimator_errors(logs: SignalLogs, t_start: float = 0.01, t_end: float = np.
                            com_velocity_rms=float(np.sqrt(np.mean(np.sum(vel_err ** 2, axis=1)))))
 
 
+def first_state_window(logs: SignalLogs, state: int, after: float) -> tuple[float, float] | None:
+    """(start, end) [s] of the first stretch of the logged `controller_state` equal to `state`
+    (a ControllerState) that begins after `after` [s]: from its first sample to the first
+    sample in another state (the log's last time if it is never left); None if there is none.
+    The benchmarks time their pushes by it (a phase of a swing of an unpushed run)."""
+    t, s = logs.t("controller_state"), logs["controller_state"][:, 0].astype(int)
+    on = s == int(state)
+    begins = np.flatnonzero(on[1:] & ~on[:-1]) + 1
+    begins = begins[t[begins] > after]
+    if not len(begins):
+        return None
+    i0 = int(begins[0])
+    left = np.flatnonzero(~on[i0:])
+    return float(t[i0]), float(t[i0 + int(left[0])] if len(left) else t[-1])
+
+
 @dataclass
 class Touchdown:
     """One landing: when [s], which foot (Side value), where its ankle truly was (x, y) [m] and
