@@ -6,10 +6,11 @@ stones, as plain functions (arguments checked on every call) and through the
 CaptureRegionCalculator's output port (with the cache defeated, so each call recomputes).
 
 The first four rows are the ones tracked since the issue was opened (the port read is
-`capturability_margin`). The last two are what a running diagram can cost more: reading
+`capturability_margin`). The next two are what a running diagram can cost more: reading
 the `capture_region` port as well (the shapely geometry is built only then), and a support
 polygon that changes every tick (as when the estimated foot moves), which is validated
-again.
+again. Then the one-leg hold (the ICP in the foot), and the walking task's region, C_P grown
+by the step's sole at its yaw instead of the r_max disk (CaptureRegionParams.foot_offset).
 
     python benchmarks/capture_region.py [--calls 2000] [--repeats 7]
 
@@ -36,6 +37,7 @@ from m2v2.capturability.capture_region import (
     capture_polygons,
     capture_region,
     omega0_of,
+    step_sole,
 )
 from m2v2.capturability.geometry import unbounded_ground
 
@@ -69,9 +71,9 @@ def main() -> None:
     window = (REFERENCE, p.l_max + p.r_max)
     ground = unbounded_ground(REFERENCE, p.l_max + p.r_max)
 
-    def plain(A, icp=ICP):
+    def plain(A, icp=ICP, sole=None):
         return lambda: capture_region(capture_polygons(FOOT, icp, A, 0.25, w, p.r_max, p.l_max,
-                                                       keep_within=window), REFERENCE)
+                                                       keep_within=window), REFERENCE, sole=sole)
 
     calc = CaptureRegionCalculator(p)
     context = calc.CreateDefaultContext()
@@ -107,7 +109,10 @@ def main() -> None:
             ("one foot: port + capture_region geometry", None),
             ("one foot: port, support polygon moving", None),
             # The hold (one-leg balance): the region is the l_max disk cut to A, no bound.
-            ("one foot, ICP in the foot: functions", plain(ground, ICP_IN_FOOT))]
+            ("one foot, ICP in the foot: functions", plain(ground, ICP_IN_FOOT)),
+            # The walking task's region (foot_offset "sole"): C_P grown by the step's sole.
+            ("one foot, the step's sole: functions", plain(ground, sole=np.array(step_sole(0.1, 0.015)))),
+            ("one foot, the step's sole: LeafSystem port", None)]
     print(f"capture region, median of {args.repeats} x {args.calls} calls: wall | CPU")
     for i, (label, fn) in enumerate(rows):
         if i == 4:  # the stepping stones stay connected otherwise
@@ -119,6 +124,14 @@ def main() -> None:
             calc.GetInputPort("support_polygon").FixValue(context, AbstractValue.Make(FOOT))
             port, region_port = calc.GetOutputPort("capturability_margin"), calc.GetOutputPort("capture_region")
             support_port = calc.GetInputPort("support_polygon")
+        if i == 8:
+            calc = CaptureRegionCalculator(CaptureRegionParams(z0=p.z0, foot_offset="sole"), cop_inset=0.015)
+            context = calc.CreateDefaultContext()
+            for name, value in (("com", [0.2, 0.08, p.z0]), ("com_velocity", [0.1 * w, 0.04 * w, 0.0]),
+                                ("contact_reference_point", REFERENCE), ("step_target", [0.3, 0.2, 0.1])):
+                calc.GetInputPort(name).FixValue(context, value)
+            calc.GetInputPort("support_polygon").FixValue(context, AbstractValue.Make(FOOT))
+            port = calc.GetOutputPort("capturability_margin")
         if fn is None:
             fn = system(False, read_region=(i == 4), move_foot=(i == 5))
         wall, cpu = per_call(fn, args.calls, args.repeats)

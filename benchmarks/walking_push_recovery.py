@@ -11,10 +11,13 @@ Built on m2v2.experiments.envelope (one sweep case per bisection step; a rerun i
 
     python benchmarks/walking_push_recovery.py [--workers 1] [--high 32] [--iterations 5]
         [--directions outward,inward,forward,backward] [--phases 0.2,0.45,0.7,ds]
-        [--set YAML]... [--out DIR]
+        [--probes 8,12,16,20,24] [--set YAML]... [--out DIR]
 
-Resolution high / 2^iterations (32 / 2^5 = 1 N s). Check monotonicity near an edge with
-`python -m m2v2 simulate diagrams/walk.yaml --set 'pushes: [...]'` at a few impulses.
+Resolution high / 2^iterations (32 / 2^5 = 1 N s). The bisection assumes that recovery is
+monotonic in the impulse; --probes (8, 12, 16, 20 and 24 N s) are also run in every cell
+below its edge where the bisection did not run them, and the column "fell below" lists those
+that fell (such a cell's edge overstates it: on the r_max region outward 8 and 12 N s at 45 %
+fell under an edge of 27).
 """
 
 import argparse
@@ -78,9 +81,12 @@ def main(argv=None) -> None:
     parser.add_argument("--settle", type=float, default=3.0, help="still up this long after the push [s]")
     parser.add_argument("--set", action="append", default=[], metavar="YAML", help="scenario override (repeatable)")
     parser.add_argument("--out", default=None, help="output folder (default: out/walking_push_recovery)")
+    parser.add_argument("--probes", default="8,12,16,20,24",
+                        help="impulses [N s] also tried below each edge, to check monotonicity (the bisection "
+                             "halves from --high and never tries them); empty: none")
     args = parser.parse_args(argv)
 
-    from m2v2.experiments.envelope import bisect_envelopes, envelope_rows
+    from m2v2.experiments.envelope import bisect_envelopes, envelope_rows, probe_below
     out = pathlib.Path(args.out or ROOT / "out" / "walking_push_recovery")
     out.mkdir(parents=True, exist_ok=True)
     names = [d.strip() for d in args.directions.split(",")]
@@ -88,6 +94,10 @@ def main(argv=None) -> None:
     if unknown:
         raise SystemExit(f"--directions: unknown {', '.join(unknown)} (expected {', '.join(DIRECTIONS)})")
     phases = [p.strip() for p in args.phases.split(",")]
+    try:
+        probes = [float(j) for j in args.probes.split(",") if j.strip()]
+    except ValueError:
+        raise SystemExit(f"--probes: expected comma-separated impulses in N s, got {args.probes!r}") from None
     timing = swing_timing(BASE, args.set, args.after)
     print(f"unpushed run: left swing {timing['start']:.3f}-{timing['touchdown']:.3f} s, "
           f"loading from {timing['loading']:.3f} s")
@@ -98,8 +108,11 @@ def main(argv=None) -> None:
         searches = bisect_envelopes(BASE, [DIRECTIONS[d] for d in names], [0.05], out / f"phase_{phase}",
                                     high=args.high, iterations=args.iterations, overrides=overrides,
                                     settle=args.settle, workers=args.workers, dask=args.dask)
-        for name, r in zip(names, envelope_rows(searches), strict=True):
-            rows.append({"direction": name, "phase": phase, "push_start": start, **r})
+        fell_below = probe_below(BASE, searches, probes, out / f"phase_{phase}", overrides=overrides,
+                                 settle=args.settle, workers=args.workers, dask=args.dask)
+        for name, r, below in zip(names, envelope_rows(searches), fell_below, strict=True):
+            rows.append({"direction": name, "phase": phase, "push_start": start, **r,
+                         "fell_below": " ".join(f"{j:g}" for j in below)})
     with open(out / "walking_envelope.csv", "w", newline="") as f:
         writer = csv.DictWriter(f, fieldnames=list(rows[0]))
         writer.writeheader()
@@ -107,12 +120,12 @@ def main(argv=None) -> None:
     res = args.high / 2 ** args.iterations
     print(f"walking push recovery ({BASE.relative_to(ROOT)}), 0.05 s pushes, still up {args.settle:g} s later, "
           f"resolution {res:.2f} N s")
-    print(f"{'direction':>10} {'phase':>6} {'start':>7} {'recovered':>10} {'fell':>6}  reference")
+    print(f"{'direction':>10} {'phase':>6} {'start':>7} {'recovered':>10} {'fell':>6} {'fell below':>11}  reference")
     for r in rows:
         phase = "DS" if r["phase"] == "ds" else f"{float(r['phase']):.0%}"
         fell = "-" if math.isnan(r["fell"]) else f"{r['fell']:.1f}"
-        print(f"{r['direction']:>10} {phase:>6} {r['push_start']:>6.3f}s {r['recovered']:>8.1f}Ns {fell:>6}  "
-              f"{REFERENCE[r['direction']]}")
+        print(f"{r['direction']:>10} {phase:>6} {r['push_start']:>6.3f}s {r['recovered']:>8.1f}Ns {fell:>6} "
+              f"{r['fell_below'] or '-':>11}  {REFERENCE[r['direction']]}")
     print(f"wrote {out / 'walking_envelope.csv'}")
 
 

@@ -16,6 +16,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 import shapely
+import shapely.affinity
 from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import LeafSystem, ValueProducer
 from shapely.geometry import MultiPolygon, Polygon
@@ -45,7 +46,7 @@ from m2v2.capturability.geometry import (
     square_tuples,
     unbounded_ground,
 )
-from m2v2.model import GRAVITY, sole_r_max
+from m2v2.model import GRAVITY, contact_reference_point_in_foot, sole_polygon_in_foot, sole_r_max
 
 #: Upper bounds on the resolution arguments: beyond them a region would have millions of
 #: vertices (and max_vertices sizes a vector port).
@@ -509,6 +510,56 @@ def _offset(V: list[Point2], r: float, quad_segs: int, c: Point2, l: float) -> l
     return out
 
 
+def _lowest_first(V: list[Point2]) -> list[Point2]:
+    k = min(range(len(V)), key=lambda i: (V[i][1], V[i][0]))
+    return V[k:] + V[:k]
+
+
+def _minkowski(V: list[Point2], K: list[Point2]) -> list[Point2]:
+    """The Minkowski sum of clockwise convex V and K, clockwise: their edges merged in order
+    of direction (parallel edges become one), at most len(V) + len(K) vertices."""
+    # The textbook merge runs counter-clockwise from each polygon's lowest vertex.
+    P, Q = _lowest_first(V[::-1]), _lowest_first(K[::-1])
+    n, m = len(P), len(Q)
+    P, Q = P + P[:2], Q + Q[:2]
+    out = []
+    i = j = 0
+    while i < n or j < m:
+        (px, py), (qx, qy) = P[i], Q[j]
+        out.append((px + qx, py + qy))
+        ex, ey = P[i + 1][0] - px, P[i + 1][1] - py
+        fx, fy = Q[j + 1][0] - qx, Q[j + 1][1] - qy
+        cross = ex * fy - ey * fx
+        if cross >= 0.0 and i < n:
+            i += 1
+        if cross <= 0.0 and j < m:
+            j += 1
+    return out[::-1]
+
+
+#: step_sole's results by (yaw, inset): a step's yaw stays the same for the whole swing.
+_SOLES: dict[tuple[float, float], list[Point2]] = {}
+
+
+def step_sole(yaw: float, inset: float = 0.0) -> list[Point2]:
+    """Where a level foot at `yaw` [rad] can put its CoP, about its contact reference point:
+    the sole rectangle (m2v2.model) shrunk by `inset` [m] on every side (the stance
+    controller's polygon_shrink), turned to yaw, world x-y, clockwise (4 vertices)."""
+    key = (float(yaw), float(inset))
+    sole = _SOLES.get(key)
+    if sole is None:
+        corners = sole_polygon_in_foot() - contact_reference_point_in_foot()[:2]
+        (x0, y0), (x1, y1) = corners.min(axis=0) + inset, corners.max(axis=0) - inset
+        if not (x0 < x1 and y0 < y1):
+            raise ValueError(f"inset: {inset} m leaves nothing of the sole")
+        c, s = math.cos(key[0]), math.sin(key[0])
+        sole = [(c * x - s * y, s * x + c * y) for x, y in ((x0, y0), (x0, y1), (x1, y1), (x1, y0))]
+        if len(_SOLES) >= 64:
+            _SOLES.clear()
+        _SOLES[key] = sole
+    return list(sole)
+
+
 def _clip_to_disk(P: list[Point2], c: Point2, l: float, sides: int) -> list[Point2]:
     """Clockwise convex P intersected with geometry.disk(c, l, quad_segs=sides / 4), i.e. the
     regular polygon with vertices on the circle: P's boundary inside it, joined by the
@@ -733,7 +784,7 @@ class _Region:
 
 
 def capture_region(cp: CapturePolygons, reference_point: np.ndarray, quad_segs: int = 8,
-                   offset: float | None = None) -> BaseGeometry:
+                   offset: float | None = None, sole: np.ndarray | None = None) -> BaseGeometry:
     """Fig. 6: C = (union of C_P offset by r_max) intersected with the disk of radius l_max
     about the stance foot's contact reference point (2,) [m]: a Polygon or MultiPolygon,
     empty (Polygon()) when nothing is capturable.
@@ -741,6 +792,13 @@ def capture_region(cp: CapturePolygons, reference_point: np.ndarray, quad_segs: 
     The offset's arcs have quad_segs (int >= 1) pieces per quarter circle, the disk 8
     quad_segs sides with vertices on the circle (geometry.disk). offset [m] >= 0: use this
     instead of r_max (the N-step construction offsets by d_{N-1}).
+
+    sole (k >= 3, 2) [m]: for a step whose yaw is already chosen, the convex set where the
+    stepping foot can put its CoP, about its contact reference point, world-frame x-y
+    (step_sole): C_P is grown by minus that set instead of the r_max disk, i.e. C holds the
+    reference points p for which p + sole meets C_P. The disk is the union of every yaw's
+    sole; with the yaw fixed it overstates the reach across the foot (0.123 m against the
+    shrunk sole's 0.040).
     """
     if not isinstance(cp, CapturePolygons):
         raise ValueError(f"cp: expected CapturePolygons, got {type(cp).__name__}")  # noqa: TRY004 (the issue: every bad argument is a ValueError)
@@ -748,12 +806,21 @@ def capture_region(cp: CapturePolygons, reference_point: np.ndarray, quad_segs: 
     q = int_at_least(quad_segs, "quad_segs", 1, MAX_QUAD_SEGS)
     r = length(cp.r_max if offset is None else offset, "cp.r_max" if offset is None else "offset")
     l = length(cp.l_max, "cp.l_max")
-    return _capture_region(cp.pieces(), c, q, r, l).geometry()
+    K = None
+    if sole is not None:
+        if offset is not None:
+            raise ValueError("sole: give either offset or sole, not both")
+        _, K = as_convex_polygon(Polygon(np.asarray(sole, dtype=float).reshape(-1, 2)), "sole")
+    return _capture_region(cp.pieces(), c, q, r, l, K).geometry()
 
 
-def _capture_region(pieces: list[_Piece], c: Point2, quad_segs: int, r: float, l: float) -> _Region:
+def _capture_region(pieces: list[_Piece], c: Point2, quad_segs: int, r: float, l: float,
+                    sole: list[Point2] | None = None) -> _Region:
+    """capture_region on checked arguments (sole: clockwise convex tuples, or None)."""
     if not pieces or l <= 0.0:
         return _Region([])
+    if sole is not None:
+        return _sole_region(pieces, c, quad_segs, l, [(-x, -y) for x, y in sole])
     if all(p.V is not None for p in pieces):
         parts, area = [], 0.0
         for p in pieces:
@@ -767,6 +834,33 @@ def _capture_region(pieces: list[_Piece], c: Point2, quad_segs: int, r: float, l
     grown = [p.polygon().buffer(r, quad_segs=quad_segs) for p in pieces]
     grown = grown[0] if len(grown) == 1 else unary_union(grown)
     return _Region(None, _as_region(polygons_of(grown.intersection(disk(c, l, quad_segs=2 * quad_segs)))))
+
+
+def _sole_region(pieces: list[_Piece], c: Point2, quad_segs: int, l: float, K: list[Point2]) -> _Region:
+    """(union of C_P (+) K) cut to the l_max disk, K clockwise convex (minus the sole)."""
+    if all(p.V is not None for p in pieces):
+        parts, area = [], 0.0
+        for p in pieces:
+            R = _clip_to_disk(_minkowski(p.V, K), c, l, 8 * quad_segs)
+            if len(R) >= 3:
+                a = _twice_area(R)
+                if a < 0.0:
+                    parts.append(R)
+                    area = -0.5 * a
+        return _Region(parts, area=area if len(parts) == 1 else None)
+    # A piece with holes or not convex: the sum is the piece moved by one point of K and
+    # every boundary edge swept over K (each sweep the hull of the edge's ends plus K).
+    grown = []
+    for p in pieces:
+        poly = p.polygon()
+        grown.append(shapely.affinity.translate(poly, *K[0]))
+        for ring in (poly.exterior, *poly.interiors):
+            xy = ring.coords
+            for (x0, y0), (x1, y1) in zip(xy, xy[1:]):
+                grown.append(shapely.MultiPoint([(x + kx, y + ky) for kx, ky in K
+                                                 for x, y in ((x0, y0), (x1, y1))]).convex_hull)
+    union = unary_union(grown)
+    return _Region(None, _as_region(polygons_of(union.intersection(disk(c, l, quad_segs=2 * quad_segs)))))
 
 
 def capturability_margin(C: BaseGeometry) -> float:
@@ -812,6 +906,10 @@ def vertices_vector(C: BaseGeometry, max_vertices: int) -> np.ndarray:
     return out
 
 
+#: CaptureRegionParams.foot_offset's choices.
+FOOT_OFFSETS = ("r_max", "sole")
+
+
 @dataclass
 class CaptureRegionParams:
     """z0 [m]: CoM height of the 3D-LIPM; None (the default) takes the model's nominal standing
@@ -820,13 +918,21 @@ class CaptureRegionParams:
     sole geometry, m2v2.model.sole_r_max: 0.123 for our 0.22 x 0.11 m sole about its
     centroid); l_max [m]: maximum step length between contact reference points;
     max_vertices: size of the vertex log record; quad_segs: arc pieces per quarter circle of
-    the r_max offset (the l_max disk gets 8 quad_segs sides)."""
+    the r_max offset (the l_max disk gets 8 quad_segs sides);
+    foot_offset: what C_P is grown by to give the region of contact reference points,
+    "r_max" (Algorithm 1: the disk of radius r_max, every point the sole can reach at some
+    yaw, for a step whose yaw is free) or "sole" (the step's yaw is already chosen, as in
+    the walking task, where it is never adjusted: the sole at that yaw, shrunk by the stance
+    controller's CoP inset; step_sole). Across a fixed-yaw step the disk reaches 0.123 m and
+    the shrunk sole 0.040 m, so the disk's region kept walking steps that landed with the ICP
+    up to 8 cm outside their sole (BUILD_NOTES.md, "The ICP outward of the landing")."""
 
     z0: float | None = None
     r_max: float = field(default_factory=sole_r_max)
     l_max: float = 0.45
     max_vertices: int = 96
     quad_segs: int = 8
+    foot_offset: str = "r_max"
 
     def validate(self, where: str = "capture_region") -> "CaptureRegionParams":
         """Checks every field; raises ValueError "{where}.{field}: ..." for the first bad one.
@@ -837,6 +943,9 @@ class CaptureRegionParams:
         length(self.l_max, f"{where}.l_max")
         int_at_least(self.max_vertices, f"{where}.max_vertices", 1, MAX_VERTICES)
         int_at_least(self.quad_segs, f"{where}.quad_segs", 1, MAX_QUAD_SEGS)
+        if self.foot_offset not in FOOT_OFFSETS:
+            raise ValueError(f"{where}.foot_offset: expected one of {', '.join(FOOT_OFFSETS)}, "
+                             f"got {self.foot_offset!r}")
         return self
 
 
@@ -884,7 +993,10 @@ class CaptureRegionCalculator(LeafSystem):
       `support_polygon` (abstract shapely Polygon, convex, world x-y [m]);
       `contact_reference_point` (2) [m]: the stance foot's, centre of the l_max disk;
       `time_to_step` (1) [s]: t_s,min - t (clamped at 0 inside);
-      `allowable_cop_regions` (abstract list of shapely Polygons; unconnected = unbounded ground).
+      `allowable_cop_regions` (abstract list of shapely Polygons; unconnected = unbounded ground);
+      with foot_offset "sole" only, `step_target` (3): the step's ankle x, y [m] and yaw
+      [rad] (the footstep calculator's): the region is grown by the sole, shrunk by
+      `cop_inset` [m], at that yaw; while no step is planned (x NaN) by the r_max disk.
     Outputs:
       `icp` (2) [m] (NaN if the CoM or its velocity is not finite);
       `capture_region` (abstract shapely Polygon or MultiPolygon, possibly empty);
@@ -903,9 +1015,11 @@ class CaptureRegionCalculator(LeafSystem):
       and raises ValueError naming the port.
     """
 
-    def __init__(self, params: CaptureRegionParams = CaptureRegionParams()):
+    def __init__(self, params: CaptureRegionParams = CaptureRegionParams(), cop_inset: float = 0.0):
         super().__init__()
         params.validate()
+        self._cop_inset = length(cop_inset, "cop_inset")
+        step_sole(0.0, self._cop_inset)   # refuses an inset that leaves no sole, here
         if params.z0 is None:
             raise ValueError("CaptureRegionCalculator needs a CoM height: set "
                              "CaptureRegionParams.z0 (build_balance_controller fills in the model's)")
@@ -919,6 +1033,8 @@ class CaptureRegionCalculator(LeafSystem):
         self._time_to_step = self.DeclareVectorInputPort("time_to_step", 1)
         self._allowable = self.DeclareAbstractInputPort(
             "allowable_cop_regions", AbstractValue.Make(list(unbounded_ground())))
+        self._step_target = (self.DeclareVectorInputPort("step_target", 3) if params.foot_offset == "sole"
+                             else None)
         # Validating the polygons is redone only when those inputs change.
         self._allowed = self.DeclareCacheEntry(
             "allowable_cop_regions_checked",
@@ -1036,5 +1152,15 @@ class CaptureRegionCalculator(LeafSystem):
             window = (c, self._reach)
         V, tol = support
         cp = _capture_polygons(V, tol, icp, pieces, t, self._omega0, p.r_max, p.l_max, window)
-        region = _capture_region(cp.pieces(), c, p.quad_segs, p.r_max, p.l_max)
+        region = _capture_region(cp.pieces(), c, p.quad_segs, p.r_max, p.l_max, self._sole(context))
         value.set_value(CaptureRegionResult(cp, region, True, region.area()))
+
+    def _sole(self, context) -> list[Point2] | None:
+        """The step's sole for foot_offset "sole" while a step is planned, else None (the disk)."""
+        if self._step_target is None:
+            return None
+        step = self._step_target.Eval(context)
+        yaw = float(step[2])
+        if not (math.isfinite(float(step[0])) and math.isfinite(yaw)):
+            return None
+        return step_sole(yaw, self._cop_inset)

@@ -59,7 +59,8 @@ def add_capture_point_blocks(builder: DiagramBuilder, plant: MultibodyPlant, per
     geometry = b.AddNamedSystem("support_geometry", SupportGeometry(plant))
     b.AddNamedSystem("state_machine", machine)
     region = with_model_z0(capture_region, plant, posture)
-    capture = b.AddNamedSystem("capture_region_calculator", CaptureRegionCalculator(region))
+    capture = b.AddNamedSystem("capture_region_calculator",
+                               CaptureRegionCalculator(region, cop_inset=stance.polygon_shrink))
     stance_block = b.AddNamedSystem("stance_controller", StanceController(plant, stance, omega0_of(region.z0)))
     swing_block = b.AddNamedSystem("swing_controller", SwingController(plant, period, swing))
     b.AddNamedSystem("footstep_calculator", footstep)
@@ -86,6 +87,8 @@ def add_capture_point_blocks(builder: DiagramBuilder, plant: MultibodyPlant, per
     b.Connect(machine.GetOutputPort("support_side"), footstep.GetInputPort("support_side"))
     b.Connect(machine.GetOutputPort("stepping"), footstep.GetInputPort("stepping"))
     b.Connect(capture.GetOutputPort("capture_region"), footstep.GetInputPort("capture_region"))
+    if capture.HasInputPort("step_target"):   # foot_offset "sole": the region is for the step's yaw
+        b.Connect(footstep.GetOutputPort("step_target"), capture.GetInputPort("step_target"))
     b.Connect(footstep.GetOutputPort("step_target"), swing_block.GetInputPort("step_target"))
     b.Connect(footstep.GetOutputPort("guide_point"), stance_block.GetInputPort("guide_point"))
     b.Connect(machine.GetOutputPort("desired_icp"), stance_block.GetInputPort("desired_icp"))

@@ -124,10 +124,11 @@ def on_own_side(region: BaseGeometry, stance_reference: np.ndarray, yaw: float, 
     the swing leg's own side: at least `min_width` [m] from the stance foot's reference point
     (2,) [m] to the `swing_side`, in the stance heading `yaw` [rad]. The no-cross-over
     allowable region A bounds the step's CoP, and Algorithm 1's region is A's part offset by
-    r_max, which reaches r_max (0.12 m) back toward the stance foot: a step kept only in the
-    region can come down 4 cm beside the stance foot's reference point, on its sole
-    (walk_push.yaml with the estimator: the right foot landed on the left one and the robot
-    fell; BUILD_NOTES.md, "The step on its own side; the yaw moment about the CoP")."""
+    r_max, which reaches r_max (0.12 m) back toward the stance foot (grown by the sole at the
+    step's yaw instead, the sole's shrunk half width, 0.04 m): a step kept only in the region
+    can come down 4 cm beside the stance foot's reference point, on its sole (walk_push.yaml
+    with the estimator: the right foot landed on the left one and the robot fell;
+    BUILD_NOTES.md, "The step on its own side; the yaw moment about the CoP")."""
     if region.is_empty:
         return region
     # region.intersection(A): the same GEOS overlay without the method's and shapely.intersection's

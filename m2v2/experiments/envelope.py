@@ -10,7 +10,7 @@ replays the finished steps from the journal instead of simulating them again.
 import math
 import pathlib
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -31,6 +31,7 @@ class Search:
     hi: float | None = None
     steps: int = 0
     unbounded: bool = False     # even `high` was recovered
+    tried: list[float] = field(default_factory=list)   # impulses run, in order [N s]
 
     def next_impulse(self) -> float:
         """The impulse to try next [N s]."""
@@ -38,6 +39,7 @@ class Search:
 
     def record(self, impulse: float, recovered: bool) -> None:
         """Narrows the interval with one result."""
+        self.tried.append(impulse)
         if self.hi is None and recovered:
             self.lo, self.unbounded = impulse, True
         elif self.hi is None:
@@ -80,6 +82,40 @@ def bisect_envelopes(base: str | pathlib.Path, directions_deg: Sequence[float], 
     finally:
         pool.close()
     return searches
+
+
+def probe_below(base: str | pathlib.Path, searches: list[Search], impulses: Sequence[float],
+                out_dir: str | pathlib.Path, overrides: Sequence[str] = (), settle: float = 2.0,
+                workers: int | None = None, dask=None, progress: bool = True) -> list[list[float]]:
+    """The monotonicity check the bisection assumes: for each finished search, runs the probe
+    `impulses` [N s] below its largest recovered one that the bisection did not itself try
+    (its steps halve from `high`, so it never tries small ones) and returns, per search, the
+    probe impulses that fell, ascending ([] : every probe recovered). A fall below the edge
+    means the envelope overstates that cell."""
+    cases, tried = [], []
+    for s in searches:
+        for impulse in sorted(float(j) for j in impulses):
+            if not impulse < s.lo or impulse in s.tried:
+                continue
+            spec = spec_from_dict({"base": str(base), "overrides": list(overrides), "settle": settle,
+                                   "cases": [{"push.direction_deg": s.direction_deg, "push.duration": s.duration,
+                                              "push.impulse": impulse}]}, source=f"probe {s.label}")
+            cases += make_cases(spec, prefix=f"{s.label}_probe{impulse:g}_")
+            tried.append((s, impulse))
+    if not cases:
+        return [[] for _ in searches]
+    pool = open_pool(workers, dask)
+    try:
+        result = run_cases(cases, out_dir, pool=pool, progress=progress, table="probes.csv",
+                           description="probes below the edges")
+    finally:
+        pool.close()
+    outcome = dict(zip(result.table["case"].astype(str), result.table["recovered"].astype(bool), strict=True))
+    fell = {id(s): [] for s in searches}
+    for (s, impulse), case in zip(tried, cases, strict=True):
+        if not outcome[case.case_id]:
+            fell[id(s)].append(impulse)
+    return [fell[id(s)] for s in searches]
 
 
 def envelope_rows(searches: list[Search]) -> list[dict]:

@@ -24,6 +24,7 @@ from m2v2.capturability.capture_region import (
     foot_support_polygon,
     instantaneous_capture_point,
     omega0_of,
+    step_sole,
     vertices_vector,
     visible_vertices,
 )
@@ -537,3 +538,54 @@ def test_region_polygon_is_shapely_polygons_of_its_vertices():
         assert type(ours) is type(theirs) is Polygon
         assert shapely.get_coordinates(ours).tobytes() == shapely.get_coordinates(theirs).tobytes()
         assert len(ours.interiors) == 0 and ours.area == theirs.area and ours.equals_exact(theirs, 0.0)
+
+
+def test_step_sole_is_the_shrunk_sole_about_its_reference_point_at_the_yaw():
+    """0.22 x 0.11 m about the centroid, 0.015 m inset: +-0.095 x +-0.040 m; at 90 deg the
+    long side runs along y. Clockwise, as the region's fast path takes it."""
+    assert np.allclose(sorted(step_sole(0.0, 0.015)), sorted([(-0.095, -0.04), (-0.095, 0.04), (0.095, 0.04),
+                                                               (0.095, -0.04)]))
+    assert np.allclose(sorted(step_sole(math.pi / 2, 0.015)), sorted([(0.04, -0.095), (-0.04, -0.095),
+                                                                      (-0.04, 0.095), (0.04, 0.095)]))
+    assert Polygon(step_sole(0.3)).exterior.is_ccw is False
+    with pytest.raises(ValueError, match=r"^inset: 0.06 m leaves nothing of the sole$"):
+        step_sole(0.0, 0.06)
+
+
+def test_region_for_a_fixed_yaw_is_the_stone_grown_by_the_sole_hand_computed():
+    """The ICP in the support polygon leaves C_P = A, a stone [0.5, 0.7] x [0, 0.2]; a step at
+    yaw 0 with the sole's 0.015 inset reaches 0.095 along and 0.040 across: the region is
+    [0.405, 0.795] x [-0.04, 0.24], the r_max disk's 0.123 all round cut to 0.040 across."""
+    stone = box(0.5, 0.0, 0.7, 0.2)
+    cp = capture_polygons(UNIT_SQUARE, np.array([0.5, 0.5]), [stone], 0.3, 3.0, 0.123, 5.0)
+    C = capture_region(cp, np.array([0.5, 0.5]), sole=np.array(step_sole(0.0, 0.015)))
+    assert C.symmetric_difference(box(0.405, -0.04, 0.795, 0.24)).area < 1e-12
+    with pytest.raises(ValueError, match=r"^sole: give either offset or sole, not both$"):
+        capture_region(cp, np.array([0.5, 0.5]), offset=0.1, sole=np.array(step_sole(0.0)))
+    with pytest.raises(ValueError, match=r"^sole has zero area"):
+        capture_region(cp, np.array([0.5, 0.5]), sole=np.array([[0.0, 0.0], [0.1, 0.0], [0.2, 0.0]]))
+
+
+def test_calculator_with_the_sole_offset_follows_the_step_yaw_through_its_port():
+    """foot_offset "sole" adds the step_target input: with a step planned the region is C_P
+    grown by the sole at the step's yaw (shrunk by cop_inset); with none (x NaN) it is the
+    r_max disk's, as foot_offset "r_max" gives; without foot_offset "sole" there is no such
+    port."""
+    params = CaptureRegionParams(z0=9.81, r_max=0.123, l_max=100.0, max_vertices=64, foot_offset="sole")
+    calc = CaptureRegionCalculator(params, cop_inset=0.015)
+    assert not CaptureRegionCalculator(CaptureRegionParams(z0=9.81)).HasInputPort("step_target")
+    context = _calculator_context(calc, [1.5, 0.5, 9.81], [0.5, 0.0, 0.0], UNIT_SQUARE,
+                                  [0.5, 0.5], math.log(2.0))
+    stone = box(3, 0, 4, 1)
+    calc.GetInputPort("allowable_cop_regions").FixValue(context, AbstractValue.Make([stone]))
+    calc.GetInputPort("step_target").FixValue(context, [NAN, NAN, 0.0])
+    disk_margin = 1.0 + 4 * 0.123 + 16 * 0.123 ** 2 * math.sin(2 * math.pi / 32)
+    assert calc.GetOutputPort("capturability_margin").Eval(context)[0] == pytest.approx(disk_margin, abs=1e-6)
+    calc.GetInputPort("step_target").FixValue(context, [3.4, 0.5, math.pi / 2])   # long side along y
+    region = calc.GetOutputPort("capture_region").Eval(context)
+    assert region.symmetric_difference(box(2.96, -0.095, 4.04, 1.095)).area < 1e-12
+    assert calc.GetOutputPort("capturability_margin").Eval(context)[0] == pytest.approx(1.08 * 1.19)
+    with pytest.raises(ValueError, match=r"^capture_region\.foot_offset: expected one of r_max, sole, got 'disc'$"):
+        CaptureRegionCalculator(CaptureRegionParams(z0=0.9, foot_offset="disc"))
+    with pytest.raises(ValueError, match=r"^cop_inset: "):
+        CaptureRegionCalculator(CaptureRegionParams(z0=0.9), cop_inset=-0.01)

@@ -3,13 +3,15 @@
 import math
 
 import numpy as np
+import pytest
+import shapely
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 from shapely.geometry import MultiPoint, Point, Polygon, box
 from shapely.ops import unary_union
 
-from m2v2.capturability.capture_region import capture_polygons, capture_region
-from m2v2.capturability.geometry import disk
+from m2v2.capturability.capture_region import _minkowski, _twice_area, capture_polygons, capture_region, step_sole
+from m2v2.capturability.geometry import clockwise_tuples, disk, polygons_of
 
 OMEGA0 = 3.18
 R_MAX, L_MAX = 0.12, 0.55
@@ -111,3 +113,57 @@ def test_every_point_of_C_P_is_reachable_by_some_cop_in_the_foot(pts, icp, t):
         ok = any(S.buffer(1e-7).covers(Point(*((p - s * r) / (1 - s))))
                  for s in np.geomspace(growth * (1 + 1e-9) + 1e-9, growth * 1e4 + 10, 4000))
         assert ok
+
+
+def _hull_of_sums(P: Polygon, K: list[tuple[float, float]]) -> Polygon:
+    return MultiPoint([(x + kx, y + ky) for x, y in P.exterior.coords[:-1] for kx, ky in K]).convex_hull
+
+
+@settings(max_examples=200, deadline=None)
+@given(points, points)
+def test_minkowski_sum_of_convex_polygons_is_the_hull_of_their_vertex_sums(pts_a, pts_b):
+    A, B = _foot(pts_a), _foot(pts_b)
+    S = _minkowski(clockwise_tuples(A), clockwise_tuples(B))
+    expected = _hull_of_sums(A, clockwise_tuples(B))
+    assert _twice_area(S) < 0   # clockwise, as the rest of the fast path
+    assert len(S) <= len(A.exterior.coords) + len(B.exterior.coords) - 2
+    assert Polygon(S).is_valid
+    assert Polygon(S).symmetric_difference(expected).area <= 1e-9 * (1.0 + expected.area)
+
+
+@settings(max_examples=150, deadline=None)
+@given(points, icps, stones, times, st.floats(-math.pi, math.pi, allow_nan=False))
+def test_region_for_a_fixed_yaw_is_C_P_grown_by_minus_the_sole_then_cut(pts, icp, spec, t, yaw):
+    """Every contact reference point p of the region puts the step's sole (p + K) over C_P,
+    and every such p within the l_max disk is in it; and the region lies inside the r_max
+    region when r_max is the sole's circumradius (the disk holds the sole at every yaw)."""
+    S = _foot(pts)
+    cp, _, ref = _region(S, icp, _stones(spec), t)
+    K = step_sole(yaw, 0.015)
+    C = capture_region(cp, ref, sole=np.array(K))
+    minus = [(-x, -y) for x, y in K]
+    grown = unary_union([_hull_of_sums(q, minus) for q in cp.C_P]) if cp.C_P else Polygon()
+    expected = grown.intersection(disk(ref, L_MAX, quad_segs=16))
+    assert C.symmetric_difference(expected).area <= 1e-9 * (1.0 + expected.area)
+    # The offset's arcs are chords of at most 1.5 x (pi / 2) / quad_segs each, inside the circle.
+    r = max(math.hypot(x, y) for x, y in K) / math.cos(0.75 * math.pi / 16) + 1e-9
+    assert C.difference(capture_region(cp, ref, offset=r).buffer(1e-9)).area <= 1e-12
+
+
+@pytest.mark.parametrize("A", [
+    Polygon([(0.2, 0.0), (0.6, 0.0), (0.6, 0.1), (0.3, 0.1), (0.3, 0.4), (0.2, 0.4)]),     # an L
+    Polygon([(0.2, -0.2), (0.7, -0.2), (0.7, 0.3), (0.2, 0.3)],
+            [[(0.35, -0.05), (0.55, -0.05), (0.55, 0.15), (0.35, 0.15)]]),               # a hole
+])
+def test_region_for_a_fixed_yaw_of_a_non_convex_region_equals_its_triangles_sums(A):
+    S = box(-0.1, -0.05, 0.1, 0.05)
+    cp = capture_polygons(S, np.zeros(2), [A], 0.3, OMEGA0, R_MAX, L_MAX)   # ICP in S: C_P = A
+    K = step_sole(0.4, 0.015)
+    C = capture_region(cp, np.zeros(2), sole=np.array(K))
+    minus = [(-x, -y) for x, y in K]
+    triangles = shapely.get_parts(shapely.constrained_delaunay_triangles(A))
+    expected = unary_union([_hull_of_sums(q, minus) for q in triangles]).intersection(
+        disk((0.0, 0.0), L_MAX, quad_segs=16))
+    assert C.symmetric_difference(expected).area <= 1e-9
+    if A.interiors:   # the hole (0.2 m square) is narrower than the sole: filled
+        assert not polygons_of(C)[0].interiors

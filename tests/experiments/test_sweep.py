@@ -2,6 +2,8 @@
 raises) on 2 local spawn processes and on a Dask LocalCluster; reruns skip finished cases."""
 
 import json
+import pathlib
+import types
 
 import numpy as np
 import pytest
@@ -304,3 +306,33 @@ def test_the_all_round_balancing_spec_is_the_balancing_one_over_the_whole_circle
             {k: v for k, v in old.values.items() if k != "push.direction_deg"}
         angles.append(angle)
     assert min(angles) < -90 and max(angles) > 0      # beyond the old span on both sides
+
+
+def test_probes_below_an_edge_run_only_impulses_under_it_and_report_the_falls(monkeypatch, tmp_path):
+    """probe_below runs each probe under a search's largest recovered impulse (not at or
+    above it, nor one the bisection ran) and lists, per search, the ones that fell: here a
+    hole at 8 N s below an edge of 27, none below an edge of 10 (12 and 20 are above it, 8
+    was one of its bisection's steps)."""
+    import pandas as pd
+
+    from m2v2.experiments import envelope
+    from m2v2.experiments.envelope import Search, probe_below
+    holed, whole = Search("out", 90.0, 0.05, high=32.0), Search("in", -90.0, 0.05, high=32.0)
+    for search, edge in ((holed, 27.2), (whole, 10.2)):   # bisected: 32, 16, 8, ... tried and not probed again
+        for _ in range(6):
+            j = search.next_impulse()
+            search.record(j, recovered=j <= edge)
+    assert holed.lo == 27.0 and whole.lo == 10.0 and 8.0 in whole.tried
+    ran = []
+
+    def fake_run(cases, out_dir, **kwargs):
+        ran.extend((c.values["push.direction_deg"], c.values["push.impulse"]) for c in cases)
+        recovered = [not (c.values["push.direction_deg"] == 90.0 and c.values["push.impulse"] == 8.0) for c in cases]
+        return types.SimpleNamespace(table=pd.DataFrame({"case": [c.case_id for c in cases], "recovered": recovered}))
+
+    monkeypatch.setattr(envelope, "run_cases", fake_run)
+    monkeypatch.setattr(envelope, "open_pool", lambda workers, dask: types.SimpleNamespace(close=lambda: None))
+    base = pathlib.Path(__file__).resolve().parents[2] / "diagrams" / "walk_push.yaml"
+    fell = probe_below(base, [holed, whole], [12.0, 8.0, 20.0], tmp_path)
+    assert fell == [[8.0], []]
+    assert sorted(ran) == [(90.0, 8.0), (90.0, 12.0), (90.0, 20.0)]

@@ -71,6 +71,15 @@ def _walking_stance() -> StanceParams:
                         yaw_limit_about_cop=True)
 
 
+def _walking_region() -> CaptureRegionParams:
+    # The walking step's yaw is chosen at swing start and never adjusted (Sec. 4.3.2), so its
+    # region is C_P grown by the sole at that yaw, not Algorithm 1's r_max disk: across the
+    # step the disk reaches 0.123 m and the shrunk sole 0.040 m, and the disk's region kept
+    # steps that landed with the ICP up to 8 cm outside their sole; outward pushes of 8 and
+    # 12 N s at mid swing fell (BUILD_NOTES.md, "The capture region of a step whose yaw is set").
+    return CaptureRegionParams(foot_offset="sole")
+
+
 @dataclass
 class WalkingController:
     """The walking task's controller type (YAML tag `!WalkingController`, Sec. 4.1-4.5, 5.2):
@@ -81,7 +90,7 @@ class WalkingController:
     footstep: WalkingStepParams = field(default_factory=WalkingStepParams)
     stance: StanceParams = field(default_factory=_walking_stance)
     swing: SwingParams = field(default_factory=_walking_swing)
-    capture_region: CaptureRegionParams = field(default_factory=CaptureRegionParams)
+    capture_region: CaptureRegionParams = field(default_factory=_walking_region)
 
     def validate(self, where: str = "controller") -> None:
         """Raises ValueError naming the bad field by its YAML path."""

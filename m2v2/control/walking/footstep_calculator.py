@@ -498,8 +498,8 @@ class WalkingFootstepCalculator(LeafSystem):
                 discrete_state.set_value(self._xd, x[:])   # committed: the swing lands there
                 return
         # The region cut to the swing leg's own side, as the balance task's (on_own_side: the
-        # region reaches r_max back toward the stance foot, past A's min_step_width). On
-        # stones the footholds are already cut so.
+        # region reaches the sole's reach, or r_max, back toward the stance foot, past A's
+        # min_step_width). On stones the footholds are already cut so.
         feet = self._feet.Eval(context)
         yaw = yaw_of(feet.rotation[stance])
         captured = self._region.Eval(context)

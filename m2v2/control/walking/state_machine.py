@@ -94,8 +94,9 @@ class WalkingTaskParams:
     toe_off_depth [m]: in terminal stance the CoP is kept within this of the stance foot's
     front edge; min_step_width [m]: the step's reference point stays at least this far to the
     swing side of the stance foot's (no cross-over, no overlap): the allowable CoP region is
-    cut there, and the footstep calculator cuts the capture region, which reaches r_max back
-    past that line, there too (footsteps.on_own_side);
+    cut there, and the footstep calculator cuts the capture region, which reaches back past
+    that line by the sole's reach (CaptureRegionParams.foot_offset), there too
+    (footsteps.on_own_side);
     stone_margin [m]: on stepping stones, the allowable regions keep the sole this far inside
     each stone's edges (Sec. 5.2 shrinks the stones by the foot; a step aimed at the edge of
     that region landed 1 cm short, its heel's contact points went off the stone and the foot
