@@ -925,7 +925,8 @@ class CaptureRegionParams:
     the walking task, where it is never adjusted: the sole at that yaw, shrunk by the stance
     controller's CoP inset; step_sole). Across a fixed-yaw step the disk reaches 0.123 m and
     the shrunk sole 0.040 m, so the disk's region kept walking steps that landed with the ICP
-    up to 8 cm outside their sole (BUILD_NOTES.md, "The ICP outward of the landing")."""
+    up to 8 cm outside their sole (BUILD_NOTES.md, "The capture region of a step whose yaw
+    is set")."""
 
     z0: float | None = None
     r_max: float = field(default_factory=sole_r_max)
