@@ -47,6 +47,17 @@ def recovery_acceleration(params: "WalkingController") -> float:
     return params.swing.max_acceleration * params.footstep.recovery_speed_scale
 
 
+def touchdown_distance(swing: SwingParams) -> float:
+    """How far short of its target [m] the swing's reference sole meets the ground:
+    swing_height lowers the sole to landing_height (below the ground) at landing_slope per
+    metre left, so it is at ground level -landing_height / landing_slope before the target
+    (0.017 m: 50-75 ms before the horizontal profile ends, at 12 and 6 m/s^2). 0 when the
+    sole's final target is not below the ground or the slope is 0."""
+    if swing.landing_height >= 0.0 or swing.landing_slope <= 0.0:
+        return 0.0
+    return -swing.landing_height / swing.landing_slope
+
+
 def _walking_stance() -> StanceParams:
     # When Eq. 4's control line misses the stance foot (after a sideways push) the CoP goes to
     # the foot point nearest to the ICP, not the vertex nearest to the line: that vertex was
@@ -123,7 +134,8 @@ def build_walking_controller(plant: MultibodyPlant, period: float, posture: Post
               else StoneRegions(terrain, params.walking.stone_margin))
     blocks = add_capture_point_blocks(
         DiagramBuilder(), plant, period, posture,
-        WalkingStateMachine(period, params.walking, swing_acceleration=recovery_acceleration(params), stones=stones),
+        WalkingStateMachine(period, params.walking, swing_acceleration=recovery_acceleration(params), stones=stones,
+                            touchdown_distance=touchdown_distance(params.swing)),
         WalkingFootstepCalculator(period, params.footstep, params.walking.min_step_width,
                                   omega0_of(with_model_z0(params.capture_region, plant, posture).z0),
                                   stones=stones, swing_acceleration=recovery_acceleration(params),

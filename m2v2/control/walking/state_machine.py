@@ -382,17 +382,25 @@ def _touchdown(stance: Side, m: WalkingMemory, step_moved: bool = False) -> tupl
 
 
 def soonest_landing(swing_reference: np.ndarray, swing_velocity: np.ndarray, step_target: np.ndarray,
-                    acceleration: float) -> float:
+                    acceleration: float, touchdown_distance: float = 0.0) -> float:
     """The soonest [s] the swing foot (contact reference point (2,) [m], its velocity (2,)
-    [m/s]) can come to rest on the step (`step_target`: ankle x, y [m], yaw [rad]) at
-    `acceleration` [m/s^2]: the bang-bang time along the line to it from the velocity along
-    it, (-v + 2 sqrt(v^2 / 2 + a d)) / a, plus |v across| / a to take out the velocity across.
-    Walking's capture region is computed for this time rather than for t_s,min from the
-    swing's start alone: a step of 0.7 m takes 0.7 s at the swing's own limits, and a region
-    computed for 0.4 s held a pushed step where it was until the ICP had run past it
-    (BUILD_NOTES.md, "Push recovery while walking")."""
+    [m/s]) can land on the step (`step_target`: ankle x, y [m], yaw [rad]) at
+    `acceleration` [m/s^2]: the bang-bang time to rest on it along the line to it from the
+    velocity along it, (-v + 2 sqrt(v^2 / 2 + a d)) / a, plus |v across| / a to take out the
+    velocity across, less sqrt(2 touchdown_distance / a) (at least 0): the swing's sole meets
+    the ground `touchdown_distance` [m] short of its target, in the profile's braking
+    (m2v2.control.walking.controller.touchdown_distance). Walking's capture region is
+    computed for this time rather than for t_s,min from the swing's start alone: a step of
+    0.7 m takes 0.7 s at the swing's own limits, and a region computed for 0.4 s held a
+    pushed step where it was until the ICP had run past it (BUILD_NOTES.md, "Push recovery
+    while walking"). Timed to the end of the profile instead, the recovery step's aim
+    predicted the ICP for 50-80 ms after the foot had landed, and the step came down 15 cm
+    outward of the ICP (BUILD_NOTES.md, "The touchdown before the profile's end")."""
     ref = np.asarray(step_target[:2], dtype=float) + reference_offset(float(step_target[2]))
-    return landing_time(swing_reference, swing_velocity, ref, acceleration)
+    rest = landing_time(swing_reference, swing_velocity, ref, acceleration)
+    if touchdown_distance <= 0.0:
+        return rest
+    return max(rest - math.sqrt(2.0 * touchdown_distance / acceleration), 0.0)
 
 
 def desired_icp_for_walking(state: ControllerState, feet: FeetState, memory: WalkingMemory,
@@ -489,15 +497,20 @@ class WalkingStateMachine(LeafSystem):
     no-cross-over region; the foothold regions are the stones shrunk by a sole at the
     commanded heading (and stone_margin), cut the same way; and each stance sole of the
     support polygon is cut to the stone tops under it (Sec. 4.2, 5.2).
+    swing_acceleration [m/s^2] (inf: off) and touchdown_distance [m]: time_to_step in single
+    support is at least the soonest the swing foot can land on the step (soonest_landing).
     """
 
     def __init__(self, period: float, params: WalkingTaskParams = WalkingTaskParams(),
                  allowable_size: float = 1.0, swing_acceleration: float = math.inf,
-                 stones: StoneRegions | None = None):
+                 stones: StoneRegions | None = None, touchdown_distance: float = 0.0):
         super().__init__()
         params.validate()
         self._params = params
         self._swing_acceleration = swing_acceleration
+        if not touchdown_distance >= 0.0:
+            raise ValueError(f"touchdown_distance: expected a length >= 0 m, got {touchdown_distance!r}")
+        self._touchdown_distance = float(touchdown_distance)
         self._size = allowable_size
         self._stones = stones
         self._feet = self.DeclareAbstractInputPort("feet", AbstractValue.Make(None))
@@ -618,7 +631,7 @@ class WalkingStateMachine(LeafSystem):
         feet = self._feet.Eval(context)
         swing = state.support_side.other
         return max(left, soonest_landing(feet.reference[swing, :2], feet.reference_velocity[swing, :2],
-                                         target, self._swing_acceleration))
+                                         target, self._swing_acceleration, self._touchdown_distance))
 
     def _support(self, context) -> tuple[ControllerState, Side | None, bool]:
         _, state, _, _, single, side = self._decoded.Eval(context)

@@ -12,7 +12,9 @@ from pydrake.systems.analysis import Simulator
 from shapely.geometry import Point, box
 
 from m2v2.control.gait import ControllerState, SwingMode
+from m2v2.control.swing_controller import SwingParams
 from m2v2.control.walking.commands import WalkCommand, WalkSchedule
+from m2v2.control.walking.controller import _walking_swing, touchdown_distance
 from m2v2.control.walking.footstep_calculator import (
     WalkingFootstepCalculator,
     WalkingStepParams,
@@ -261,6 +263,24 @@ def test_soonest_landing_is_the_bang_bang_time():
         pytest.approx((-1.2 + 2 * math.sqrt(0.72 + 6.0)) / 12)
     assert soonest_landing(np.zeros(2), np.array([0.0, 1.2]), target, 12.0) == \
         pytest.approx(2 * math.sqrt(0.5 / 12) + 0.1)
+
+
+def test_soonest_landing_is_when_the_sole_meets_the_ground_short_of_the_target():
+    """The walking swing lowers its sole to 1 cm below the ground at 0.6 m per metre left, so
+    it is on the ground 1/60 m short of the target: sqrt(2 / 60 / 12) = 0.0527 s before the
+    0.408 s bang-bang time from rest 0.5 m away at 12 m/s^2; a step already within that
+    distance lands now."""
+    swing = _walking_swing()
+    assert touchdown_distance(swing) == pytest.approx(1.0 / 60.0)
+    assert touchdown_distance(SwingParams(landing_height=0.0)) == 0.0
+    target = np.array([0.5 - 0.04, 0.0, 0.0])
+    d = touchdown_distance(swing)
+    assert soonest_landing(np.zeros(2), np.zeros(2), target, 12.0, d) == \
+        pytest.approx(2 * math.sqrt(0.5 / 12) - math.sqrt(2 * d / 12))
+    near = np.array([0.005 - 0.04, 0.0, 0.0])
+    assert soonest_landing(np.zeros(2), np.zeros(2), near, 12.0, d) == 0.0
+    with pytest.raises(ValueError, match=r"^touchdown_distance: "):
+        WalkingStateMachine(0.001, touchdown_distance=-0.01)
 
 
 def test_a_step_toward_the_icp_keeps_its_width_and_reach():
