@@ -6,12 +6,12 @@
 # undisturbed walk on the code before the recovery work; on today's gait they land just after
 # a right touchdown (in loading), so the left step that takes each push is a recovery step
 # from double support. On the true state (`--set 'estimator: {use_ground_truth_state: true}'`)
-# it recovers all three pushes, the first two with one faster, moved left step each, the third
-# with two moved steps, and walks on (19 steps in 17 s). With the estimator in the loop the
-# gait runs some 40 ms ahead and the first push lands just after the left swing starts; on
-# this noise seed it recovers all three (20 steps; 2026-12-22). Over noise seeds 0-19 (`m2v2
-# sweep sweeps/walk_push_seeds.yaml`) 9 of 20 recover all three, and every fall but one comes
-# after the third (BUILD_NOTES.md, "The capture region of a step whose yaw is set").
+# it recovers all three pushes, each with one faster, moved left step, and walks on (19 steps
+# in 17 s). With the estimator in the loop the gait runs some 40 ms ahead and the first push
+# lands just after the left swing starts; on this noise seed it recovers all three
+# (2026-12-22). Over noise seeds 0-19 (`m2v2 sweep sweeps/walk_push_seeds.yaml`) 9 of 20
+# recover all three, and every fall but one comes after the third (BUILD_NOTES.md, "The
+# touchdown before the profile's end").
 name: walk_push
 description: >
   Walk at 0.35 m/s from 1 s; 15 N s pushes to the left at the hips at 3.75, 8.73 and 13.71 s,
