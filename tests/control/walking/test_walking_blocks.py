@@ -14,7 +14,7 @@ from shapely.geometry import Point, box
 from m2v2.control.gait import ControllerState, SwingMode
 from m2v2.control.swing_controller import SwingParams
 from m2v2.control.walking.commands import WalkCommand, WalkSchedule
-from m2v2.control.walking.controller import _walking_swing, touchdown_distance
+from m2v2.control.walking.controller import WalkingController, touchdown_distance
 from m2v2.control.walking.footstep_calculator import (
     WalkingFootstepCalculator,
     WalkingStepParams,
@@ -270,7 +270,7 @@ def test_soonest_landing_is_when_the_sole_meets_the_ground_short_of_the_target()
     it is on the ground 1/60 m short of the target: sqrt(2 / 60 / 12) = 0.0527 s before the
     0.408 s bang-bang time from rest 0.5 m away at 12 m/s^2; a step already within that
     distance lands now."""
-    swing = _walking_swing()
+    swing = WalkingController().swing
     assert touchdown_distance(swing) == pytest.approx(1.0 / 60.0)
     assert touchdown_distance(SwingParams(landing_height=0.0)) == 0.0
     target = np.array([0.5 - 0.04, 0.0, 0.0])
