@@ -8,8 +8,8 @@
 # from double support. On the true state (`--set 'estimator: {use_ground_truth_state: true}'`)
 # it recovers all three pushes, each with one faster, moved left step, and walks on (19 steps
 # in 17 s). With the estimator in the loop the gait runs some 40 ms ahead and the first push
-# lands just after the left swing starts; on this noise seed it recovers all three
-# (2026-12-22). Over noise seeds 0-19 (`m2v2 sweep sweeps/walk_push_seeds.yaml`) 9 of 20
+# lands just after the left swing starts; on this noise seed it recovers all three, each with
+# one moved step (2026-12-22). Over noise seeds 0-19 (`m2v2 sweep sweeps/walk_push_seeds.yaml`) 9 of 20
 # recover all three, and every fall but one comes after the third (BUILD_NOTES.md, "The
 # touchdown before the profile's end").
 name: walk_push
