@@ -12,6 +12,7 @@ the one shapely object built per tick is the output region.
 
 import functools
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -538,10 +539,10 @@ def _minkowski(V: list[Point2], K: list[Point2]) -> list[Point2]:
 
 
 #: step_sole's results by (yaw, inset): a step's yaw stays the same for the whole swing.
-_SOLES: dict[tuple[float, float], list[Point2]] = {}
+_SOLES: dict[tuple[float, float], tuple[Point2, ...]] = {}
 
 
-def step_sole(yaw: float, inset: float = 0.0) -> list[Point2]:
+def step_sole(yaw: float, inset: float = 0.0) -> tuple[Point2, ...]:
     """Where a level foot at `yaw` [rad] can put its CoP, about its contact reference point:
     the sole rectangle (m2v2.model) shrunk by `inset` [m] on every side (the stance
     controller's polygon_shrink), turned to yaw, world x-y, clockwise (4 vertices)."""
@@ -553,11 +554,11 @@ def step_sole(yaw: float, inset: float = 0.0) -> list[Point2]:
         if not (x0 < x1 and y0 < y1):
             raise ValueError(f"inset: {inset} m leaves nothing of the sole")
         c, s = math.cos(key[0]), math.sin(key[0])
-        sole = [(c * x - s * y, s * x + c * y) for x, y in ((x0, y0), (x0, y1), (x1, y1), (x1, y0))]
+        sole = tuple((c * x - s * y, s * x + c * y) for x, y in ((x0, y0), (x0, y1), (x1, y1), (x1, y0)))
         if len(_SOLES) >= 64:
             _SOLES.clear()
         _SOLES[key] = sole
-    return list(sole)
+    return sole
 
 
 def _clip_to_disk(P: list[Point2], c: Point2, l: float, sides: int) -> list[Point2]:
@@ -815,41 +816,32 @@ def capture_region(cp: CapturePolygons, reference_point: np.ndarray, quad_segs: 
 
 
 def _capture_region(pieces: list[_Piece], c: Point2, quad_segs: int, r: float, l: float,
-                    sole: list[Point2] | None = None) -> _Region:
-    """capture_region on checked arguments (sole: clockwise convex tuples, or None)."""
+                    sole: Sequence[Point2] | None = None) -> _Region:
+    """capture_region on checked arguments: C_P grown by the r_max disk of radius r, or by
+    minus `sole` (clockwise convex tuples) when given, then cut to the l_max disk."""
     if not pieces or l <= 0.0:
         return _Region([])
-    if sole is not None:
-        return _sole_region(pieces, c, quad_segs, l, [(-x, -y) for x, y in sole])
+    K = None if sole is None else [(-x, -y) for x, y in sole]
     if all(p.V is not None for p in pieces):
         parts, area = [], 0.0
         for p in pieces:
-            R = _clip_to_disk(_offset(p.V, r, quad_segs, c, l), c, l, 8 * quad_segs)
+            grown = _offset(p.V, r, quad_segs, c, l) if K is None else _minkowski(p.V, K)
+            R = _clip_to_disk(grown, c, l, 8 * quad_segs)
             if len(R) >= 3:
                 a = _twice_area(R)
                 if a < 0.0:  # clockwise, not a sliver
                     parts.append(R)
                     area = -0.5 * a
         return _Region(parts, area=area if len(parts) == 1 else None)
-    grown = [p.polygon().buffer(r, quad_segs=quad_segs) for p in pieces]
+    grown = [p.polygon().buffer(r, quad_segs=quad_segs) for p in pieces] if K is None else _sole_sweeps(pieces, K)
     grown = grown[0] if len(grown) == 1 else unary_union(grown)
     return _Region(None, _as_region(polygons_of(grown.intersection(disk(c, l, quad_segs=2 * quad_segs)))))
 
 
-def _sole_region(pieces: list[_Piece], c: Point2, quad_segs: int, l: float, K: list[Point2]) -> _Region:
-    """(union of C_P (+) K) cut to the l_max disk, K clockwise convex (minus the sole)."""
-    if all(p.V is not None for p in pieces):
-        parts, area = [], 0.0
-        for p in pieces:
-            R = _clip_to_disk(_minkowski(p.V, K), c, l, 8 * quad_segs)
-            if len(R) >= 3:
-                a = _twice_area(R)
-                if a < 0.0:
-                    parts.append(R)
-                    area = -0.5 * a
-        return _Region(parts, area=area if len(parts) == 1 else None)
-    # A piece with holes or not convex: the sum is the piece moved by one point of K and
-    # every boundary edge swept over K (each sweep the hull of the edge's ends plus K).
+def _sole_sweeps(pieces: list[_Piece], K: list[Point2]) -> list[Polygon]:
+    """Polygons whose union is (union of the pieces) (+) K, K convex, for pieces with holes or
+    not convex: each piece moved by one point of K, and every boundary edge swept over K (the
+    hull of the edge's ends plus K)."""
     grown = []
     for p in pieces:
         poly = p.polygon()
@@ -859,8 +851,7 @@ def _sole_region(pieces: list[_Piece], c: Point2, quad_segs: int, l: float, K: l
             for (x0, y0), (x1, y1) in zip(xy, xy[1:]):
                 grown.append(shapely.MultiPoint([(x + kx, y + ky) for kx, ky in K
                                                  for x, y in ((x0, y0), (x1, y1))]).convex_hull)
-    union = unary_union(grown)
-    return _Region(None, _as_region(polygons_of(union.intersection(disk(c, l, quad_segs=2 * quad_segs)))))
+    return grown
 
 
 def capturability_margin(C: BaseGeometry) -> float:
@@ -1156,7 +1147,7 @@ class CaptureRegionCalculator(LeafSystem):
         region = _capture_region(cp.pieces(), c, p.quad_segs, p.r_max, p.l_max, self._sole(context))
         value.set_value(CaptureRegionResult(cp, region, True, region.area()))
 
-    def _sole(self, context) -> list[Point2] | None:
+    def _sole(self, context) -> tuple[Point2, ...] | None:
         """The step's sole for foot_offset "sole" while a step is planned, else None (the disk)."""
         if self._step_target is None:
             return None

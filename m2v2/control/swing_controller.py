@@ -284,6 +284,17 @@ def swing_height(start_xy: np.ndarray, p_xy: np.ndarray, target_xy: np.ndarray, 
     return min(max(cruise_z, start_z), up, down)
 
 
+def touchdown_distance(swing: "SwingParams") -> float:
+    """How far short of its target [m] the reference's sole meets the ground (swing_height):
+    it is lowered to landing_height (below the ground) at landing_slope per metre left, so it
+    is at ground level -landing_height / landing_slope before the target (the walking
+    swing's 1/60 m: 50-75 ms before the horizontal profile ends, at 12 and 6 m/s^2). 0 when
+    the sole's final target is not below the ground or the slope is 0."""
+    if swing.landing_height >= 0.0 or swing.landing_slope <= 0.0:
+        return 0.0
+    return -swing.landing_height / swing.landing_slope
+
+
 def within_reach(point: np.ndarray, hip: np.ndarray, reach: float) -> tuple[np.ndarray, bool]:
     """The desired ankle position (3,) [m] moved along the line to the hip (3,) [m] until it
     is at most `reach` [m] from it, and whether it had to be. A leg cannot put its ankle
@@ -689,7 +700,11 @@ class SwingController(LeafSystem):
       stepping, how long the reference still takes to come to rest on the step target as it
       is now (at this step's limits: synchronized_step's time, or bang_zero_bang_time on the
       single vector), for the stance controller's
-      single-support CoP (StanceParams.single_support_arrival); NaN when not stepping.
+      single-support CoP (StanceParams.single_support_arrival); NaN when not stepping. That
+      is the profile's end: the sole meets the ground touchdown_distance before it, sooner.
+      The walking state machine's time to step counts to that touchdown; this output does not,
+      as the CoP rule was tuned on it (timed to the touchdown alone, the pushed-walk seed
+      sweep fell from 9 of 20 to 1: BUILD_NOTES.md, "The touchdown before the profile's end").
     Holding, the lifted foot keeps its lift-off x-y at the cruise height; stepping, a
     bang-zero-bang reference runs from wherever the reference is to the (moving) target while
     the height follows take-off slope, cruise height and landing slope, and the orientation a

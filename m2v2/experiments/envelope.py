@@ -66,17 +66,12 @@ def bisect_envelopes(base: str | pathlib.Path, directions_deg: Sequence[float], 
             active = [s for s in searches if not s.unbounded and s.steps <= iterations]
             if not active:
                 break
-            cases, tried = [], []
-            for s in active:
-                impulse = s.next_impulse()
-                spec = spec_from_dict({"base": str(base), "overrides": list(overrides), "settle": settle,
-                                       "cases": [{"push.direction_deg": s.direction_deg, "push.duration": s.duration,
-                                                  "push.impulse": impulse}]}, source=f"envelope {s.label}")
-                cases += make_cases(spec, prefix=f"{s.label}_s{step}_")
-                tried.append(impulse)
+            tried = [s.next_impulse() for s in active]
+            cases = [_push_case(base, overrides, settle, s, impulse, f"{s.label}_s{step}_", "envelope")
+                     for s, impulse in zip(active, tried, strict=True)]
             result = run_cases(cases, out_dir, pool=pool, progress=progress, table=f"bisection_step{step}.csv",
                                description=f"envelope step {step + 1}/{iterations + 1}")
-            outcome = dict(zip(result.table["case"].astype(str), result.table["recovered"].astype(bool), strict=True))
+            outcome = _recovered(result)
             for s, impulse, case in zip(active, tried, cases, strict=True):
                 s.record(impulse, outcome[case.case_id])
     finally:
@@ -92,30 +87,39 @@ def probe_below(base: str | pathlib.Path, searches: list[Search], impulses: Sequ
     (its steps halve from `high`, so it never tries small ones) and returns, per search, the
     probe impulses that fell, ascending ([] : every probe recovered). A fall below the edge
     means the envelope overstates that cell."""
-    cases, tried = [], []
-    for s in searches:
-        for impulse in sorted(float(j) for j in impulses):
-            if not impulse < s.lo or impulse in s.tried:
-                continue
-            spec = spec_from_dict({"base": str(base), "overrides": list(overrides), "settle": settle,
-                                   "cases": [{"push.direction_deg": s.direction_deg, "push.duration": s.duration,
-                                              "push.impulse": impulse}]}, source=f"probe {s.label}")
-            cases += make_cases(spec, prefix=f"{s.label}_probe{impulse:g}_")
-            tried.append((s, impulse))
-    if not cases:
+    tried = [(i, impulse) for i, s in enumerate(searches) for impulse in sorted(float(j) for j in impulses)
+             if impulse < s.lo and impulse not in s.tried]
+    if not tried:
         return [[] for _ in searches]
+    cases = [_push_case(base, overrides, settle, searches[i], impulse, f"{searches[i].label}_probe{impulse:g}_",
+                        "probe") for i, impulse in tried]
     pool = open_pool(workers, dask)
     try:
         result = run_cases(cases, out_dir, pool=pool, progress=progress, table="probes.csv",
                            description="probes below the edges")
     finally:
         pool.close()
-    outcome = dict(zip(result.table["case"].astype(str), result.table["recovered"].astype(bool), strict=True))
-    fell = {id(s): [] for s in searches}
-    for (s, impulse), case in zip(tried, cases, strict=True):
+    outcome = _recovered(result)
+    fell = [[] for _ in searches]
+    for (i, impulse), case in zip(tried, cases, strict=True):
         if not outcome[case.case_id]:
-            fell[id(s)].append(impulse)
-    return [fell[id(s)] for s in searches]
+            fell[i].append(impulse)
+    return fell
+
+
+def _push_case(base, overrides: Sequence[str], settle: float, s: Search, impulse: float, prefix: str, what: str):
+    """The sweep case of `base` with its first push along s's direction, s's duration and
+    `impulse` [N s], judged `settle` s after the push; its id starts with `prefix`."""
+    spec = spec_from_dict({"base": str(base), "overrides": list(overrides), "settle": settle,
+                           "cases": [{"push.direction_deg": s.direction_deg, "push.duration": s.duration,
+                                      "push.impulse": impulse}]}, source=f"{what} {s.label}")
+    (case,) = make_cases(spec, prefix=prefix)
+    return case
+
+
+def _recovered(result) -> dict[str, bool]:
+    """{case id: whether it stayed up} of a finished run_cases."""
+    return dict(zip(result.table["case"].astype(str), result.table["recovered"].astype(bool), strict=True))
 
 
 def envelope_rows(searches: list[Search]) -> list[dict]:

@@ -15,7 +15,7 @@ from m2v2.capturability.capture_region import CaptureRegionParams, omega0_of
 from m2v2.control.capture_point_controller import add_capture_point_blocks, finish, with_model_z0
 from m2v2.control.stance_controller import SOLE_COP_ERROR, SOLE_YAW_FRICTION, StanceParams
 from m2v2.control.stones import StoneRegions, StoneSupport
-from m2v2.control.swing_controller import SwingParams
+from m2v2.control.swing_controller import SwingParams, touchdown_distance
 from m2v2.control.walking.commands import WalkSchedule
 from m2v2.control.walking.footstep_calculator import WalkingFootstepCalculator, WalkingStepParams
 from m2v2.control.walking.state_machine import WalkingStateMachine, WalkingTaskParams
@@ -45,17 +45,6 @@ def recovery_acceleration(params: "WalkingController") -> float:
     """The swing's acceleration limit [m/s^2] in a recovery step (SwingParams' times the
     footstep calculator's recovery_speed_scale): what walking's capture region assumes."""
     return params.swing.max_acceleration * params.footstep.recovery_speed_scale
-
-
-def touchdown_distance(swing: SwingParams) -> float:
-    """How far short of its target [m] the swing's reference sole meets the ground:
-    swing_height lowers the sole to landing_height (below the ground) at landing_slope per
-    metre left, so it is at ground level -landing_height / landing_slope before the target
-    (0.017 m: 50-75 ms before the horizontal profile ends, at 12 and 6 m/s^2). 0 when the
-    sole's final target is not below the ground or the slope is 0."""
-    if swing.landing_height >= 0.0 or swing.landing_slope <= 0.0:
-        return 0.0
-    return -swing.landing_height / swing.landing_slope
 
 
 def _walking_stance() -> StanceParams:

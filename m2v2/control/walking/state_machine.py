@@ -389,7 +389,7 @@ def soonest_landing(swing_reference: np.ndarray, swing_velocity: np.ndarray, ste
     velocity along it, (-v + 2 sqrt(v^2 / 2 + a d)) / a, plus |v across| / a to take out the
     velocity across, less sqrt(2 touchdown_distance / a) (at least 0): the swing's sole meets
     the ground `touchdown_distance` [m] short of its target, in the profile's braking
-    (m2v2.control.walking.controller.touchdown_distance). Walking's capture region is
+    (m2v2.control.swing_controller.touchdown_distance). Walking's capture region is
     computed for this time rather than for t_s,min from the swing's start alone: a step of
     0.7 m takes 0.7 s at the swing's own limits, and a region computed for 0.4 s held a
     pushed step where it was until the ICP had run past it (BUILD_NOTES.md, "Push recovery

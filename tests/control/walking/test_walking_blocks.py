@@ -12,9 +12,9 @@ from pydrake.systems.analysis import Simulator
 from shapely.geometry import Point, box
 
 from m2v2.control.gait import ControllerState, SwingMode
-from m2v2.control.swing_controller import SwingParams
+from m2v2.control.swing_controller import SwingParams, touchdown_distance
 from m2v2.control.walking.commands import WalkCommand, WalkSchedule
-from m2v2.control.walking.controller import WalkingController, touchdown_distance
+from m2v2.control.walking.controller import WalkingController
 from m2v2.control.walking.footstep_calculator import (
     WalkingFootstepCalculator,
     WalkingStepParams,
